@@ -1,0 +1,45 @@
+# plenometry — every target works on a fresh machine: it makes .venv, installs the package with
+# its extras, and the Debian libraries the stack needs (as root; otherwise it says what to run).
+SHELL := /bin/bash
+PYTHON ?= python3
+VENV := .venv
+PY := $(VENV)/bin/python
+STAMP := $(VENV)/.plenometry-installed
+OUT ?= demo-output
+PYTEST_WORKERS ?= 2
+
+.PHONY: demo test bench sysdeps browser install clean help
+
+help:
+	@echo "make demo   - simulate the thesis experiment and write the accuracy report to $(OUT)/"
+	@echo "make test   - install everything needed and run the test suite"
+	@echo "make bench  - run the speed and speed-vs-accuracy benchmarks (writes benchmarks/results/)"
+
+# Re-installs only when pyproject.toml changed since the last install.
+$(STAMP): pyproject.toml
+	@test -x $(PY) || $(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install --quiet --upgrade pip
+	$(PY) -m pip install --quiet -e '.[test]'
+	@touch $(STAMP)
+
+install: $(STAMP) sysdeps
+
+# open3d needs libusb-1.0 at import time.
+sysdeps:
+	@bash scripts/ensure_debian.sh libusb-1.0-0:libusb-1.0.so.0
+
+# The report test drives a real headless Chromium through chromedriver.
+browser:
+	@bash scripts/ensure_debian.sh chromium:/usr/bin/chromium chromium-driver:/usr/bin/chromedriver
+
+demo: install
+	$(VENV)/bin/plenometry demo --out $(OUT)
+
+test: install browser
+	$(PY) -m pytest -n $(PYTEST_WORKERS) -q
+
+bench: install
+	$(PY) benchmarks/run_all.py
+
+clean:
+	rm -rf $(VENV) $(OUT) .pytest_cache

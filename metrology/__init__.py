@@ -1,0 +1,1 @@
+"""metrology package."""

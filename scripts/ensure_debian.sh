@@ -1,0 +1,28 @@
+#!/usr/bin/env bash
+# Ensure Debian packages are present. Each argument is PACKAGE:EVIDENCE where EVIDENCE is either
+# an absolute path that must exist or a shared-library soname that ldconfig must know.
+# As root, missing packages are installed with apt-get; otherwise we stop and say what to run.
+set -euo pipefail
+missing=()
+for spec in "$@"; do
+    pkg="${spec%%:*}"
+    evidence="${spec#*:}"
+    if [[ "$evidence" == /* ]]; then
+        [[ -e "$evidence" ]] && continue
+    else
+        /sbin/ldconfig -p 2>/dev/null | grep -q "$evidence" && continue
+    fi
+    missing+=("$pkg")
+done
+if [[ ${#missing[@]} -eq 0 ]]; then
+    exit 0
+fi
+if [[ $(id -u) -eq 0 ]] && command -v apt-get >/dev/null; then
+    echo "installing Debian packages: ${missing[*]}"
+    DEBIAN_FRONTEND=noninteractive apt-get update -qq
+    DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null
+else
+    echo "error: missing Debian packages: ${missing[*]}" >&2
+    echo "run:   sudo apt-get install -y ${missing[*]}" >&2
+    exit 1
+fi
