@@ -38,8 +38,9 @@ def _register_all() -> None:
         module.register(app)
 
 
-@app.callback()
+@app.callback(invoke_without_command=True)
 def _root(
+    ctx: typer.Context,
     version: bool = typer.Option(False, "--version", help="Print the suite version and exit."),
 ) -> None:
     """Root options."""
@@ -47,6 +48,9 @@ def _root(
         from importlib.metadata import version as _v
 
         typer.echo(_v("plenometry"))
+        raise typer.Exit()
+    if ctx.invoked_subcommand is None:
+        typer.echo(ctx.get_help())
         raise typer.Exit()
 
 
@@ -77,11 +81,10 @@ def main(argv: list[str] | None = None) -> int:
         typer.echo("aborted", err=True)
         return 1
     except Exception as exc:  # noqa: BLE001 - classify below, re-raise programming errors
-        import click
-
-        if isinstance(exc, click.exceptions.ClickException):
+        # typer >= 0.29 vendors click; its usage errors share typer.TyperException and show()
+        if isinstance(exc, typer.TyperException) and hasattr(exc, "show"):
             exc.show()
-            return exc.exit_code
+            return int(getattr(exc, "exit_code", 2))
         if isinstance(exc, (ValueError, OSError, KeyError)):
             typer.echo(f"error: {exc}", err=True)
             return 2
