@@ -7,3 +7,29 @@ it hands on is plain numpy/pandas.
 from .board import BoardSpec, BoardSpecError, BoardTruth, board_truth
 
 __all__ = ["BoardSpec", "BoardSpecError", "BoardTruth", "board_truth"]
+
+from .cad import board_solid, circle_grid_solid  # noqa: E402
+from .circle_grid import (  # noqa: E402
+    CircleGridProposal,
+    CircleGridSpec,
+    CircleGridSpecError,
+    CircleGridTruth,
+    circle_grid_truth,
+    propose_circle_grid,
+    propose_circle_grid_set,
+)
+from .export import ExportError, export  # noqa: E402
+
+__all__ += [
+    "board_solid",
+    "circle_grid_solid",
+    "CircleGridProposal",
+    "CircleGridSpec",
+    "CircleGridSpecError",
+    "CircleGridTruth",
+    "circle_grid_truth",
+    "propose_circle_grid",
+    "propose_circle_grid_set",
+    "ExportError",
+    "export",
+]

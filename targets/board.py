@@ -13,7 +13,9 @@ it without the CAD kernel. :mod:`targets.cad` builds the solid from the same spe
 from __future__ import annotations
 
 import math
+import os
 from dataclasses import asdict, dataclass, field, fields
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -76,17 +78,27 @@ class BoardSpec:
     aliases: dict[str, str] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
-        # Normalise sequences to tuples of float so specs compare and hash predictably.
-        object.__setattr__(self, "row_profile_mm", tuple(float(v) for v in self.row_profile_mm))
-        object.__setattr__(self, "column_profile_mm", tuple(float(v) for v in self.column_profile_mm))
+        # Normalise numbers to float and sequences to tuples of float so specs compare and hash
+        # predictably; a value of the wrong type is reported by its field name.
+        for name in _SCALAR_FIELDS:
+            value = getattr(self, name)
+            if value is None and name in _OPTIONAL_FIELDS:
+                continue
+            object.__setattr__(self, name, _as_float(value, name))
+        for name in ("row_profile_mm", "column_profile_mm"):
+            object.__setattr__(self, name, _as_float_tuple(getattr(self, name), name))
         if self.heights_mm is not None:
-            try:
-                rows = tuple(tuple(float(v) for v in row) for row in self.heights_mm)
-            except TypeError:
+            if isinstance(self.heights_mm, (str, bytes)) or not hasattr(self.heights_mm, "__iter__"):
                 raise BoardSpecError(
                     f"heights_mm: expected an R × C matrix of numbers, got {self.heights_mm!r}"
-                ) from None
+                )
+            rows = tuple(_as_float_tuple(row, "heights_mm") for row in self.heights_mm)
             object.__setattr__(self, "heights_mm", rows)
+        if not isinstance(self.aliases, dict):
+            raise BoardSpecError(f"aliases: expected a table of face id -> name, got {self.aliases!r}")
+        for key, value in self.aliases.items():
+            if not isinstance(value, str) or not value:
+                raise BoardSpecError(f"aliases: the name of {key!r} must be a non-empty string, got {value!r}")
         object.__setattr__(self, "aliases", dict(self.aliases))
         self.validate()
 
@@ -229,17 +241,184 @@ class BoardSpec:
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> BoardSpec:
         """Build a spec from a dict; unknown keys are rejected by name."""
+        if not isinstance(data, dict):
+            raise BoardSpecError(f"board spec: expected a table of keys, got {type(data).__name__}")
         known = {f.name for f in fields(cls)}
         unknown = sorted(set(data) - known)
         if unknown:
             raise BoardSpecError(f"board spec: unknown key(s) {unknown}; known keys are {sorted(known)}")
-        kwargs = dict(data)
-        for key in ("row_profile_mm", "column_profile_mm"):
-            if key in kwargs:
-                kwargs[key] = tuple(kwargs[key])
-        if "heights_mm" in kwargs and kwargs["heights_mm"] is not None:
-            kwargs["heights_mm"] = tuple(tuple(r) for r in kwargs["heights_mm"])
-        return cls(**kwargs)
+        # type conversion and checks happen in __post_init__, which names the offending field
+        return cls(**dict(data))
+
+    # ------------------------------------------------------------------ TOML
+    @classmethod
+    def from_toml(cls, path: str | os.PathLike[str]) -> BoardSpec:
+        """Read a spec from the ``[board]`` table of a TOML file.
+
+        Other top-level tables (``[camera]``, ``[circle_grid]`` …) are ignored so one run file can
+        hold several specs; unknown keys inside ``[board]`` are rejected by name.
+
+        Raises
+        ------
+        BoardSpecError
+            The file is not valid TOML, has no ``[board]`` table, or the spec is invalid.
+        OSError
+            The file cannot be read.
+        """
+        table = read_toml_table(path, "board", BoardSpecError)
+        return cls.from_dict(table)
+
+    def to_toml_string(self) -> str:
+        """The spec as a commented TOML ``[board]`` table (every key documented)."""
+        return toml_table_string("board", self.to_dict(), _BOARD_DOCS, header=_BOARD_HEADER)
+
+    def to_toml(self, path: str | os.PathLike[str], *, overwrite: bool = False) -> Path:
+        """Write :meth:`to_toml_string` atomically; refuses to replace an existing file unless asked.
+
+        Returns
+        -------
+        pathlib.Path
+            The written path.
+        """
+        from .export import write_text_atomic
+
+        return write_text_atomic(path, self.to_toml_string(), overwrite=overwrite)
+
+
+_SCALAR_FIELDS = (
+    "plate_size_x_mm",
+    "plate_size_y_mm",
+    "plate_thickness_mm",
+    "block_size_mm",
+    "gap_mm",
+    "margin_x_mm",
+    "margin_y_mm",
+    "layer_height_mm",
+)
+_OPTIONAL_FIELDS = ("margin_x_mm", "margin_y_mm", "layer_height_mm")
+
+_BOARD_HEADER = """\
+# plenometry stepped test board (seed 001 §3.1). Lengths in mm.
+# Board frame: origin at a plate corner, z = 0 at the plate bottom, +z up; column index along +x,
+# row index along +y; face ids r{row}c{col}; r0c0 is the block nearest the origin (the thesis'
+# "bottom-right" block). Block height above the plate top = column_profile_mm[row] +
+# row_profile_mm[col], unless heights_mm gives the R x C matrix explicitly.
+"""
+
+_BOARD_DOCS: dict[str, str | tuple[str, str]] = {
+    "plate_size_x_mm": "plate extent along x",
+    "plate_size_y_mm": "plate extent along y",
+    "plate_thickness_mm": "plate thickness (the blocks stand on its top face)",
+    "block_size_mm": "side of the square blocks",
+    "gap_mm": "gap between neighbouring blocks (>= 0)",
+    "margin_x_mm": ("plate edge to the first block along x; omit to centre the blocks", "margin_x_mm = 4.0"),
+    "margin_y_mm": ("plate edge to the first block along y; omit to centre the blocks", "margin_y_mm = 4.0"),
+    "row_profile_mm": "height contribution along a row, one value per column",
+    "column_profile_mm": "height contribution along a column, one value per row",
+    "heights_mm": (
+        "explicit R x C block heights above the plate top (row 0 first); overrides the profiles",
+        "heights_mm = [[3.0, 5.0, 7.0], [6.0, 8.0, 10.0]]",
+    ),
+    "layer_height_mm": (
+        "3-D printer layer height: every height and the plate thickness must be a multiple of it",
+        "layer_height_mm = 0.2",
+    ),
+    "aliases": ("user names of faces, e.g. the thesis' A-H", '[board.aliases]\n# r3c3 = "A"'),
+}
+
+
+def _as_float(value: Any, name: str) -> float:
+    if isinstance(value, (bool, str, bytes)):
+        raise BoardSpecError(f"{name}: expected a number, got {value!r}")
+    try:
+        return float(value)
+    except (TypeError, ValueError):
+        raise BoardSpecError(f"{name}: expected a number, got {value!r}") from None
+
+
+def _as_float_tuple(values: Any, name: str) -> tuple[float, ...]:
+    if isinstance(values, (str, bytes)) or not hasattr(values, "__iter__"):
+        raise BoardSpecError(f"{name}: expected a list of numbers, got {values!r}")
+    return tuple(_as_float(v, name) for v in values)
+
+
+# ---------------------------------------------------------------------- TOML helpers (shared)
+def read_toml_table(path: str | os.PathLike[str], table: str, error: type[ValueError]) -> dict[str, Any]:
+    """Read one top-level table of a TOML file; errors are raised as ``error`` naming the file.
+
+    Parameters
+    ----------
+    path : path-like
+    table : str
+        Name of the table, e.g. ``"board"``.
+    error : ValueError subclass
+        Raised when the file is not TOML or lacks the table.
+    """
+    import tomllib
+
+    path = Path(path)
+    with open(path, "rb") as fh:
+        try:
+            data = tomllib.load(fh)
+        except tomllib.TOMLDecodeError as exc:
+            raise error(f"{path}: not valid TOML ({exc})") from None
+    if table not in data or not isinstance(data[table], dict):
+        raise error(f"{path}: expected a [{table}] table, found top-level keys {sorted(data)}")
+    return dict(data[table])
+
+
+def _toml_value(value: Any) -> str:
+    import tomli_w
+
+    if isinstance(value, (list, tuple)):
+        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
+    return tomli_w.dumps({"v": value}).split("=", 1)[1].strip()
+
+
+def toml_table_string(
+    table: str,
+    data: dict[str, Any],
+    docs: dict[str, str | tuple[str, str]],
+    header: str = "",
+) -> str:
+    """Format ``data`` as a commented TOML table ``[table]``.
+
+    Each key in ``docs`` gets a comment line; keys absent from ``data`` are written as a
+    commented-out example (``docs[key] = (comment, example)``). Nested dicts become sub-tables
+    ``[table.key]`` written last. Matrices are written one row per line.
+    """
+    lines = [header.rstrip("\n")] if header else []
+    lines.append(f"[{table}]")
+    subtables: list[str] = []
+    for key, doc in docs.items():
+        comment, example = (doc, None) if isinstance(doc, str) else doc
+        value = data.get(key)
+        if isinstance(value, dict) or (value is None and example and example.startswith(f"[{table}.")):
+            block = [f"# {comment}"]
+            if value:
+                block.append(f"[{table}.{key}]")
+                block += [f"{_toml_value(str(k))} = {_toml_value(v)}" for k, v in value.items()]
+            else:
+                block += [example]
+            subtables.append("\n".join(block))
+            continue
+        lines.append(f"# {comment}")
+        if value is None:
+            if example:
+                lines.append(f"# {example}")
+            continue
+        if isinstance(value, (list, tuple)) and value and isinstance(value[0], (list, tuple)):
+            rows = ",\n".join(f"    {_toml_value(r)}" for r in value)
+            lines.append(f"{key} = [\n{rows},\n]")
+        else:
+            lines.append(f"{key} = {_toml_value(value)}")
+    unknown = sorted(set(data) - set(docs))
+    for key in unknown:  # never drop data silently
+        lines.append(f"{key} = {_toml_value(data[key])}")
+    text = "\n".join(lines) + "\n"
+    if subtables:
+        text += "\n" + "\n\n".join(subtables) + "\n"
+    return text
 
 
 def _finite(value: Any) -> bool:

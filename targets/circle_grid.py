@@ -1,0 +1,660 @@
+"""Circle-grid calibration targets (seed 001 §2.5, §3.3): spec, truth and a size proposal helper.
+
+Seed 001 §2.5 calibrates the plenoptic camera with circular features (circles avoid the
+self-similar edges that confuse a checkerboard's virtual-depth estimate); §4.3 reports that one
+target with 2 mm dots could not calibrate closer than ~40 cm or beyond ~1 m. So the grid here
+is a spec the user scales to the working distance, and :func:`propose_circle_grid` /
+:func:`propose_circle_grid_set` choose dot size and pitch from the distance range and the
+camera's resolution.
+
+Target frame
+------------
+Origin at the centre of the dot grid, x along the columns (column index grows with +x), y along
+the rows (row index grows with +y), z = 0 on the plane of the dot faces, +z toward the camera
+(out of the dot faces). Dot ``(row, col)`` is centred at
+``x = (col - (cols - 1) / 2) * pitch_mm``, ``y = (row - (rows - 1) / 2) * pitch_mm``.
+
+Orientation mark
+----------------
+A rectangular grid looks the same after a half turn (a quarter turn too when square) and, on
+glass seen from behind, after a mirror flip. One dot — by default ``(row 0, col 1)``, next to a
+corner — is made larger (``mark="large"``, default) or left out (``mark="missing"``). The spec
+rejects a mark position that any of these symmetries maps onto itself, so the mark always fixes
+the pose. The larger dot keeps its centre on the grid, so it is still a calibration point.
+
+This module never imports CadQuery; :func:`targets.cad.circle_grid_solid` builds the solid.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import asdict, dataclass, fields
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from .board import read_toml_table, toml_table_string
+
+__all__ = [
+    "CircleGridSpec",
+    "CircleGridSpecError",
+    "CircleGridTruth",
+    "circle_grid_truth",
+    "CircleGridProposal",
+    "propose_circle_grid",
+    "propose_circle_grid_set",
+    "DOT_STYLES",
+    "MARK_STYLES",
+]
+
+DOT_STYLES = ("raised", "separate", "inlaid")
+MARK_STYLES = ("large", "missing")
+
+# Relative tolerance when checking multiples of the printer layer height (as for the board).
+_LAYER_REL_TOL = 1e-9
+
+
+class CircleGridSpecError(ValueError):
+    """A circle-grid specification is invalid; the message names the field."""
+
+
+@dataclass(frozen=True)
+class CircleGridSpec:
+    """Geometry of a circle-grid calibration target, lengths in mm.
+
+    The defaults suit close range — about 0.3 to 0.6 m with a ~2 MP plenoptic camera of
+    ~35 mm focal length (what :func:`propose_circle_grid` gives for that range): 7 × 9 dots of
+    4 mm on a 10 mm pitch, an 80 × 60 mm dot field on a 100 × 80 mm plate. Scale the grid for
+    other distances (``plenometry target --propose``).
+
+    Parameters
+    ----------
+    rows, cols : int
+        Number of dot rows (along y) and columns (along x), each >= 2 (default 7 × 9).
+    pitch_mm : float
+        Centre-to-centre dot spacing, the same along x and y (default 10).
+    dot_diameter_mm : float
+        Dot diameter (default 4).
+    mark : {"large", "missing"}
+        Orientation mark style: one larger dot (default) or one missing dot.
+    mark_row, mark_col : int
+        Grid position of the mark (default row 0, col 1). Must not be mapped onto itself by any
+        rotation or mirror symmetry of the grid.
+    mark_diameter_mm : float or None
+        Diameter of the large mark dot; ``None`` means 1.5 × ``dot_diameter_mm``.
+    margin_mm : float or None
+        Distance from the outermost dot centres to the plate edge; ``None`` means one pitch.
+    plate_thickness_mm : float
+        Plate (substrate) thickness of the solid (default 3).
+    dot_height_mm : float
+        How far the dots stand out of the plate (``raised``/``separate``) or how deep their
+        inlay pockets are (``inlaid``) (default 1).
+    dot_style : {"raised", "separate", "inlaid"}
+        ``raised``: dots fused onto the plate (one body). ``separate``: the same shape but the
+        dots are separate bodies (two-material printing). ``inlaid``: the dots fill pockets in
+        the plate, flush with its top face (two bodies, a flat target).
+    layer_height_mm : float or None
+        3-D printer layer height; when set, ``plate_thickness_mm`` and ``dot_height_mm`` must be
+        multiples of it.
+    """
+
+    rows: int = 7
+    cols: int = 9
+    pitch_mm: float = 10.0
+    dot_diameter_mm: float = 4.0
+    mark: str = "large"
+    mark_row: int = 0
+    mark_col: int = 1
+    mark_diameter_mm: float | None = None
+    margin_mm: float | None = None
+    plate_thickness_mm: float = 3.0
+    dot_height_mm: float = 1.0
+    dot_style: str = "raised"
+    layer_height_mm: float | None = None
+
+    def __post_init__(self) -> None:
+        for name in ("rows", "cols", "mark_row", "mark_col"):
+            object.__setattr__(self, name, _as_int(getattr(self, name), name))
+        for name in _FLOAT_FIELDS:
+            value = getattr(self, name)
+            if value is None and name in _OPTIONAL_FIELDS:
+                continue
+            object.__setattr__(self, name, _as_float(value, name))
+        for name in ("mark", "dot_style"):
+            if not isinstance(getattr(self, name), str):
+                raise CircleGridSpecError(f"{name}: expected a string, got {getattr(self, name)!r}")
+        self.validate()
+
+    # ------------------------------------------------------------------ derived geometry
+    @property
+    def resolved_mark_diameter_mm(self) -> float:
+        """Diameter of the large mark dot (the ``None`` default resolved)."""
+        if self.mark_diameter_mm is not None:
+            return float(self.mark_diameter_mm)
+        return 1.5 * self.dot_diameter_mm
+
+    @property
+    def resolved_margin_mm(self) -> float:
+        """Outer dot centres to plate edge (the ``None`` default resolved)."""
+        return float(self.pitch_mm if self.margin_mm is None else self.margin_mm)
+
+    @property
+    def n_dots(self) -> int:
+        """Number of dots actually present (one fewer with ``mark="missing"``)."""
+        return self.rows * self.cols - (1 if self.mark == "missing" else 0)
+
+    @property
+    def grid_extent_mm(self) -> tuple[float, float]:
+        """Centre-to-centre extent of the dot field along (x, y)."""
+        return ((self.cols - 1) * self.pitch_mm, (self.rows - 1) * self.pitch_mm)
+
+    @property
+    def plate_size_mm(self) -> tuple[float, float]:
+        """Plate extent along (x, y)."""
+        ex, ey = self.grid_extent_mm
+        m = 2.0 * self.resolved_margin_mm
+        return (ex + m, ey + m)
+
+    def plate_bounds_mm(self) -> tuple[float, float, float, float]:
+        """Plate footprint in the target frame as (x_min, x_max, y_min, y_max)."""
+        sx, sy = self.plate_size_mm
+        return (-sx / 2.0, sx / 2.0, -sy / 2.0, sy / 2.0)
+
+    @property
+    def plate_top_z_mm(self) -> float:
+        """z of the plate's top face in the target frame (dot faces are at z = 0)."""
+        return 0.0 if self.dot_style == "inlaid" else -self.dot_height_mm
+
+    # ------------------------------------------------------------------ validation
+    def validate(self) -> None:
+        """Raise :class:`CircleGridSpecError` naming the first invalid field."""
+        for name in ("rows", "cols"):
+            if getattr(self, name) < 2:
+                raise CircleGridSpecError(f"{name}: need at least 2, got {getattr(self, name)}")
+        for name in ("pitch_mm", "dot_diameter_mm", "plate_thickness_mm", "dot_height_mm"):
+            value = getattr(self, name)
+            if not math.isfinite(value) or value <= 0:
+                raise CircleGridSpecError(f"{name}: must be a finite number > 0, got {value!r}")
+        if self.mark not in MARK_STYLES:
+            raise CircleGridSpecError(f"mark: expected one of {MARK_STYLES}, got {self.mark!r}")
+        if self.dot_style not in DOT_STYLES:
+            raise CircleGridSpecError(f"dot_style: expected one of {DOT_STYLES}, got {self.dot_style!r}")
+        if self.dot_diameter_mm >= self.pitch_mm:
+            raise CircleGridSpecError(
+                f"dot_diameter_mm: dots of {self.dot_diameter_mm:g} mm touch or overlap at a "
+                f"{self.pitch_mm:g} mm pitch (pitch_mm); the diameter must be < the pitch"
+            )
+        if not (0 <= self.mark_row < self.rows):
+            raise CircleGridSpecError(f"mark_row: must be in [0, {self.rows - 1}], got {self.mark_row}")
+        if not (0 <= self.mark_col < self.cols):
+            raise CircleGridSpecError(f"mark_col: must be in [0, {self.cols - 1}], got {self.mark_col}")
+        if self.mark == "large":
+            md = self.resolved_mark_diameter_mm
+            if not math.isfinite(md) or md <= self.dot_diameter_mm:
+                raise CircleGridSpecError(
+                    f"mark_diameter_mm: the mark must be larger than the {self.dot_diameter_mm:g} mm "
+                    f"dots, got {md!r}"
+                )
+            if 0.5 * (md + self.dot_diameter_mm) >= self.pitch_mm:
+                raise CircleGridSpecError(
+                    f"mark_diameter_mm: a {md:g} mm mark touches its {self.dot_diameter_mm:g} mm "
+                    f"neighbours at a {self.pitch_mm:g} mm pitch; need mark + dot < 2 × pitch"
+                )
+        fixed_by = _symmetries_fixing(self.rows, self.cols, self.mark_row, self.mark_col)
+        if fixed_by:
+            raise CircleGridSpecError(
+                f"mark_row/mark_col: a mark at r{self.mark_row}c{self.mark_col} of a "
+                f"{self.rows} × {self.cols} grid is left in place by the grid's {fixed_by[0]}, so "
+                f"the pose stays ambiguous; put it next to a corner, e.g. r0c1 with at least 4 columns"
+            )
+        if self.margin_mm is not None and (not math.isfinite(self.margin_mm) or self.margin_mm < 0):
+            raise CircleGridSpecError(f"margin_mm: must be a finite number >= 0, got {self.margin_mm!r}")
+        largest = self.resolved_mark_diameter_mm if self.mark == "large" else self.dot_diameter_mm
+        if self.resolved_margin_mm < 0.5 * largest:
+            raise CircleGridSpecError(
+                f"margin_mm: {self.resolved_margin_mm:g} mm from the outer dot centres to the plate "
+                f"edge cuts the {largest:g} mm dots; need at least {0.5 * largest:g} mm"
+            )
+        if self.dot_style == "inlaid" and self.dot_height_mm >= self.plate_thickness_mm:
+            raise CircleGridSpecError(
+                f"dot_height_mm: inlay pockets of {self.dot_height_mm:g} mm do not fit in a "
+                f"{self.plate_thickness_mm:g} mm plate (plate_thickness_mm); need dot_height_mm < "
+                f"plate_thickness_mm"
+            )
+        if self.layer_height_mm is not None:
+            layer = self.layer_height_mm
+            if not math.isfinite(layer) or layer <= 0:
+                raise CircleGridSpecError(f"layer_height_mm: must be a finite number > 0, got {layer!r}")
+            for name in ("plate_thickness_mm", "dot_height_mm"):
+                ratio = getattr(self, name) / layer
+                if abs(ratio - round(ratio)) > _LAYER_REL_TOL * max(1.0, abs(ratio)):
+                    raise CircleGridSpecError(
+                        f"layer_height_mm: {name} {getattr(self, name):g} mm is not a multiple of "
+                        f"the {layer:g} mm layer height (a printer cannot make it)"
+                    )
+
+    # ------------------------------------------------------------------ (de)serialisation
+    def to_dict(self) -> dict[str, Any]:
+        """Plain dict of the spec (None values dropped) — the TOML ``[circle_grid]`` table."""
+        return {k: v for k, v in asdict(self).items() if v is not None}
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> CircleGridSpec:
+        """Build a spec from a dict; unknown keys are rejected by name."""
+        if not isinstance(data, dict):
+            raise CircleGridSpecError(f"circle grid spec: expected a table of keys, got {type(data).__name__}")
+        known = {f.name for f in fields(cls)}
+        unknown = sorted(set(data) - known)
+        if unknown:
+            raise CircleGridSpecError(
+                f"circle grid spec: unknown key(s) {unknown}; known keys are {sorted(known)}"
+            )
+        return cls(**dict(data))
+
+    @classmethod
+    def from_toml(cls, path: str | os.PathLike[str]) -> CircleGridSpec:
+        """Read the ``[circle_grid]`` table of a TOML file (other tables are ignored)."""
+        return cls.from_dict(read_toml_table(path, "circle_grid", CircleGridSpecError))
+
+    def to_toml_string(self) -> str:
+        """The spec as a commented TOML ``[circle_grid]`` table."""
+        return toml_table_string("circle_grid", self.to_dict(), _GRID_DOCS, header=_GRID_HEADER)
+
+    def to_toml(self, path: str | os.PathLike[str], *, overwrite: bool = False) -> Path:
+        """Write :meth:`to_toml_string` atomically; refuses to replace a file unless asked."""
+        from .export import write_text_atomic
+
+        return write_text_atomic(path, self.to_toml_string(), overwrite=overwrite)
+
+
+_FLOAT_FIELDS = (
+    "pitch_mm",
+    "dot_diameter_mm",
+    "mark_diameter_mm",
+    "margin_mm",
+    "plate_thickness_mm",
+    "dot_height_mm",
+    "layer_height_mm",
+)
+_OPTIONAL_FIELDS = ("mark_diameter_mm", "margin_mm", "layer_height_mm")
+
+_GRID_HEADER = """\
+# plenometry circle-grid calibration target (seed 001 §2.5). Lengths in mm.
+# Target frame: origin at the centre of the dot grid, x along columns, y along rows, z = 0 on the
+# dot faces. Dot (row, col) sits at x = (col - (cols-1)/2) * pitch_mm, y = (row - (rows-1)/2) * pitch_mm.
+
+"""
+
+_GRID_DOCS: dict[str, str | tuple[str, str]] = {
+    "rows": "number of dot rows (along y), >= 2",
+    "cols": "number of dot columns (along x), >= 2",
+    "pitch_mm": "centre-to-centre dot spacing along x and y",
+    "dot_diameter_mm": "dot diameter (< pitch_mm)",
+    "mark": 'orientation mark: "large" (one larger dot) or "missing" (one dot left out)',
+    "mark_row": "row of the orientation mark",
+    "mark_col": "column of the orientation mark (r0c1 fixes the pose for >= 4 columns)",
+    "mark_diameter_mm": ("diameter of the large mark dot; omit for 1.5 x dot_diameter_mm", "mark_diameter_mm = 6.0"),
+    "margin_mm": ("outer dot centres to plate edge; omit for one pitch", "margin_mm = 10.0"),
+    "plate_thickness_mm": "plate thickness of the solid",
+    "dot_height_mm": "dot relief height (raised/separate) or inlay depth (inlaid)",
+    "dot_style": '"raised" (one body), "separate" (dots as own bodies) or "inlaid" (flush inlay)',
+    "layer_height_mm": (
+        "3-D printer layer height: plate_thickness_mm and dot_height_mm must be multiples of it",
+        "layer_height_mm = 0.2",
+    ),
+}
+
+
+def _as_int(value: Any, name: str) -> int:
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer, float, np.floating)):
+        raise CircleGridSpecError(f"{name}: expected an integer, got {value!r}")
+    if not float(value).is_integer():
+        raise CircleGridSpecError(f"{name}: expected an integer, got {value!r}")
+    return int(value)
+
+
+def _as_float(value: Any, name: str) -> float:
+    if isinstance(value, (bool, str, bytes)):
+        raise CircleGridSpecError(f"{name}: expected a number, got {value!r}")
+    try:
+        return float(value)
+    except (TypeError, ValueError):
+        raise CircleGridSpecError(f"{name}: expected a number, got {value!r}") from None
+
+
+def _symmetries_fixing(rows: int, cols: int, r: int, c: int) -> list[str]:
+    """Names of the grid's non-identity symmetries that map dot (r, c) onto itself."""
+    R, C = rows - 1, cols - 1
+    maps = {
+        "half turn": (R - r, C - c),
+        "mirror across the column axis": (r, C - c),
+        "mirror across the row axis": (R - r, c),
+    }
+    if rows == cols:
+        maps.update(
+            {
+                "quarter turn": (c, R - r),
+                "diagonal mirror": (c, r),
+                "anti-diagonal mirror": (C - c, R - r),
+            }
+        )
+    return [name for name, pos in maps.items() if pos == (r, c)]
+
+
+# ---------------------------------------------------------------------- truth
+@dataclass(frozen=True)
+class CircleGridTruth:
+    """Dot centres of a circle grid in the target frame (plain data).
+
+    Attributes
+    ----------
+    spec : CircleGridSpec
+    dots : pandas.DataFrame
+        One row per present dot, row-major (row 0 first, columns increasing), columns
+        ``point`` (0..N-1), ``row``, ``col``, ``x_mm``, ``y_mm``, ``z_mm`` (0: the dot-face
+        plane), ``diameter_mm`` and ``is_mark`` (True for the large orientation dot).
+    centres_mm : ndarray, shape (N, 3)
+        ``dots[["x_mm", "y_mm", "z_mm"]]`` as float64.
+    plate_bounds_mm : tuple of float
+        Plate footprint (x_min, x_max, y_min, y_max) in the target frame.
+    plate_top_z_mm : float
+        z of the plate top face (``-dot_height_mm`` for raised dots, 0 for inlaid ones).
+    mark_row, mark_col : int
+        Grid position of the orientation mark (a missing dot has no row in ``dots``).
+    """
+
+    spec: CircleGridSpec
+    dots: pd.DataFrame
+    centres_mm: np.ndarray
+    plate_bounds_mm: tuple[float, float, float, float]
+    plate_top_z_mm: float
+    mark_row: int
+    mark_col: int
+
+    @property
+    def mark_point(self) -> int | None:
+        """``point`` id of the large mark dot, or None for a missing-dot mark."""
+        hit = self.dots.loc[self.dots["is_mark"], "point"]
+        return int(hit.iloc[0]) if len(hit) else None
+
+
+def circle_grid_truth(spec: CircleGridSpec | None = None) -> CircleGridTruth:
+    """Dot centres and grid indices of a circle grid, in the target frame.
+
+    Parameters
+    ----------
+    spec : CircleGridSpec, optional
+        Defaults to ``CircleGridSpec()``.
+
+    Returns
+    -------
+    CircleGridTruth
+    """
+    spec = CircleGridSpec() if spec is None else spec
+    rows, cols = np.meshgrid(np.arange(spec.rows), np.arange(spec.cols), indexing="ij")
+    rows, cols = rows.ravel(), cols.ravel()
+    is_mark = (rows == spec.mark_row) & (cols == spec.mark_col)
+    keep = ~is_mark if spec.mark == "missing" else np.ones_like(is_mark)
+    rows, cols, is_mark = rows[keep], cols[keep], is_mark[keep]
+    x = (cols - (spec.cols - 1) / 2.0) * spec.pitch_mm
+    y = (rows - (spec.rows - 1) / 2.0) * spec.pitch_mm
+    diameter = np.where(is_mark, spec.resolved_mark_diameter_mm, spec.dot_diameter_mm)
+    dots = pd.DataFrame(
+        {
+            "point": np.arange(len(rows), dtype=np.int64),
+            "row": rows.astype(np.int64),
+            "col": cols.astype(np.int64),
+            "x_mm": x.astype(np.float64),
+            "y_mm": y.astype(np.float64),
+            "z_mm": np.zeros(len(rows)),
+            "diameter_mm": diameter.astype(np.float64),
+            "is_mark": is_mark.astype(bool),
+        }
+    )
+    centres = np.column_stack([dots["x_mm"].to_numpy(), dots["y_mm"].to_numpy(), dots["z_mm"].to_numpy()])
+    return CircleGridTruth(
+        spec=spec,
+        dots=dots,
+        centres_mm=np.ascontiguousarray(centres, dtype=np.float64),
+        plate_bounds_mm=spec.plate_bounds_mm(),
+        plate_top_z_mm=spec.plate_top_z_mm,
+        mark_row=spec.mark_row,
+        mark_col=spec.mark_col,
+    )
+
+
+# ---------------------------------------------------------------------- proposal helper
+# Raytrix-type cameras interleave three micro-lens types, which halves the effective lateral
+# resolution of the total-focus image in each dimension (seed 001 §1.10).
+DEFAULT_EFFECTIVE_RESOLUTION = 0.5
+# A dot should span at least this many (effective) pixels at the far end of the range for a
+# blob detector (MSER, seed 001 §2.5) to find it and centre it to a fraction of a pixel.
+DEFAULT_MIN_DOT_PX = 10.0
+
+
+@dataclass(frozen=True)
+class CircleGridProposal:
+    """A proposed circle grid for a distance range and what it looks like in the image.
+
+    Attributes
+    ----------
+    spec : CircleGridSpec
+        The proposed target.
+    near_mm, far_mm : float
+        The object-distance range it serves.
+    table : pandas.DataFrame
+        One row per distance in ``[near_mm, far_mm]`` (near, far and a few between), columns
+        ``distance_mm, magnification, dot_px, pitch_px, grid_width_fraction,
+        grid_height_fraction`` (fractions of the image the dot field spans; dot/pitch sizes in
+        effective pixels of the total-focus image).
+    notes : tuple of str
+        Caveats a metrology engineer should read (e.g. small coverage at the far end).
+    """
+
+    spec: CircleGridSpec
+    near_mm: float
+    far_mm: float
+    table: pd.DataFrame
+    notes: tuple[str, ...]
+
+
+def _magnification(distance_mm: np.ndarray, focal_length_mm: float) -> np.ndarray:
+    # thin lens: image/object size ratio m = f / (a - f) for an object at distance a (seed 004 §2.2.3)
+    return focal_length_mm / (distance_mm - focal_length_mm)
+
+
+def _round_up(value: float, step: float) -> float:
+    return math.ceil(value / step - 1e-9) * step
+
+
+def _check_camera(near_mm, far_mm, focal_length_mm, pixel_size_mm, sensor_size_px, effective_resolution,
+                  min_dot_px, fill_fraction, pitch_ratio, min_dots, max_dots):
+    for name, value in (
+        ("focal_length_mm", focal_length_mm),
+        ("pixel_size_mm", pixel_size_mm),
+        ("min_dot_px", min_dot_px),
+    ):
+        if not (np.isfinite(value) and value > 0):
+            raise ValueError(f"{name}: must be a finite number > 0, got {value!r}")
+    if not (np.isfinite(near_mm) and np.isfinite(far_mm) and focal_length_mm < near_mm <= far_mm):
+        raise ValueError(
+            f"distance range: need focal_length_mm ({focal_length_mm:g}) < near_mm <= far_mm, got "
+            f"near_mm={near_mm!r}, far_mm={far_mm!r}"
+        )
+    w, h = (float(v) for v in sensor_size_px)
+    if not (w >= 1 and h >= 1):
+        raise ValueError(f"sensor_size_px: expected (width, height) >= 1 px, got {sensor_size_px!r}")
+    if not (0 < effective_resolution <= 1):
+        raise ValueError(f"effective_resolution: must be in (0, 1], got {effective_resolution!r}")
+    if not (0 < fill_fraction <= 1):
+        raise ValueError(f"fill_fraction: must be in (0, 1], got {fill_fraction!r}")
+    if not (pitch_ratio > 1):
+        raise ValueError(f"pitch_ratio: pitch / dot diameter must be > 1, got {pitch_ratio!r}")
+    if not (isinstance(min_dots, int) and 4 <= min_dots <= max_dots):
+        raise ValueError(f"min_dots/max_dots: need integers 4 <= min_dots <= max_dots, got {min_dots!r}, {max_dots!r}")
+    return w, h
+
+
+def propose_circle_grid(
+    near_mm: float,
+    far_mm: float,
+    *,
+    focal_length_mm: float,
+    pixel_size_mm: float,
+    sensor_size_px: tuple[float, float],
+    effective_resolution: float = DEFAULT_EFFECTIVE_RESOLUTION,
+    min_dot_px: float = DEFAULT_MIN_DOT_PX,
+    fill_fraction: float = 0.6,
+    pitch_ratio: float = 2.5,
+    min_dots: int = 5,
+    max_dots: int = 15,
+    **spec_kwargs: Any,
+) -> CircleGridProposal:
+    """Propose dot size, pitch and dot count for one target serving ``[near_mm, far_mm]``.
+
+    Rules (thin-lens magnification ``m = f / (a - f)``):
+
+    1. the dot spans at least ``min_dot_px`` effective pixels at ``far_mm`` — this sets the dot
+       diameter (rounded up to 0.5 mm, 0.1 mm below 2 mm);
+    2. the pitch is ``pitch_ratio`` × dot (rounded up to 0.5 mm);
+    3. the dot field fits in ``fill_fraction`` of the image at ``near_mm`` (so the whole grid
+       stays visible while it is moved about the field for calibration) — this sets rows and
+       columns, at most ``max_dots`` per side.
+
+    Parameters
+    ----------
+    near_mm, far_mm : float
+        Object distance range from the main lens, mm.
+    focal_length_mm, pixel_size_mm : float
+        Main-lens focal length and sensor pixel pitch, mm.
+    sensor_size_px : (width, height)
+        Sensor size in pixels.
+    effective_resolution : float, default 0.5
+        Lateral resolution of the image the dots are detected in relative to the sensor, per
+        axis (0.5: Raytrix total-focus image, seed 001 §1.10; 1 for a conventional camera).
+    min_dot_px : float, default 10
+        Smallest dot diameter in effective pixels the detector handles reliably.
+    fill_fraction : float, default 0.6
+        Largest fraction of the image width/height the dot field may span at ``near_mm``.
+    pitch_ratio : float, default 2.5
+        Pitch / dot diameter.
+    min_dots, max_dots : int, default 5, 15
+        Fewest and most dots per side. Fewer than ``min_dots`` fit at ``near_mm`` → the range
+        is too wide for one target: :class:`ValueError` (use :func:`propose_circle_grid_set`).
+    **spec_kwargs
+        Other :class:`CircleGridSpec` fields (``mark``, ``dot_style`` …).
+
+    Returns
+    -------
+    CircleGridProposal
+    """
+    w, h = _check_camera(near_mm, far_mm, focal_length_mm, pixel_size_mm, sensor_size_px,
+                         effective_resolution, min_dot_px, fill_fraction, pitch_ratio, min_dots, max_dots)
+    eff_px_mm = pixel_size_mm / effective_resolution  # size of one effective pixel on the sensor
+    m_near, m_far = _magnification(np.array([near_mm, far_mm], dtype=np.float64), focal_length_mm)
+    dot_min = min_dot_px * eff_px_mm / m_far
+    dot = _round_up(dot_min, 0.1 if dot_min < 2.0 else 0.5)
+    pitch = _round_up(pitch_ratio * dot, 0.5)
+    fov_w, fov_h = w * pixel_size_mm / m_near, h * pixel_size_mm / m_near
+    # a 1.5x mark dot at the edge adds about half a pitch of extra footprint: keep it simple and
+    # fit the dot field (outer dot edges) in the allowed fraction
+    cols = int(math.floor((fill_fraction * fov_w - dot) / pitch)) + 1
+    rows = int(math.floor((fill_fraction * fov_h - dot) / pitch)) + 1
+    if min(rows, cols) < min_dots:
+        raise ValueError(
+            f"distance range {near_mm:g}-{far_mm:g} mm: {dot:g} mm dots (needed for {min_dot_px:g} px "
+            f"at {far_mm:g} mm) on a {pitch:g} mm pitch fit only {cols} x {rows} in "
+            f"{fill_fraction:.0%} of the {fov_w:.0f} x {fov_h:.0f} mm field at {near_mm:g} mm; need "
+            f"{min_dots} per side: split the range (propose_circle_grid_set) or lower min_dot_px"
+        )
+    cols, rows = min(cols, max_dots), min(rows, max_dots)
+    if rows == cols and cols > min_dots:
+        rows -= 1  # a non-square grid has fewer symmetries; the mark is then easier to read
+    spec = CircleGridSpec(rows=rows, cols=cols, pitch_mm=pitch, dot_diameter_mm=dot, **spec_kwargs)
+    distances = np.unique(np.concatenate([[near_mm, far_mm], np.linspace(near_mm, far_mm, 5)]))
+    mags = _magnification(distances, focal_length_mm)
+    ex, ey = spec.grid_extent_mm
+    table = pd.DataFrame(
+        {
+            "distance_mm": distances,
+            "magnification": mags,
+            "dot_px": dot * mags / eff_px_mm,
+            "pitch_px": pitch * mags / eff_px_mm,
+            "grid_width_fraction": (ex + dot) * mags / (w * pixel_size_mm),
+            "grid_height_fraction": (ey + dot) * mags / (h * pixel_size_mm),
+        }
+    )
+    notes = []
+    far_cov = float(table["grid_width_fraction"].iloc[-1])
+    if far_cov < 0.25:
+        notes.append(
+            f"at {far_mm:g} mm the grid spans only {far_cov:.0%} of the image width: take many poses "
+            f"that tile the field, or use a larger target for the far end"
+        )
+    near_dot = float(table["dot_px"].iloc[0])
+    if near_dot > 8 * min_dot_px:
+        notes.append(f"at {near_mm:g} mm a dot spans {near_dot:.0f} px; a finer grid would give more points")
+    return CircleGridProposal(spec=spec, near_mm=float(near_mm), far_mm=float(far_mm), table=table, notes=tuple(notes))
+
+
+def propose_circle_grid_set(
+    near_mm: float,
+    far_mm: float,
+    **kwargs: Any,
+) -> list[CircleGridProposal]:
+    """Cover ``[near_mm, far_mm]`` with as few targets as :func:`propose_circle_grid` allows.
+
+    Greedy from the near end: each target serves from its near distance to the farthest distance
+    (1 mm resolution) for which at least ``min_dots`` dots per side still fit at the near end.
+    This is the thesis' experience (seed 001 §4.3: one 2 mm grid could not serve both 40 cm and
+    1 m) turned into a rule.
+
+    Parameters
+    ----------
+    near_mm, far_mm : float
+    **kwargs
+        As for :func:`propose_circle_grid`.
+
+    Returns
+    -------
+    list of CircleGridProposal
+        Ordered from near to far; consecutive ranges share their boundary distance.
+    """
+    try:
+        return [propose_circle_grid(near_mm, far_mm, **kwargs)]
+    except ValueError as exc:
+        if not str(exc).startswith("distance range"):
+            raise
+    out: list[CircleGridProposal] = []
+    start = float(near_mm)
+    while start < far_mm:
+        lo, hi = start, float(far_mm)
+        try:
+            propose_circle_grid(start, lo, **kwargs)
+        except ValueError:
+            raise ValueError(
+                f"distance range: not even a single distance {start:g} mm can be served with these "
+                f"camera settings (min_dot_px/fill_fraction too demanding)"
+            ) from None
+        # bisection on the far end: feasible(lo) is True, feasible(hi) is False
+        while hi - lo > 1.0:
+            mid = 0.5 * (lo + hi)
+            try:
+                propose_circle_grid(start, mid, **kwargs)
+                lo = mid
+            except ValueError:
+                hi = mid
+        if lo - start < 1.0 and far_mm - start > 1.0:
+            raise ValueError(
+                f"distance range: one target cannot serve even {start:g}-{start + 1:g} mm with these "
+                f"camera settings (min_dot_px/fill_fraction too demanding)"
+            )
+        end = float(far_mm) if far_mm - lo <= 1.0 else float(math.floor(lo))
+        if end <= start:
+            end = lo
+        out.append(propose_circle_grid(start, end, **kwargs))
+        start = end
+    return out

@@ -1,0 +1,230 @@
+"""Export CAD artefacts and drawings by file suffix, atomically, never overwriting by accident.
+
+:func:`export` picks the writer from the suffix of ``path``:
+
+========================  =====================================================================
+suffix                    what is written
+========================  =====================================================================
+``.step`` / ``.stp``      B-rep (AP214, mm) of a CadQuery shape, a :class:`~targets.BoardSpec`
+                          or a :class:`~targets.CircleGridSpec` (built on the fly)
+``.stl``                  binary STL triangulated with an absolute chordal ``tolerance_mm``
+``.svg`` ``.pdf``         the 1:1 printable drawing of a circle grid (scale stated, 100 mm
+``.dxf``                  check bar) — a :class:`~targets.CircleGridSpec` or a
+                          :class:`~targets.drawing.Drawing`
+========================  =====================================================================
+
+Every writer writes into a temporary file in the destination directory and renames it over
+the destination (``os.replace``) only when it succeeded, so a failure never leaves a partial
+file behind. An existing destination is refused unless ``overwrite=True``.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import tempfile
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+__all__ = [
+    "ExportError",
+    "SOLID_SUFFIXES",
+    "DRAWING_SUFFIXES",
+    "export",
+    "atomic_output",
+    "write_text_atomic",
+]
+
+SOLID_SUFFIXES = (".step", ".stp", ".stl")
+DRAWING_SUFFIXES = (".svg", ".pdf", ".dxf")
+
+# Default STL chordal deviation: 10 µm is well below what the cameras resolve (seed 001 §4
+# reports face errors of tenths of a millimetre) and keeps a circle grid's STL small.
+DEFAULT_TOLERANCE_MM = 0.01
+DEFAULT_ANGULAR_TOLERANCE_RAD = 0.1
+
+
+class ExportError(ValueError):
+    """An export request cannot be fulfilled (unsupported suffix/object, failed writer)."""
+
+
+@contextlib.contextmanager
+def atomic_output(path: str | os.PathLike[str], *, overwrite: bool = False) -> Iterator[Path]:
+    """Yield a temporary path next to ``path``; on success rename it onto ``path``.
+
+    The temporary file keeps the suffix of ``path`` (some writers dispatch on it). When the
+    body raises, or leaves the temporary file missing or empty, it is removed and ``path`` is
+    untouched.
+
+    Parameters
+    ----------
+    path : path-like
+        Final destination. Its directory must exist.
+    overwrite : bool, default False
+        Replace an existing ``path``. Otherwise :class:`FileExistsError` is raised before
+        anything is written.
+
+    Raises
+    ------
+    FileExistsError
+        ``path`` exists and ``overwrite`` is False.
+    FileNotFoundError
+        The destination directory does not exist.
+    ExportError
+        The writer produced no data.
+    """
+    path = Path(path)
+    _check_destination(path, overwrite)
+    fd, tmp_name = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=f".tmp{path.suffix}", dir=path.parent)
+    os.close(fd)
+    tmp = Path(tmp_name)
+    try:
+        yield tmp
+        if not tmp.exists() or tmp.stat().st_size == 0:
+            raise ExportError(f"{path}: the writer produced no data")
+        # re-check: something may have created the file while we were writing
+        _check_destination(path, overwrite)
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(FileNotFoundError):
+            tmp.unlink()
+        raise
+
+
+def _check_destination(path: Path, overwrite: bool) -> None:
+    if path.is_dir():
+        raise IsADirectoryError(f"{path}: is a directory, expected a file path")
+    if path.exists() and not overwrite:
+        raise FileExistsError(f"{path}: exists; refusing to overwrite it (pass overwrite=True / --overwrite)")
+    if not path.parent.is_dir():
+        raise FileNotFoundError(f"{path}: the directory {path.parent} does not exist")
+
+
+def write_text_atomic(path: str | os.PathLike[str], text: str, *, overwrite: bool = False) -> Path:
+    """Write ``text`` (UTF-8) to ``path`` atomically; see :func:`atomic_output`."""
+    path = Path(path)
+    with atomic_output(path, overwrite=overwrite) as tmp:
+        tmp.write_text(text, encoding="utf-8")
+    return path
+
+
+def export(
+    obj: Any,
+    path: str | os.PathLike[str],
+    *,
+    overwrite: bool = False,
+    tolerance_mm: float = DEFAULT_TOLERANCE_MM,
+    angular_tolerance_rad: float = DEFAULT_ANGULAR_TOLERANCE_RAD,
+    page: str = "auto",
+) -> Path:
+    """Write ``obj`` to ``path`` in the format given by the suffix.
+
+    Parameters
+    ----------
+    obj : cadquery.Shape, cadquery.Workplane, BoardSpec, CircleGridSpec or Drawing
+        What to export. Specs are built with :func:`~targets.board_solid` /
+        :func:`~targets.circle_grid_solid` for solid formats and drawn with
+        :func:`~targets.circle_grid_drawing` for drawing formats.
+    path : path-like
+        Destination; suffix one of ``.step .stp .stl .svg .pdf .dxf`` (case-insensitive).
+    overwrite : bool, default False
+        Replace an existing file; otherwise :class:`FileExistsError`.
+    tolerance_mm : float, default 0.01
+        STL only: maximum distance between the exact surface and its triangles (absolute, mm).
+    angular_tolerance_rad : float, default 0.1
+        STL only: maximum angle between neighbouring facets along a curve.
+    page : str, default "auto"
+        Drawings of a spec only: page size, see :func:`~targets.circle_grid_drawing`.
+
+    Returns
+    -------
+    pathlib.Path
+        The written path.
+
+    Raises
+    ------
+    ExportError
+        Unknown suffix, an object that cannot be written in that format, a bad tolerance or a
+        writer failure.
+    FileExistsError
+        ``path`` exists and ``overwrite`` is False.
+    """
+    path = Path(path)
+    suffix = path.suffix.lower()
+    if suffix not in SOLID_SUFFIXES + DRAWING_SUFFIXES:
+        raise ExportError(
+            f"path: unsupported suffix {path.suffix!r} of {path}; expected one of "
+            f"{', '.join(SOLID_SUFFIXES + DRAWING_SUFFIXES)}"
+        )
+    if suffix in DRAWING_SUFFIXES:
+        drawing = _as_drawing(obj, page)
+        from .drawing import write_drawing
+
+        with atomic_output(path, overwrite=overwrite) as tmp:
+            write_drawing(drawing, tmp, fmt=suffix[1:])
+        return path
+    for name, value in (("tolerance_mm", tolerance_mm), ("angular_tolerance_rad", angular_tolerance_rad)):
+        if not (isinstance(value, (int, float)) and value > 0 and value < float("inf")):
+            raise ExportError(f"{name}: must be a finite number > 0, got {value!r}")
+    shape = _as_shape(obj)
+    with atomic_output(path, overwrite=overwrite) as tmp:
+        if suffix == ".stl":
+            ok = shape.exportStl(
+                str(tmp),
+                tolerance=float(tolerance_mm),
+                angularTolerance=float(angular_tolerance_rad),
+                ascii=False,
+                relative=False,  # tolerance_mm is an absolute chordal deviation
+            )
+            if not ok:
+                raise ExportError(f"{path}: the STL writer failed")
+        else:
+            from OCP.IFSelect import IFSelect_ReturnStatus
+
+            status = shape.exportStep(str(tmp))
+            if status != IFSelect_ReturnStatus.IFSelect_RetDone:
+                raise ExportError(f"{path}: the STEP writer failed ({status})")
+    return path
+
+
+def _as_shape(obj: Any) -> Any:
+    """CadQuery Shape of ``obj`` (a Shape, a Workplane, or a spec built on the fly)."""
+    from .board import BoardSpec
+    from .circle_grid import CircleGridSpec
+
+    if isinstance(obj, BoardSpec):
+        from .cad import board_solid
+
+        return board_solid(obj)
+    if isinstance(obj, CircleGridSpec):
+        from .cad import circle_grid_solid
+
+        return circle_grid_solid(obj)
+    import cadquery as cq
+
+    if isinstance(obj, cq.Workplane):
+        vals = [v for v in obj.vals() if isinstance(v, cq.Shape)]
+        if not vals:
+            raise ExportError("obj: the Workplane holds no shape to export")
+        return vals[0] if len(vals) == 1 else cq.Compound.makeCompound(vals)
+    if isinstance(obj, cq.Shape):
+        return obj
+    raise ExportError(
+        f"obj: expected a CadQuery Shape/Workplane, a BoardSpec or a CircleGridSpec for a solid "
+        f"format, got {type(obj).__name__}"
+    )
+
+
+def _as_drawing(obj: Any, page: str) -> Any:
+    from .circle_grid import CircleGridSpec
+    from .drawing import Drawing, circle_grid_drawing
+
+    if isinstance(obj, Drawing):
+        return obj
+    if isinstance(obj, CircleGridSpec):
+        return circle_grid_drawing(obj, page=page)
+    raise ExportError(
+        f"obj: drawings (.svg/.pdf/.dxf) are made from a CircleGridSpec or a Drawing, got "
+        f"{type(obj).__name__}"
+    )
