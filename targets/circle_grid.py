@@ -65,19 +65,21 @@ class CircleGridSpecError(ValueError):
 class CircleGridSpec:
     """Geometry of a circle-grid calibration target, lengths in mm.
 
-    The defaults suit close range — about 0.3 to 0.6 m with a ~2 MP plenoptic camera of
-    ~35 mm focal length (what :func:`propose_circle_grid` gives for that range): 7 × 9 dots of
-    4 mm on a 10 mm pitch, an 80 × 60 mm dot field on a 100 × 80 mm plate. Scale the grid for
-    other distances (``plenometry target --propose``).
+    The defaults suit close range: they are what :func:`propose_circle_grid` gives for
+    0.3–0.6 m with the suite's default camera (``plenoptic.projection.default_camera()``:
+    f = 25 mm, 1920 × 1200 px of 12 µm, total-focus image at half resolution) — 6 × 10 dots of
+    6 mm on a 15 mm pitch (mark 9 mm), a 135 × 75 mm dot field on a 165 × 105 mm plate that
+    prints on A4. A dot then spans 23 effective pixels at 0.3 m and 11 at 0.6 m. Scale the grid
+    for other distances (``plenometry target --propose``).
 
     Parameters
     ----------
     rows, cols : int
-        Number of dot rows (along y) and columns (along x), each >= 2 (default 7 × 9).
+        Number of dot rows (along y) and columns (along x), each >= 2 (default 6 × 10).
     pitch_mm : float
-        Centre-to-centre dot spacing, the same along x and y (default 10).
+        Centre-to-centre dot spacing, the same along x and y (default 15).
     dot_diameter_mm : float
-        Dot diameter (default 4).
+        Dot diameter (default 6).
     mark : {"large", "missing"}
         Orientation mark style: one larger dot (default) or one missing dot.
     mark_row, mark_col : int
@@ -101,10 +103,10 @@ class CircleGridSpec:
         multiples of it.
     """
 
-    rows: int = 7
-    cols: int = 9
-    pitch_mm: float = 10.0
-    dot_diameter_mm: float = 4.0
+    rows: int = 6
+    cols: int = 10
+    pitch_mm: float = 15.0
+    dot_diameter_mm: float = 6.0
     mark: str = "large"
     mark_row: int = 0
     mark_col: int = 1
@@ -296,8 +298,8 @@ _GRID_DOCS: dict[str, str | tuple[str, str]] = {
     "mark": 'orientation mark: "large" (one larger dot) or "missing" (one dot left out)',
     "mark_row": "row of the orientation mark",
     "mark_col": "column of the orientation mark (r0c1 fixes the pose for >= 4 columns)",
-    "mark_diameter_mm": ("diameter of the large mark dot; omit for 1.5 x dot_diameter_mm", "mark_diameter_mm = 6.0"),
-    "margin_mm": ("outer dot centres to plate edge; omit for one pitch", "margin_mm = 10.0"),
+    "mark_diameter_mm": ("diameter of the large mark dot; omit for 1.5 x dot_diameter_mm", "mark_diameter_mm = 9.0"),
+    "margin_mm": ("outer dot centres to plate edge; omit for one pitch", "margin_mm = 15.0"),
     "plate_thickness_mm": "plate thickness of the solid",
     "dot_height_mm": "dot relief height (raised/separate) or inlay depth (inlaid)",
     "dot_style": '"raised" (one body), "separate" (dots as own bodies) or "inlaid" (flush inlay)',
