@@ -1,0 +1,456 @@
+"""The accuracy report: summary tables, per-face tables, charts, render, optics, provenance.
+
+:func:`summarize` and :func:`per_face_table` turn a faces table (one row per acquisition × face
+× method, as :func:`metrology.batch.assess_files` returns it) into the numbers the thesis
+reports (seed 001 §4): mean |height error| vs CAD, within-face standard deviation and the
+repeatability between acquisitions, per distance × method. :func:`write_report` writes one
+self-contained ``report.html`` (figures embedded as base64 PNG, no network access) and, beside
+it, every table as CSV and Parquet and every figure as PNG and SVG, plus ``manifest.json``
+(provenance: suite version, parameters, seeds, inputs with SHA-256, outputs with SHA-256).
+
+All files are written atomically (temporary file in the same directory, then ``os.replace``);
+an output path that is one of the inputs is refused.
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import hashlib
+import json
+import math
+import os
+import platform
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Iterable, Sequence
+
+import numpy as np
+import pandas as pd
+
+__all__ = [
+    "ReportError",
+    "THESIS_RESULTS",
+    "thesis_table",
+    "summarize",
+    "per_face_table",
+    "ReportSection",
+    "write_report",
+    "write_table",
+    "atomic_write_bytes",
+    "sha256_file",
+]
+
+#: The thesis' numbers (seed 001 §4.1, §4.2, §4.3): algorithm 1 = three points, algorithm 2 =
+#: least-squares plane through four face means. ``std_mm`` is the mid of the reported range.
+THESIS_RESULTS: tuple[dict, ...] = (
+    {"distance_mm": 750.0, "method": "three_point", "mean_abs_error_mm": 1.7, "std_min_mm": 0.87, "std_max_mm": 0.95,
+     "range_mm": 0.5, "source": "§4.1, Fig. 4.3–4.4"},
+    {"distance_mm": 750.0, "method": "height_lsq", "mean_abs_error_mm": 1.3, "std_min_mm": 0.87, "std_max_mm": 0.95,
+     "range_mm": 0.5, "source": "§4.1, Fig. 4.6–4.7"},
+    {"distance_mm": 450.0, "method": "three_point", "mean_abs_error_mm": 1.2, "std_min_mm": 0.865, "std_max_mm": 0.9,
+     "range_mm": 0.5, "source": "§4.2, Fig. 4.10–4.11"},
+    {"distance_mm": 450.0, "method": "height_lsq", "mean_abs_error_mm": 0.9, "std_min_mm": 0.865, "std_max_mm": 0.9,
+     "range_mm": 0.5, "source": "§4.2, Fig. 4.13–4.14"},
+)
+
+
+class ReportError(ValueError):
+    """Invalid report input; the message names the parameter."""
+
+
+def thesis_table() -> pd.DataFrame:
+    """The thesis' results as a table (``std_mm`` = middle of the reported std range)."""
+    df = pd.DataFrame(list(THESIS_RESULTS))
+    df["std_mm"] = 0.5 * (df["std_min_mm"] + df["std_max_mm"])
+    return df
+
+
+# ---------------------------------------------------------------------------- aggregation
+_GROUP = ["distance_mm", "method"]
+
+
+def _ok_rows(faces: pd.DataFrame) -> pd.DataFrame:
+    need = {"acquisition", "method", "face", "mean_mm", "std_mm", "truth_mm", "error_mm"}
+    missing = sorted(need - set(faces.columns))
+    if missing:
+        raise ReportError(f"faces: missing column(s) {missing}; got {list(faces.columns)}")
+    df = faces.copy()
+    if "distance_mm" not in df:
+        df["distance_mm"] = np.nan
+    if "status" in df:
+        df = df[df["status"].astype(str) == "ok"]
+    return df
+
+
+def per_face_table(faces: pd.DataFrame) -> pd.DataFrame:
+    """Per distance × method × face over the acquisitions (the thesis' tables of §4).
+
+    Columns: ``distance_mm, method, face, alias, n_acquisitions, truth_mm, mean_mm, error_mm,
+    relative_truth_mm, relative_mm, relative_error_mm, repeatability_mm`` (std of the
+    per-acquisition means, ddof=1; NaN for one acquisition), ``range_mm`` (max − min of the
+    means), ``std_mm`` (mean within-face std), ``std_min_mm, std_max_mm, n_points``.
+    """
+    df = _ok_rows(faces)
+    keys = _GROUP + ["face"]
+    has_rel = {"relative_mm", "relative_truth_mm"} <= set(df.columns)
+    rows = []
+    for key, g in df.groupby(keys, sort=True, dropna=False):
+        means = g["mean_mm"].to_numpy(dtype=float)
+        truth = float(g["truth_mm"].astype(float).iloc[0])
+        row = dict(zip(keys, key))
+        row["alias"] = str(g["alias"].iloc[0]) if "alias" in g else ""
+        row["n_acquisitions"] = int(g["acquisition"].nunique())
+        row["truth_mm"] = truth
+        row["mean_mm"] = float(np.mean(means))
+        row["error_mm"] = row["mean_mm"] - truth
+        if has_rel:
+            rt = float(g["relative_truth_mm"].astype(float).iloc[0])
+            rm = float(np.mean(g["relative_mm"].to_numpy(dtype=float)))
+            row.update(relative_truth_mm=rt, relative_mm=rm, relative_error_mm=rm - rt)
+        else:
+            row.update(relative_truth_mm=np.nan, relative_mm=np.nan, relative_error_mm=np.nan)
+        row["repeatability_mm"] = float(np.std(means, ddof=1)) if len(means) > 1 else np.nan
+        row["range_mm"] = float(np.ptp(means))
+        stds = g["std_mm"].to_numpy(dtype=float)
+        row["std_mm"] = float(np.mean(stds))
+        row["std_min_mm"] = float(np.min(stds))
+        row["std_max_mm"] = float(np.max(stds))
+        row["n_points"] = float(np.mean(g["n"].to_numpy(dtype=float))) if "n" in g else np.nan
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def summarize(faces: pd.DataFrame, *, with_thesis: bool = True) -> pd.DataFrame:
+    """Per distance × method: the accuracy figures the thesis reports.
+
+    Columns: ``distance_mm, method, n_acquisitions, n_faces, mean_abs_error_mm`` (mean over
+    faces of |mean over acquisitions − CAD|), ``max_abs_error_mm, mean_abs_relative_error_mm,
+    std_mm`` (mean within-face std), ``std_min_mm, std_max_mm, repeatability_mm`` (mean over
+    faces of the std of the per-acquisition means), ``range_mm`` (mean over faces of the range
+    of the means) and, with ``with_thesis``, ``thesis_error_mm, thesis_std_mm`` where the thesis
+    reports the same distance and method.
+    """
+    pf = per_face_table(faces)
+    rows = []
+    for key, g in pf.groupby(_GROUP, sort=True, dropna=False):
+        err = g["error_mm"].abs()
+        rows.append(
+            {
+                "distance_mm": key[0],
+                "method": key[1],
+                "n_acquisitions": int(g["n_acquisitions"].max()),
+                "n_faces": int(len(g)),
+                "mean_abs_error_mm": float(err.mean()),
+                "max_abs_error_mm": float(err.max()),
+                "mean_abs_relative_error_mm": float(g["relative_error_mm"].abs().mean()),
+                "std_mm": float(g["std_mm"].mean()),
+                "std_min_mm": float(g["std_min_mm"].min()),
+                "std_max_mm": float(g["std_max_mm"].max()),
+                "repeatability_mm": float(g["repeatability_mm"].mean()),
+                "range_mm": float(g["range_mm"].mean()),
+            }
+        )
+    out = pd.DataFrame(rows)
+    if with_thesis and len(out):
+        th = thesis_table()
+        err, std = [], []
+        for r in out.itertuples(index=False):
+            m = th[(th["method"] == r.method) & np.isclose(th["distance_mm"], r.distance_mm if r.distance_mm == r.distance_mm else -1)]
+            err.append(float(m["mean_abs_error_mm"].iloc[0]) if len(m) else np.nan)
+            std.append(float(m["std_mm"].iloc[0]) if len(m) else np.nan)
+        out["thesis_error_mm"] = err
+        out["thesis_std_mm"] = std
+    return out
+
+
+# ---------------------------------------------------------------------------- writing
+def sha256_file(path: str | os.PathLike) -> str:
+    """SHA-256 of a file's bytes (hex)."""
+    h = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for chunk in iter(lambda: fh.read(1 << 20), b""):
+            h.update(chunk)
+    return h.hexdigest()
+
+
+def atomic_write_bytes(path: str | os.PathLike, data: bytes, *, protected: Iterable[Path] = ()) -> Path:
+    """Write ``data`` to ``path`` atomically; refuse when ``path`` is one of ``protected``."""
+    p = Path(path)
+    rp = p.resolve()
+    for q in protected:
+        if rp == Path(q).resolve():
+            raise ReportError(f"output {p}: is one of the inputs; refusing to overwrite an input")
+    p.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{p.name}.", suffix=".tmp", dir=str(p.parent))
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(data)
+        os.chmod(tmp, 0o666 & ~_umask())
+        os.replace(tmp, p)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+    return p
+
+
+def write_table(df: pd.DataFrame, stem: str | os.PathLike, *, protected: Iterable[Path] = ()) -> list[Path]:
+    """Write ``df`` as ``stem.csv`` and ``stem.parquet`` (atomically); returns both paths."""
+    import io
+
+    stem = Path(stem)
+    protected = list(protected)
+    buf = io.StringIO()
+    df.to_csv(buf, index=False)
+    csv = atomic_write_bytes(stem.with_suffix(".csv"), buf.getvalue().encode("utf-8"), protected=protected)
+    pbuf = io.BytesIO()
+    df.to_parquet(pbuf, index=False)
+    pq = atomic_write_bytes(stem.with_suffix(".parquet"), pbuf.getvalue(), protected=protected)
+    return [csv, pq]
+
+
+@dataclass
+class ReportSection:
+    """An extra HTML section (e.g. :func:`reports.comparison.comparison_fragment`).
+
+    ``html`` is inserted as is (it must come from the suite's own renderers, which escape
+    user text); ``title`` is escaped.
+    """
+
+    title: str
+    html: str
+
+
+def _suite_version() -> str:
+    try:
+        from importlib.metadata import version
+
+        return version("plenometry")
+    except Exception:  # noqa: BLE001
+        return "unknown"
+
+
+def _fmt(value: Any) -> str:
+    if value is None:
+        return ""
+    if isinstance(value, (float, np.floating)):
+        v = float(value)
+        if math.isnan(v):
+            return "–"
+        return f"{v:.3f}" if abs(v) < 1e4 else f"{v:.4g}"
+    return str(value)
+
+
+def _table_view(df: pd.DataFrame, *, caption: str = "", csv_name: str = "") -> dict:
+    return {
+        "columns": [str(c) for c in df.columns],
+        "rows": [[_fmt(v) for v in row] for row in df.itertuples(index=False, name=None)],
+        "caption": caption,
+        "csv": csv_name,
+    }
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
+def _jsonable(obj: Any) -> Any:
+    if isinstance(obj, dict):
+        return {str(k): _jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple, set)):
+        return [_jsonable(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return _jsonable(obj.tolist())
+    if isinstance(obj, np.generic):
+        return _jsonable(obj.item())
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None
+    if isinstance(obj, Path):
+        return str(obj)
+    if isinstance(obj, (str, int, float, bool)) or obj is None:
+        return obj
+    return str(obj)
+
+
+def write_report(
+    out_dir: str | os.PathLike,
+    faces: pd.DataFrame,
+    *,
+    title: str = "plenometry accuracy report",
+    failures: pd.DataFrame | None = None,
+    acquisitions: pd.DataFrame | None = None,
+    sigma_curve: pd.DataFrame | None = None,
+    optics_tables: dict[str, pd.DataFrame] | None = None,
+    deviation: dict | None = None,
+    truth: Any = None,
+    parameters: dict | None = None,
+    seeds: dict | None = None,
+    inputs: Sequence[str | os.PathLike] = (),
+    sections: Sequence[ReportSection] = (),
+    benchmark_dir: str | os.PathLike | None = None,
+    notes: Sequence[str] = (),
+    max_faces_in_charts: int = 8,
+) -> Path:
+    """Write the report and its tables/figures into ``out_dir``; returns the ``report.html`` path.
+
+    Parameters
+    ----------
+    out_dir : path
+        Created when missing. Top level: ``report.html, faces.csv/.parquet,
+        summary.csv/.parquet, manifest.json``; ``tables/`` and ``figures/`` beside them.
+    faces : DataFrame
+        One row per acquisition × face × method (``acquisition, method, face, n, mean_mm,
+        std_mm, truth_mm, error_mm`` at least; ``distance_mm`` where known).
+    failures, acquisitions : DataFrame, optional
+        From :class:`metrology.batch.BatchResult`.
+    sigma_curve : DataFrame, optional
+        ``distance_mm, sigma_mm``: the depth-accuracy theory (seed 001 eq. 2.10).
+    optics_tables : dict of str to DataFrame, optional
+        Extra tables (e.g. ``{"refocus": ...}``), shown and written as ``tables/<name>.*``.
+    deviation : dict, optional
+        ``{"points_board_mm": (N,3), "deviation_mm": (N,), "label": str}`` of one acquisition;
+        rendered with pyvista off-screen (fallback: a 2-D matplotlib map). Needs ``truth``.
+    truth : BoardTruth, optional
+    parameters, seeds : dict, optional
+        Provenance (JSON-serialisable).
+    inputs : sequence of paths
+        Input files: listed with SHA-256 and never overwritten.
+    sections : sequence of ReportSection
+    benchmark_dir : path, optional
+        ``benchmarks/results``; trade-off charts are added for CSVs found there.
+    notes : sequence of str
+        Short remarks shown under the summary (escaped).
+    """
+    from . import figures as F
+
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    protected = [Path(p) for p in inputs]
+    tables_dir, figs_dir = out / "tables", out / "figures"
+    written: list[Path] = []
+    faces = faces.reset_index(drop=True)
+    summary = summarize(faces)
+    pf = per_face_table(faces)
+    written += write_table(faces, out / "faces", protected=protected)
+    written += write_table(summary, out / "summary", protected=protected)
+    written += write_table(pf, tables_dir / "per_face", protected=protected)
+    th = thesis_table()
+    written += write_table(th, tables_dir / "thesis_results", protected=protected)
+    fail_df = failures if failures is not None else pd.DataFrame(columns=["input", "stage", "error"])
+    written += write_table(fail_df, tables_dir / "failures", protected=protected)
+    if acquisitions is not None and len(acquisitions):
+        written += write_table(acquisitions, tables_dir / "acquisitions", protected=protected)
+    if sigma_curve is not None:
+        written += write_table(sigma_curve, tables_dir / "sigma_theory", protected=protected)
+    for name, df in (optics_tables or {}).items():
+        written += write_table(df, tables_dir / name, protected=protected)
+
+    # ---- figures
+    figs: list[Any] = []
+    figs.append(F.error_vs_distance_figure(summary, sigma_curve, thesis=th))
+    df_ok = _ok_rows(faces)
+    groups = []
+    for (dist, method), g in df_ok.groupby(_GROUP, sort=True, dropna=False):
+        dlabel = f"{dist:g} mm" if dist == dist else "unknown distance"
+        dslug = f"{dist:g}mm" if dist == dist else "nodist"
+        face_ids = F.select_faces(g, max_faces_in_charts)
+        relative = method in ("three_point", "height_lsq") and "relative_mm" in g and g["relative_mm"].notna().any()
+        fm = F.face_means_figure(g, name=f"face_means_{dslug}_{method}", face_ids=face_ids, relative=bool(relative),
+                                 title=f"Per-face mean vs acquisition — {dlabel}, {method}")
+        fs = F.face_std_figure(g, name=f"face_std_{dslug}_{method}", face_ids=face_ids,
+                               title=f"Per-face std vs acquisition — {dlabel}, {method}")
+        figs += [fm, fs]
+        sub = pf[(pf["method"] == method) & ((pf["distance_mm"] == dist) | (pf["distance_mm"].isna() & (dist != dist)))]
+        groups.append({"label": f"{dlabel}, {method}", "figures": [fm, fs],
+                       "table": _table_view(sub.drop(columns=["distance_mm", "method"]))})
+    render_note = ""
+    dev_fig = None
+    if deviation is not None and truth is not None and len(deviation.get("deviation_mm", [])):
+        from .render import render_deviation_map
+
+        label = str(deviation.get("label", ""))
+        png, how = render_deviation_map(deviation["points_board_mm"], deviation["deviation_mm"], truth)
+        if png is not None:
+            import matplotlib
+
+            matplotlib.use("Agg", force=True)
+            import matplotlib.image as mpimg
+            import io
+
+            h, w = mpimg.imread(io.BytesIO(png)).shape[:2]
+            dev_fig = F.Figure(name="deviation_map", title=f"Deviation map — {label}",
+                               caption="Cloud in the board frame coloured by signed vertical deviation from the "
+                                       "CAD top surfaces, over the CAD board (pyvista off-screen render).",
+                               png=png, svg=F.svg_wrapping_png(png, w, h))
+        else:
+            dev_fig = F.deviation_map_figure(deviation["points_board_mm"], deviation["deviation_mm"],
+                                             name="deviation_map", title=f"Deviation map — {label}")
+        render_note = how
+        figs.append(dev_fig)
+    bench = F.benchmark_figures(benchmark_dir) if benchmark_dir is not None else []
+    figs += bench
+    for fig in figs:
+        written.append(atomic_write_bytes(figs_dir / f"{fig.name}.png", fig.png, protected=protected))
+        written.append(atomic_write_bytes(figs_dir / f"{fig.name}.svg", fig.svg, protected=protected))
+
+    # ---- provenance
+    input_rows = []
+    for p in protected:
+        try:
+            input_rows.append({"path": str(p), "sha256": sha256_file(p), "bytes": p.stat().st_size})
+        except OSError as exc:
+            input_rows.append({"path": str(p), "sha256": "", "bytes": None, "error": str(exc)})
+    inputs_df = pd.DataFrame(input_rows, columns=["path", "sha256", "bytes"])
+    written += write_table(inputs_df, tables_dir / "inputs", protected=protected)
+    provenance = {
+        "suite_version": _suite_version(),
+        "python": platform.python_version(),
+        "numpy": np.__version__,
+        "pandas": pd.__version__,
+        "generated_utc": _dt.datetime.now(_dt.timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ"),
+        "parameters": _jsonable(parameters or {}),
+        "seeds": _jsonable(seeds or {}),
+        "renderer": render_note,
+    }
+
+    # ---- HTML
+    from jinja2 import Environment, FileSystemLoader, select_autoescape
+    from markupsafe import Markup
+
+    env = Environment(
+        loader=FileSystemLoader(str(Path(__file__).resolve().parent / "templates")),
+        autoescape=select_autoescape(["html", "xml"], default=True),
+    )
+    summary_view = summary.copy()
+    html = env.get_template("report.html").render(
+        title=title,
+        provenance=provenance,
+        parameters_json=json.dumps(provenance["parameters"], indent=2, sort_keys=True),
+        seeds_json=json.dumps(provenance["seeds"], indent=2, sort_keys=True),
+        summary=_table_view(summary_view, csv_name="summary.csv"),
+        thesis=_table_view(th.drop(columns=["std_mm"]), csv_name="tables/thesis_results.csv"),
+        notes=list(notes),
+        failures=_table_view(fail_df, csv_name="tables/failures.csv") if len(fail_df) else None,
+        overview_figure=figs[0],
+        groups=groups,
+        deviation_figure=dev_fig,
+        optics=[{"name": k, "table": _table_view(v, csv_name=f"tables/{k}.csv")} for k, v in (optics_tables or {}).items()],
+        sigma_curve=_table_view(sigma_curve, csv_name="tables/sigma_theory.csv") if sigma_curve is not None else None,
+        bench_figures=bench,
+        sections=[{"title": s.title, "html": Markup(s.html)} for s in sections],
+        inputs=_table_view(inputs_df, csv_name="tables/inputs.csv"),
+        n_acquisitions=int(faces["acquisition"].nunique()) if len(faces) else 0,
+    )
+    report = atomic_write_bytes(out / "report.html", html.encode("utf-8"), protected=protected)
+    written.append(report)
+    manifest = dict(provenance)
+    manifest["inputs"] = input_rows
+    manifest["outputs"] = [
+        {"path": str(p.relative_to(out)), "sha256": sha256_file(p)} for p in sorted(set(written))
+    ]
+    atomic_write_bytes(out / "manifest.json", (json.dumps(_jsonable(manifest), indent=2) + "\n").encode(),
+                       protected=protected)
+    return report
