@@ -1,0 +1,949 @@
+"""Statistical comparison of assessment runs: is a difference between runs real?
+
+The thesis (seed 001 §4) compared two algorithms and two distances by reading numbers off
+charts. This module answers the same questions with tests. The unit of replication is the
+*acquisition*: each acquisition gives one value per face (``error_mm`` by default: the face
+mean minus its CAD height) and every test, bootstrap and effect size works on those values.
+The points inside one face are not independent repeats and never enter as replicates.
+
+Per pair of runs (A, B) and per face, plus an ``overall`` family on per-acquisition averages
+over the faces complete in both runs:
+
+- ``diff_mm = mean(B) - mean(A)`` with a bootstrap CI over acquisitions (scipy BCa, seeded);
+- independent design: Welch's t-test and Mann–Whitney U; Cohen's d, Hedges' g, rank-biserial;
+- paired design (the same acquisitions processed twice, e.g. by two methods): paired t-test and
+  Wilcoxon signed-rank; Cohen's d_z, Hedges' g_z, matched-pairs rank-biserial; Bland–Altman bias
+  and limits of agreement;
+- Holm step-down correction across the faces of one pair and design (family-wise α).
+
+Across all runs: one-way ANOVA and Kruskal–Wallis per face (Holm across faces), repeatability
+(within-run SD of the per-acquisition values) and reproducibility (ISO 5725-2 components), and
+the measured within-face spread ``std_mm`` against the depth-accuracy prediction σ(a_L)
+(seed 001 eq. 2.10–2.11, :class:`plenoptic.depth.DepthAccuracy`).
+
+Degenerate input never yields NaN rows: a face that cannot be tested is listed in
+``ComparisonResult.skipped`` with its reason; inputs that cannot be compared at all (one
+acquisition per run, different boards) raise :class:`CompareError` naming the problem.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+import os
+import warnings
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+from scipy import stats
+
+__all__ = [
+    "BoardMismatchError",
+    "CompareError",
+    "ComparisonResult",
+    "Run",
+    "TEST_COLUMNS",
+    "check_same_board",
+    "compare_runs",
+    "holm_adjust",
+    "load_run",
+    "load_runs",
+    "predicted_vs_measured",
+]
+
+#: Numeric columns carried over from a faces table when present.
+NUMERIC_COLUMNS = (
+    "n", "mean_mm", "std_mm", "median_mm", "mad_mm", "min_mm", "max_mm", "flatness_mm",
+    "flatness_minzone_mm", "truth_mm", "error_mm", "relative_mm", "relative_truth_mm",
+    "relative_error_mm", "distance_mm", "face_distance_mm",
+)
+#: Columns that split one source table into several runs, in this order.
+SPLIT_COLUMNS = ("run", "distance_mm", "method")
+#: Overall quantities: mean error over faces, mean |error|, mean within-face spread.
+OVERALL_QUANTITIES = ("error_mm", "abs_error_mm", "std_mm")
+#: Columns of ``ComparisonResult.pairwise`` / ``.overall`` / ``.tests`` (comparison.csv).
+TEST_COLUMNS = (
+    "group_a", "group_b", "scope", "item", "alias", "design", "n_a", "n_b", "n_faces",
+    "mean_a_mm", "mean_b_mm", "sd_a_mm", "sd_b_mm", "diff_mm", "ci_low_mm", "ci_high_mm",
+    "ci_method", "test", "statistic", "df", "p_value", "p_holm", "rank_test", "rank_statistic",
+    "rank_p_value", "rank_p_holm", "cohen_d", "hedges_g", "rank_biserial", "significant",
+    "significant_rank",
+)
+SKIPPED_COLUMNS = ("table", "group_a", "group_b", "item", "reason")
+_TRUTH_ATOL_MM = 1e-6  # CAD heights are exact numbers; a larger difference is another board
+
+
+class CompareError(ValueError):
+    """The runs cannot be compared as asked; the message says why and what to do."""
+
+
+class BoardMismatchError(CompareError):
+    """Two runs were measured on different boards (different face sets or CAD heights)."""
+
+
+# ----------------------------------------------------------------------------------- runs
+@dataclass(frozen=True)
+class Run:
+    """One labelled group of acquisitions of one board, processed one way.
+
+    Attributes
+    ----------
+    label : str
+    faces : pandas.DataFrame
+        One row per acquisition × face with usable data (status ``ok``, finite error):
+        ``acquisition`` (str), ``face`` (str), ``alias`` (str) and whichever of
+        :data:`NUMERIC_COLUMNS` the source had.
+    board_faces : tuple of str
+        Every face id the source reported, usable or not: the board's face set.
+    truth_mm : dict of str to float
+        CAD height per face.
+    source : str
+        Where the run came from (a path, ``"<DataFrame>"``, ...).
+    method : str
+        The processing method when the source names one ("" when unknown, "mixed").
+    distance_mm : float or None
+        Camera-to-board distance when the source has a single ``distance_mm`` value.
+    """
+
+    label: str
+    faces: pd.DataFrame
+    board_faces: tuple[str, ...]
+    truth_mm: dict[str, float]
+    source: str = "<DataFrame>"
+    method: str = ""
+    distance_mm: float | None = None
+
+    @property
+    def acquisitions(self) -> tuple[str, ...]:
+        """Acquisition ids with at least one usable face, first-seen order."""
+        return tuple(pd.unique(self.faces["acquisition"]))
+
+    @property
+    def n_acquisitions(self) -> int:
+        return len(self.acquisitions)
+
+    def matrix(self, column: str) -> pd.DataFrame:
+        """``column`` as an acquisition × face table (NaN marks a face missing in an acquisition).
+
+        ``"abs_error_mm"`` is derived from ``error_mm``.
+        """
+        df = self.faces
+        if column == "abs_error_mm" and "error_mm" in df.columns:
+            df = df.assign(abs_error_mm=df["error_mm"].abs())
+        if column not in df.columns:
+            raise CompareError(f"run {self.label!r}: column {column!r} is missing from its faces table")
+        return df.pivot(index="acquisition", columns="face", values=column)
+
+
+def _read_table(path: Path) -> pd.DataFrame:
+    if path.is_dir():
+        for name in ("faces.parquet", "faces.csv"):
+            if (path / name).is_file():
+                return _read_table(path / name)
+        raise CompareError(f"run directory {str(path)!r} contains neither faces.parquet nor faces.csv")
+    if not path.exists():
+        raise CompareError(f"run source {str(path)!r} does not exist")
+    suffix = path.suffix.lower()
+    if suffix == ".parquet":
+        return pd.read_parquet(path)
+    if suffix == ".csv":
+        return pd.read_csv(path)
+    raise CompareError(f"run source {str(path)!r}: expected a .csv or .parquet faces table or a run directory")
+
+
+def _as_table(source: Any) -> tuple[pd.DataFrame, str]:
+    """(faces table, description) for any accepted source."""
+    if isinstance(source, (str, os.PathLike)):
+        return _read_table(Path(source)), str(source)
+    if isinstance(source, pd.DataFrame):
+        return source.copy(), "<DataFrame>"
+    if isinstance(getattr(source, "faces", None), pd.DataFrame):
+        source = [source]
+    if isinstance(source, Sequence) and source and all(isinstance(getattr(s, "faces", None), pd.DataFrame) for s in source):
+        parts = []
+        for i, a in enumerate(source):  # one Assessment = one acquisition
+            df = a.faces.copy()
+            if "acquisition" not in df.columns:
+                df["acquisition"] = i
+            if "method" not in df.columns and getattr(a, "method", None):
+                df["method"] = str(a.method)
+            parts.append(df)
+        return pd.concat(parts, ignore_index=True), f"<{len(parts)} Assessment(s)>"
+    raise CompareError(
+        "source: expected a faces.csv/.parquet path, a run directory, a DataFrame, an Assessment "
+        f"or a list of Assessments, got {type(source).__name__}"
+    )
+
+
+def load_run(source: Any, label: str, *, source_name: str | None = None) -> Run:
+    """Load one run from a path, run directory, DataFrame, Assessment or list of Assessments.
+
+    Rows with ``status != "ok"`` or a non-finite ``error_mm`` count as missing faces; the
+    board's face set and CAD heights come from all rows. Raises :class:`CompareError` for a
+    table without ``face``/``truth_mm``, with no usable row, or with two rows for one
+    acquisition × face (a table mixing methods or distances must be split, see
+    :func:`load_runs`), and :class:`BoardMismatchError` if one face has two CAD heights.
+    """
+    table, desc = _as_table(source)
+    desc = source_name or desc
+    missing = [c for c in ("face", "truth_mm") if c not in table.columns]
+    if missing:
+        raise CompareError(
+            f"run {label!r} ({desc}): faces table lacks column(s) {missing}; expected the columns of "
+            f"metrology.pipeline.assess (face, truth_mm, error_mm, std_mm, ...), got {list(table.columns)}"
+        )
+    if table.empty:
+        raise CompareError(f"run {label!r} ({desc}): the faces table has no rows")
+    table = table.copy()
+    if "acquisition" not in table.columns:
+        table["acquisition"] = 0
+    table["acquisition"] = table["acquisition"].astype(str)
+    table["face"] = table["face"].astype(str)
+    table["alias"] = table["alias"].fillna("").astype(str) if "alias" in table.columns else ""
+    for c in NUMERIC_COLUMNS:
+        if c in table.columns:
+            table[c] = pd.to_numeric(table[c], errors="coerce").astype(np.float64)
+    truth = table.groupby("face", sort=False)["truth_mm"].agg(["min", "max"])
+    bad = truth[~((truth["max"] - truth["min"]).abs() <= _TRUTH_ATOL_MM)]
+    if len(bad):
+        raise BoardMismatchError(
+            f"run {label!r} ({desc}): face {bad.index[0]!r} has CAD heights {bad['min'].iloc[0]:g} and "
+            f"{bad['max'].iloc[0]:g} mm in different rows (or none): the table mixes boards"
+        )
+    ok = table[table["status"].astype(str) == "ok"] if "status" in table.columns else table
+    if "error_mm" in ok.columns:
+        ok = ok[np.isfinite(ok["error_mm"].to_numpy())]
+    if ok.empty:
+        raise CompareError(f"run {label!r} ({desc}): no face has usable data (status 'ok' and a finite error_mm)")
+    dup = ok.duplicated(["acquisition", "face"])
+    if dup.any():
+        row = ok[dup].iloc[0]
+        split = [c for c in SPLIT_COLUMNS if c in ok.columns]
+        raise CompareError(
+            f"run {label!r} ({desc}): several rows for acquisition {row['acquisition']!r}, face "
+            f"{row['face']!r}; a run needs one row per acquisition × face"
+            + (f" (split it by {split})" if split else "")
+        )
+    method = ""
+    if "method" in ok.columns:
+        methods = sorted(set(ok["method"].astype(str)))
+        method = methods[0] if len(methods) == 1 else "mixed"
+    distance = None
+    if "distance_mm" in ok.columns:
+        d = ok["distance_mm"].dropna().unique()
+        distance = float(d[0]) if len(d) == 1 else None
+    keep = ["acquisition", "face", "alias"] + [c for c in NUMERIC_COLUMNS if c in ok.columns]
+    return Run(label=str(label), faces=ok[keep].reset_index(drop=True),
+               board_faces=tuple(pd.unique(table["face"])),
+               truth_mm={str(k): float(v) for k, v in truth["min"].items()},
+               source=desc, method=method, distance_mm=distance)
+
+
+def load_runs(sources: Sequence[Any] | Any, labels: Sequence[str] | None = None, *,
+              split_by: Sequence[str] | str | None = "auto") -> list[Run]:
+    """Load faces tables into labelled runs.
+
+    Parameters
+    ----------
+    sources : sequence
+        Each a ``faces.csv`` / ``faces.parquet`` path, a run directory holding one, a DataFrame,
+        an ``Assessment`` or a list of Assessments (one acquisition each).
+    labels : sequence of str, optional
+        One label per source (default: the run directory's name, else ``run1``, ``run2``, ...).
+    split_by : "auto", sequence of str or None
+        Columns splitting one source into several runs. ``"auto"`` splits on whichever of
+        ``run, distance_mm, method`` take more than one value in a source, so a demo table
+        with two distances and two methods becomes four runs labelled ``"<label> · 450 mm ·
+        cad"``. ``None`` never splits.
+
+    Returns
+    -------
+    list of Run
+    """
+    if isinstance(sources, (str, os.PathLike, pd.DataFrame)) or hasattr(sources, "faces"):
+        sources = [sources]
+    sources = list(sources)
+    if not sources:
+        raise CompareError("sources: expected at least one run, got none")
+    if labels is not None:
+        labels = [str(x) for x in labels]
+        if len(labels) != len(sources):
+            raise CompareError(f"labels: expected {len(sources)} label(s), one per source, got {len(labels)}: {labels}")
+    runs: list[Run] = []
+    for i, src in enumerate(sources):
+        table, desc = _as_table(src)
+        if labels is not None:
+            base = labels[i]
+        elif isinstance(src, (str, os.PathLike)):
+            p = Path(src)
+            base = (p.name if p.is_dir() else p.parent.name) or f"run{i + 1}"
+        else:
+            base = f"run{i + 1}"
+        if split_by == "auto":
+            keys = [c for c in SPLIT_COLUMNS if c in table.columns and table[c].nunique(dropna=True) > 1]
+        else:
+            keys = [] if split_by is None else ([split_by] if isinstance(split_by, str) else list(split_by))
+            absent = [k for k in keys if k not in table.columns]
+            if absent:
+                raise CompareError(f"split_by: column(s) {absent} not in the table of {desc}")
+        if not keys:
+            runs.append(load_run(table, base, source_name=desc))
+            continue
+        for values, sub in table.groupby(keys, sort=True, dropna=False):
+            values = values if isinstance(values, tuple) else (values,)
+            bits = [f"{float(v):g} mm" if k == "distance_mm" else str(v) for k, v in zip(keys, values)]
+            runs.append(load_run(sub, " · ".join([base, *bits]), source_name=desc))
+    labels_seen = [r.label for r in runs]
+    dup = sorted({x for x in labels_seen if labels_seen.count(x) > 1})
+    if dup:
+        raise CompareError(f"labels: run labels must be unique, got duplicates {dup}; pass distinct labels")
+    return runs
+
+
+def check_same_board(runs: Sequence[Run]) -> None:
+    """Raise :class:`BoardMismatchError` unless all runs have the same face ids and CAD heights."""
+    ref = runs[0]
+    for r in runs[1:]:
+        only_ref = sorted(set(ref.board_faces) - set(r.board_faces))
+        only_r = sorted(set(r.board_faces) - set(ref.board_faces))
+        if only_ref or only_r:
+            raise BoardMismatchError(
+                f"runs {ref.label!r} and {r.label!r} are of different boards: faces only in {ref.label!r}: "
+                f"{only_ref[:6]}{' ...' if len(only_ref) > 6 else ''}, only in {r.label!r}: "
+                f"{only_r[:6]}{' ...' if len(only_r) > 6 else ''}; compare runs of one board"
+            )
+        for f in ref.board_faces:
+            if abs(ref.truth_mm[f] - r.truth_mm[f]) > _TRUTH_ATOL_MM:
+                raise BoardMismatchError(
+                    f"runs {ref.label!r} and {r.label!r} are of different boards: face {f!r} has CAD height "
+                    f"{ref.truth_mm[f]:g} mm in one and {r.truth_mm[f]:g} mm in the other"
+                )
+
+
+# ------------------------------------------------------------------------------ statistics
+def holm_adjust(p_values: Sequence[float] | np.ndarray) -> np.ndarray:
+    """Holm–Bonferroni step-down adjusted p-values (controls the family-wise error rate).
+
+    ``scipy.stats.false_discovery_control`` only offers Benjamini–Hochberg/Yekutieli (false
+    discovery rate, not family-wise) and statsmodels is not a dependency, so Holm (1979) is
+    written out: ``p_adj(i) = max_{j <= i} min(1, (m - j + 1) p_(j))`` over ascending p-values.
+
+    Parameters
+    ----------
+    p_values : array_like, shape (m,)
+        p-values in [0, 1].
+
+    Returns
+    -------
+    ndarray, shape (m,)
+        Adjusted p-values in input order.
+    """
+    p = np.asarray(p_values, dtype=np.float64).ravel()
+    bad = ~np.isfinite(p) | (p < 0) | (p > 1)
+    if bad.any():
+        raise ValueError(f"p_values: expected finite values in [0, 1], got {p[bad][:3].tolist()}")
+    m = p.size
+    order = np.argsort(p, kind="stable")
+    out = np.empty(m)
+    out[order] = np.minimum(1.0, np.maximum.accumulate((m - np.arange(m)) * p[order]))
+    return out
+
+
+def _bootstrap_ci(data: tuple[np.ndarray, ...], statistic, *, n_resamples: int, confidence: float,
+                  rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray, str]:
+    """Batched bootstrap CI along the last axis: BCa, percentile where BCa is undefined."""
+    kw = dict(n_resamples=n_resamples, vectorized=True, axis=-1, confidence_level=confidence, rng=rng)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # DegenerateDataWarning: handled by the fallback below
+        ci = stats.bootstrap(data, statistic, method="BCa", **kw).confidence_interval
+        lo, hi = np.atleast_1d(ci.low).astype(float), np.atleast_1d(ci.high).astype(float)
+        bad = ~(np.isfinite(lo) & np.isfinite(hi))
+        if not bad.any():
+            return lo, hi, "BCa"
+        ci = stats.bootstrap(data, statistic, method="percentile", **kw).confidence_interval
+        return (np.where(bad, np.atleast_1d(ci.low), lo), np.where(bad, np.atleast_1d(ci.high), hi),
+                "BCa/percentile")
+
+
+def _diff_of_means(a: np.ndarray, b: np.ndarray, axis: int = -1) -> np.ndarray:
+    return np.mean(b, axis=axis) - np.mean(a, axis=axis)
+
+
+def _mean(d: np.ndarray, axis: int = -1) -> np.ndarray:
+    return np.mean(d, axis=axis)
+
+
+def _batches(items: list[str], a: dict[str, np.ndarray], b: dict[str, np.ndarray]):
+    """Group items by (n_a, n_b) so that scipy tests many faces in one vectorised call."""
+    by_n: dict[tuple[int, int], list[str]] = {}
+    for k in items:
+        by_n.setdefault((a[k].size, b[k].size), []).append(k)
+    for ks in by_n.values():
+        yield ks, np.stack([a[k] for k in ks]), np.stack([b[k] for k in ks])
+
+
+def _independent(items, a, b, *, n_resamples, confidence, rng) -> list[dict]:
+    """Welch t, Mann–Whitney U, bootstrap CI of mean(B) - mean(A), Cohen's d, Hedges' g, r_rb."""
+    rows = []
+    for ks, A, B in _batches(items, a, b):
+        na, nb = A.shape[1], B.shape[1]
+        welch = stats.ttest_ind(B, A, axis=1, equal_var=False)
+        mwu = stats.mannwhitneyu(B, A, axis=1, alternative="two-sided")
+        lo, hi, how = _bootstrap_ci((A, B), _diff_of_means, n_resamples=n_resamples, confidence=confidence, rng=rng)
+        va, vb = A.var(axis=1, ddof=1), B.var(axis=1, ddof=1)
+        diff = B.mean(axis=1) - A.mean(axis=1)
+        d = diff / np.sqrt(((na - 1) * va + (nb - 1) * vb) / (na + nb - 2))  # Cohen's d, pooled SD
+        j = 1.0 - 3.0 / (4.0 * (na + nb) - 9.0)  # Hedges' small-sample correction
+        for i, k in enumerate(ks):
+            rows.append({
+                "item": k, "design": "independent", "n_a": na, "n_b": nb,
+                "mean_a_mm": A[i].mean(), "mean_b_mm": B[i].mean(), "sd_a_mm": math.sqrt(va[i]),
+                "sd_b_mm": math.sqrt(vb[i]), "diff_mm": diff[i], "ci_low_mm": lo[i], "ci_high_mm": hi[i],
+                "ci_method": how, "test": "welch_t", "statistic": welch.statistic[i], "df": welch.df[i],
+                "p_value": welch.pvalue[i], "rank_test": "mann_whitney_u", "rank_statistic": mwu.statistic[i],
+                "rank_p_value": mwu.pvalue[i], "cohen_d": d[i], "hedges_g": d[i] * j,
+                "rank_biserial": 2.0 * mwu.statistic[i] / (na * nb) - 1.0,  # > 0 when B tends larger
+            })
+    return rows
+
+
+def _paired(items, a, b, *, n_resamples, confidence, rng) -> list[dict]:
+    """Paired t, Wilcoxon signed-rank, bootstrap CI of mean(B - A), d_z, g_z, matched r_rb."""
+    rows = []
+    for ks, A, B in _batches(items, a, b):
+        n = A.shape[1]
+        D = B - A
+        tt = stats.ttest_rel(B, A, axis=1)
+        wx = stats.wilcoxon(D, axis=1, zero_method="wilcox")
+        lo, hi, how = _bootstrap_ci((D,), _mean, n_resamples=n_resamples, confidence=confidence, rng=rng)
+        dz = D.mean(axis=1) / D.std(axis=1, ddof=1)
+        j = 1.0 - 3.0 / (4.0 * (n - 1) - 1.0)  # Hedges' correction with n - 1 degrees of freedom
+        for i, k in enumerate(ks):
+            di = D[i][D[i] != 0]
+            r = stats.rankdata(np.abs(di))
+            t_plus, t_minus = r[di > 0].sum(), r[di < 0].sum()
+            rows.append({
+                "item": k, "design": "paired", "n_a": n, "n_b": n, "mean_a_mm": A[i].mean(),
+                "mean_b_mm": B[i].mean(), "sd_a_mm": A[i].std(ddof=1), "sd_b_mm": B[i].std(ddof=1),
+                "diff_mm": D[i].mean(), "ci_low_mm": lo[i], "ci_high_mm": hi[i], "ci_method": how,
+                "test": "paired_t", "statistic": tt.statistic[i], "df": float(n - 1), "p_value": tt.pvalue[i],
+                "rank_test": "wilcoxon", "rank_statistic": wx.statistic[i], "rank_p_value": wx.pvalue[i],
+                "cohen_d": dz[i], "hedges_g": dz[i] * j,
+                "rank_biserial": (t_plus - t_minus) / (t_plus + t_minus),  # matched-pairs (King & Minium)
+            })
+    return rows
+
+
+def _bland_altman(d: np.ndarray, confidence: float) -> dict[str, float]:
+    """Bias, SD and 95 % limits of agreement with CIs (Bland & Altman 1986; SE(LoA) ≈ s·√(3/n))."""
+    n = d.size
+    bias, sd = float(d.mean()), float(d.std(ddof=1))
+    t = float(stats.t.ppf(0.5 + confidence / 2.0, n - 1))
+    z = float(stats.norm.ppf(0.975))  # the limits cover 95 % of individual differences
+    lo, hi, se = bias - z * sd, bias + z * sd, sd * math.sqrt(3.0 / n)
+    return {"n": n, "bias_mm": bias, "sd_mm": sd, "bias_ci_low_mm": bias - t * sd / math.sqrt(n),
+            "bias_ci_high_mm": bias + t * sd / math.sqrt(n), "loa_low_mm": lo, "loa_high_mm": hi,
+            "loa_low_ci_low_mm": lo - t * se, "loa_low_ci_high_mm": lo + t * se,
+            "loa_high_ci_low_mm": hi - t * se, "loa_high_ci_high_mm": hi + t * se}
+
+
+BLAND_ALTMAN_COLUMNS = ("group_a", "group_b", "face", "n", "bias_mm", "sd_mm", "bias_ci_low_mm",
+                        "bias_ci_high_mm", "loa_low_mm", "loa_high_mm", "loa_low_ci_low_mm",
+                        "loa_low_ci_high_mm", "loa_high_ci_low_mm", "loa_high_ci_high_mm")
+
+
+def _sample_reason(samples: Sequence[tuple[str, np.ndarray | None]], min_n: int = 2) -> str:
+    """Why these per-run samples cannot be tested ("" if they can)."""
+    for label, v in samples:
+        if v is None or v.size == 0:
+            return f"no usable data in run {label!r}"
+        if v.size < min_n:
+            return f"only {v.size} acquisition in run {label!r}: no spread to test against"
+    if all(np.ptp(v) == 0 for _, v in samples):
+        return "values are constant within every run (zero variance): the tests are undefined"
+    return ""
+
+
+# ---------------------------------------------------------------------------------- result
+@dataclass
+class ComparisonResult:
+    """Everything :func:`compare_runs` found. Tables carry unit-suffixed columns and no NaN.
+
+    Attributes
+    ----------
+    runs : list of Run
+    groups : DataFrame
+        ``label, source, method, distance_mm, distance_known, n_acquisitions, n_faces``
+        (``distance_mm`` is 0 where ``distance_known`` is False).
+    pairwise : DataFrame
+        One row per pair × design × face, columns :data:`TEST_COLUMNS` (``scope == "face"``,
+        ``item`` = face id). ``diff_mm = mean_b_mm - mean_a_mm``; ``p_holm``/``rank_p_holm``
+        are Holm-adjusted across the faces of one pair and design; ``significant`` means
+        ``p_holm < alpha`` (Welch or paired t), ``significant_rank`` the same for the rank test.
+        Paired rows exist only for pairs holding the same acquisitions (see ``paired``).
+    overall : DataFrame
+        Same columns, ``scope == "overall"``, ``item`` one of :data:`OVERALL_QUANTITIES`, on
+        per-acquisition averages over the ``n_faces`` faces complete in both runs; Holm across
+        the quantities.
+    omnibus : DataFrame
+        One-way ANOVA and Kruskal–Wallis per face across all runs: ``face, alias, k_groups,
+        n_total, anova_f, anova_p, anova_p_holm, eta_squared, kruskal_h, kruskal_p,
+        kruskal_p_holm, epsilon_squared, significant``.
+    bland_altman : DataFrame
+        :data:`BLAND_ALTMAN_COLUMNS` for paired pairs, per face and ``face == "all"``.
+    bland_altman_points : DataFrame
+        ``group_a, group_b, face, acquisition, mean_of_pair_mm, diff_mm`` (for the plot).
+    repeatability : DataFrame
+        Per run and face: ``group, face, n_acquisitions, mean_mm`` (of the metric),
+        ``repeatability_sd_mm`` (SD over acquisitions), ``range_mm, mean_within_std_mm``.
+    reproducibility : DataFrame
+        Per face across runs, ISO 5725-2 one-way components: ``face, k_runs, n_total,
+        repeatability_sd_mm`` (pooled within-run), ``between_run_sd_mm,
+        reproducibility_sd_mm, run_means_sd_mm``.
+    prediction, distance_dependence : DataFrame
+        See :func:`predicted_vs_measured`; empty (with a note) without predictor or distances.
+    skipped : DataFrame
+        :data:`SKIPPED_COLUMNS`: every item a table leaves out and why.
+    acceptance : metrology.acceptance.AcceptanceResult
+    notes : list of str
+    paired_pairs : list of (str, str)
+        Pairs compared with the paired design.
+    metric, alpha, confidence, n_resamples, seed
+    """
+
+    runs: list[Run]
+    groups: pd.DataFrame
+    pairwise: pd.DataFrame
+    overall: pd.DataFrame
+    omnibus: pd.DataFrame
+    bland_altman: pd.DataFrame
+    bland_altman_points: pd.DataFrame
+    repeatability: pd.DataFrame
+    reproducibility: pd.DataFrame
+    prediction: pd.DataFrame
+    distance_dependence: pd.DataFrame
+    skipped: pd.DataFrame
+    acceptance: Any = None
+    notes: list[str] = field(default_factory=list)
+    paired_pairs: list[tuple[str, str]] = field(default_factory=list)
+    metric: str = "error_mm"
+    alpha: float = 0.05
+    confidence: float = 0.95
+    n_resamples: int = 9999
+    seed: int | None = None
+
+    @property
+    def labels(self) -> list[str]:
+        return [r.label for r in self.runs]
+
+    @property
+    def tests(self) -> pd.DataFrame:
+        """``pairwise`` and ``overall`` stacked — the content of ``comparison.csv``."""
+        return pd.concat([self.pairwise, self.overall], ignore_index=True)
+
+    def flagged_faces(self, group_a: str | None = None, group_b: str | None = None, *,
+                      design: str | None = None, rank: bool = False) -> list[str]:
+        """Faces whose difference is significant after Holm for one pair of runs.
+
+        ``design`` defaults to "paired" when the pair was paired, else "independent"; ``rank``
+        uses the rank test's flag. With two runs the pair may be omitted.
+        """
+        if group_a is None or group_b is None:
+            if len(self.runs) != 2:
+                raise CompareError(f"flagged_faces: name the pair; there are {len(self.runs)} runs: {self.labels}")
+            group_a, group_b = self.labels
+        if design is None:
+            design = "paired" if (group_a, group_b) in self.paired_pairs else "independent"
+        t = self.pairwise
+        sel = t[(t["group_a"] == group_a) & (t["group_b"] == group_b) & (t["design"] == design)]
+        if sel.empty and not ((t["group_a"] == group_a) & (t["group_b"] == group_b)).any():
+            raise CompareError(f"flagged_faces: no {design} comparison of {group_a!r} with {group_b!r} (pairs follow run order)")
+        return sel.loc[sel["significant_rank" if rank else "significant"], "item"].tolist()
+
+
+# ------------------------------------------------------------------------------ comparison
+def _is_paired(a: Run, b: Run, paired: bool | None) -> bool:
+    same = set(a.acquisitions) == set(b.acquisitions)
+    if paired is True and not same:
+        raise CompareError(
+            f"paired: runs {a.label!r} and {b.label!r} do not hold the same acquisitions (only in {a.label!r}: "
+            f"{sorted(set(a.acquisitions) - set(b.acquisitions))[:5]}, only in {b.label!r}: "
+            f"{sorted(set(b.acquisitions) - set(a.acquisitions))[:5]}); a paired comparison needs the same "
+            "captures processed twice"
+        )
+    if paired is not None:
+        return bool(paired)
+    # auto: the same captures of one source, processed by two methods
+    return same and a.source == b.source and a.method != b.method and a.distance_mm == b.distance_mm
+
+
+def _table(rows: list[dict], pair: tuple[Run, Run], scope: str, alias: dict, alpha: float,
+           n_faces: dict | None = None) -> pd.DataFrame:
+    """Finish test rows of one pair: labels, Holm per design, flags, fixed column order."""
+    if not rows:
+        return pd.DataFrame(columns=list(TEST_COLUMNS))
+    t = pd.DataFrame(rows)
+    t["group_a"], t["group_b"], t["scope"] = pair[0].label, pair[1].label, scope
+    t["alias"] = [alias.get(k, "") for k in t["item"]]
+    t["n_faces"] = [n_faces[k] if n_faces else 1 for k in t["item"]]
+    for design, idx in t.groupby("design").groups.items():  # Holm across the faces of one design
+        t.loc[idx, "p_holm"] = holm_adjust(t.loc[idx, "p_value"].to_numpy(np.float64))
+        t.loc[idx, "rank_p_holm"] = holm_adjust(t.loc[idx, "rank_p_value"].to_numpy(np.float64))
+    t["significant"] = t["p_holm"] < alpha
+    t["significant_rank"] = t["rank_p_holm"] < alpha
+    for c in ("n_a", "n_b", "n_faces"):
+        t[c] = t[c].astype(np.int64)
+    return t[list(TEST_COLUMNS)]
+
+
+def compare_runs(
+    runs: Sequence[Any],
+    labels: Sequence[str] | None = None,
+    *,
+    metric: str = "error_mm",
+    alpha: float = 0.05,
+    confidence: float = 0.95,
+    paired: bool | None = None,
+    n_resamples: int = 9999,
+    rng: np.random.Generator | int | None = 0,
+    predictor: Any = None,
+    distances_mm: Mapping[str, float] | None = None,
+    mpe_mm: float | Mapping[str, float] | None = None,
+    split_by: Sequence[str] | str | None = "auto",
+) -> ComparisonResult:
+    """Compare two or more runs of one board, face by face and overall.
+
+    Parameters
+    ----------
+    runs : sequence
+        :class:`Run` objects, or sources for :func:`load_runs` (paths, DataFrames, Assessments).
+    labels : sequence of str, optional
+        Labels for the sources (not used when ``runs`` are :class:`Run` objects).
+    metric : str
+        Per-acquisition, per-face value compared (default ``error_mm``; e.g. also
+        ``relative_error_mm``, ``std_mm``, ``flatness_mm``).
+    alpha : float
+        Family-wise level of the Holm-corrected flags (default 0.05).
+    confidence : float
+        Level of the bootstrap and Bland–Altman intervals (default 0.95).
+    paired : bool or None
+        ``None`` (default): a pair is paired when both runs are the same acquisitions of one
+        source processed by two methods; ``True``: every pair must hold the same acquisitions;
+        ``False``: never. Paired pairs get both designs in ``pairwise``.
+    n_resamples : int
+        Bootstrap resamples (default 9999, at least 99).
+    rng : numpy.random.Generator, int or None
+        Seeds the bootstrap (default 0, reproducible).
+    predictor, distances_mm
+        Passed to :func:`predicted_vs_measured`.
+    mpe_mm : float or mapping, optional
+        Maximum permissible errors for :func:`metrology.acceptance.acceptance_figures`.
+    split_by : see :func:`load_runs`.
+
+    Returns
+    -------
+    ComparisonResult
+
+    Raises
+    ------
+    CompareError
+        Fewer than two runs, a run with fewer than two acquisitions, an unknown metric, bad
+        parameters; :class:`BoardMismatchError` for runs of different boards.
+    """
+    if not 0.0 < alpha < 1.0:
+        raise CompareError(f"alpha: expected a level in (0, 1), got {alpha!r}")
+    if not 0.0 < confidence < 1.0:
+        raise CompareError(f"confidence: expected a level in (0, 1), got {confidence!r}")
+    if isinstance(n_resamples, bool) or int(n_resamples) != n_resamples or n_resamples < 99:
+        raise CompareError(f"n_resamples: expected an integer >= 99, got {n_resamples!r}")
+    runs = list(runs) if all(isinstance(r, Run) for r in runs) else load_runs(runs, labels, split_by=split_by)
+    if len(runs) < 2:
+        raise CompareError(f"runs: a comparison needs at least two runs, got {len(runs)}: {[r.label for r in runs]}")
+    check_same_board(runs)
+    for r in runs:
+        if metric not in r.faces.columns and not (metric == "abs_error_mm" and "error_mm" in r.faces.columns):
+            raise CompareError(f"metric: run {r.label!r} has no column {metric!r}; it has {list(r.faces.columns)}")
+        if r.n_acquisitions < 2:
+            raise CompareError(
+                f"run {r.label!r} has {r.n_acquisitions} acquisition only; the spread between acquisitions, "
+                "and so every test and confidence interval, needs at least 2 acquisitions per run"
+            )
+    gen = rng if isinstance(rng, np.random.Generator) else np.random.default_rng(rng)
+    board, alias = runs[0].board_faces, {}
+    for r in runs:
+        alias.update({f: a for f, a in zip(r.faces["face"], r.faces["alias"]) if a})
+    values = {r.label: {f: s.dropna() for f, s in r.matrix(metric).items()} for r in runs}
+    skipped: list[dict] = []
+    kw = dict(n_resamples=int(n_resamples), confidence=confidence, rng=gen)
+
+    face_tables, overall_tables, ba_rows, ba_pts, paired_pairs = [], [], [], [], []
+    for a, b in itertools.combinations(runs, 2):
+        is_paired = _is_paired(a, b, paired)
+        if is_paired:
+            paired_pairs.append((a.label, b.label))
+        ind, xa, xb, pa, pb = [], {}, {}, {}, {}
+        for f in board:
+            va, vb = values[a.label].get(f), values[b.label].get(f)
+            arr = [(a.label, None if va is None else va.to_numpy(float)),
+                   (b.label, None if vb is None else vb.to_numpy(float))]
+            reason = _sample_reason(arr)
+            if reason:
+                skipped.append({"table": "pairwise", "group_a": a.label, "group_b": b.label, "item": f, "reason": reason})
+                continue
+            ind.append(f)
+            xa[f], xb[f] = arr[0][1], arr[1][1]
+            if is_paired:
+                common = va.index.intersection(vb.index)
+                d = (vb.loc[common] - va.loc[common]).to_numpy(float)
+                reason = _sample_reason([("paired differences", d)])
+                if reason:
+                    skipped.append({"table": "paired", "group_a": a.label, "group_b": b.label, "item": f,
+                                    "reason": f"{reason} ({len(common)} matched acquisitions)"})
+                    continue
+                pa[f], pb[f] = va.loc[common].to_numpy(float), vb.loc[common].to_numpy(float)
+                ba_rows.append({"group_a": a.label, "group_b": b.label, "face": f, **_bland_altman(d, confidence)})
+                ba_pts.extend({"group_a": a.label, "group_b": b.label, "face": f, "acquisition": acq,
+                               "mean_of_pair_mm": 0.5 * (x0 + x1), "diff_mm": x1 - x0}
+                              for acq, x0, x1 in zip(common, pa[f], pb[f]))
+        rows = _independent(ind, xa, xb, **kw) if ind else []
+        if pa:
+            rows += _paired(list(pa), pa, pb, **kw)
+            all_d = np.concatenate([pb[f] - pa[f] for f in pa])
+            ba_rows.append({"group_a": a.label, "group_b": b.label, "face": "all", **_bland_altman(all_d, confidence)})
+        order = {f: i for i, f in enumerate(board)}
+        t = _table(rows, (a, b), "face", alias, alpha)
+        face_tables.append(t.sort_values(["design", "item"], key=lambda s: s.map(order) if s.name == "item" else s,
+                                         kind="stable"))
+        overall_tables.append(_overall(a, b, is_paired, kw, alpha, skipped))
+
+    prediction, dependence = predicted_vs_measured(runs, predictor, distances_mm, skipped=skipped)
+    from metrology.acceptance import acceptance_figures  # acceptance imports this module
+
+    notes = []
+    if paired is None and not paired_pairs:
+        notes.append("no pair of runs holds the same acquisitions of one source: all comparisons are independent")
+    if prediction.empty:
+        notes.append("predicted vs measured precision not computed: "
+                     + ("no predictor given" if predictor is None else "no run has a known distance_mm"))
+    if skipped:
+        notes.append(f"{len(skipped)} item(s) left out of some table; see 'skipped' for the reasons")
+    dist = distances_mm or {}
+    return ComparisonResult(
+        runs=runs,
+        groups=pd.DataFrame([{
+            "label": r.label, "source": r.source, "method": r.method,
+            "distance_mm": float(r.distance_mm if r.distance_mm is not None else dist.get(r.label, 0.0)),
+            "distance_known": r.distance_mm is not None or r.label in dist,
+            "n_acquisitions": r.n_acquisitions, "n_faces": int(r.faces["face"].nunique())} for r in runs]),
+        pairwise=pd.concat(face_tables, ignore_index=True),
+        overall=pd.concat(overall_tables, ignore_index=True),
+        omnibus=_omnibus(runs, values, board, alias, alpha, skipped),
+        bland_altman=pd.DataFrame(ba_rows, columns=list(BLAND_ALTMAN_COLUMNS)),
+        bland_altman_points=pd.DataFrame(ba_pts, columns=["group_a", "group_b", "face", "acquisition",
+                                                          "mean_of_pair_mm", "diff_mm"]),
+        repeatability=_repeatability(runs, metric, skipped),
+        reproducibility=_reproducibility(runs, values, board, skipped),
+        prediction=prediction, distance_dependence=dependence,
+        skipped=pd.DataFrame(skipped, columns=list(SKIPPED_COLUMNS)),
+        acceptance=acceptance_figures(runs, mpe_mm=mpe_mm),
+        notes=notes, paired_pairs=paired_pairs, metric=metric, alpha=alpha, confidence=confidence,
+        n_resamples=int(n_resamples), seed=rng if isinstance(rng, int) else None,
+    )
+
+
+def _overall(a: Run, b: Run, is_paired: bool, kw: dict, alpha: float, skipped: list) -> pd.DataFrame:
+    """Tests on per-acquisition averages over the faces complete in every acquisition of both runs."""
+    rows, n_faces = [], {}
+    for q in OVERALL_QUANTITIES:
+        src = "error_mm" if q == "abs_error_mm" else q
+        if src not in a.faces.columns or src not in b.faces.columns:
+            skipped.append({"table": "overall", "group_a": a.label, "group_b": b.label, "item": q,
+                            "reason": f"column {src!r} missing in one run"})
+            continue
+        ma, mb = a.matrix(q), b.matrix(q)
+        complete = [f for f in a.board_faces if f in ma and f in mb and ma[f].notna().all() and mb[f].notna().all()]
+        xa, xb = ma[complete].mean(axis=1), mb[complete].mean(axis=1)
+        reason = _sample_reason([(a.label, xa.to_numpy()), (b.label, xb.to_numpy())]) if complete else \
+            "no face has data in every acquisition of both runs"
+        if reason:
+            skipped.append({"table": "overall", "group_a": a.label, "group_b": b.label, "item": q, "reason": reason})
+            continue
+        n_faces[q] = len(complete)
+        rows += _independent([q], {q: xa.to_numpy()}, {q: xb.to_numpy()}, **kw)
+        if is_paired:
+            common = xa.index.intersection(xb.index)
+            if not _sample_reason([("paired differences", (xb.loc[common] - xa.loc[common]).to_numpy())]):
+                rows += _paired([q], {q: xa.loc[common].to_numpy()}, {q: xb.loc[common].to_numpy()}, **kw)
+    return _table(rows, (a, b), "overall", {}, alpha, n_faces)
+
+
+def _omnibus(runs, values, board, alias, alpha, skipped) -> pd.DataFrame:
+    """One-way ANOVA and Kruskal–Wallis per face across all runs (Holm across faces)."""
+    cols = ["face", "alias", "k_groups", "n_total", "anova_f", "anova_p", "anova_p_holm", "eta_squared",
+            "kruskal_h", "kruskal_p", "kruskal_p_holm", "epsilon_squared", "significant"]
+    rows = []
+    for f in board:
+        arr = [(r.label, values[r.label][f].to_numpy(float) if f in values[r.label] else None) for r in runs]
+        reason = _sample_reason(arr)
+        if reason:
+            skipped.append({"table": "omnibus", "group_a": "all", "group_b": "all", "item": f, "reason": reason})
+            continue
+        xs = [v for _, v in arr]
+        allv = np.concatenate(xs)
+        an, kw = stats.f_oneway(*xs), stats.kruskal(*xs)
+        ss_b = sum(x.size * (x.mean() - allv.mean()) ** 2 for x in xs)
+        rows.append({"face": f, "alias": alias.get(f, ""), "k_groups": len(xs), "n_total": allv.size,
+                     "anova_f": float(an.statistic), "anova_p": float(an.pvalue),
+                     "eta_squared": float(ss_b / ((allv - allv.mean()) ** 2).sum()),
+                     "kruskal_h": float(kw.statistic), "kruskal_p": float(kw.pvalue),
+                     "epsilon_squared": float(kw.statistic) / (allv.size - 1)})  # Tomczak & Tomczak 2014
+    if not rows:
+        return pd.DataFrame(columns=cols)
+    o = pd.DataFrame(rows)
+    o["anova_p_holm"] = holm_adjust(o["anova_p"].to_numpy())
+    o["kruskal_p_holm"] = holm_adjust(o["kruskal_p"].to_numpy())
+    o["significant"] = o["anova_p_holm"] < alpha
+    return o[cols]
+
+
+def _repeatability(runs, metric, skipped) -> pd.DataFrame:
+    rows = []
+    for r in runs:
+        m = r.matrix(metric)
+        w = r.matrix("std_mm") if "std_mm" in r.faces.columns else None
+        for f in r.board_faces:
+            v = m[f].dropna().to_numpy() if f in m else np.empty(0)
+            if v.size < 2:
+                skipped.append({"table": "repeatability", "group_a": r.label, "group_b": "", "item": f,
+                                "reason": f"{v.size} usable acquisition(s); a spread needs 2"})
+                continue
+            rows.append({"group": r.label, "face": f, "n_acquisitions": v.size, "mean_mm": float(v.mean()),
+                         "repeatability_sd_mm": float(v.std(ddof=1)), "range_mm": float(np.ptp(v)),
+                         "mean_within_std_mm": float(w[f].dropna().mean()) if w is not None else 0.0})
+    return pd.DataFrame(rows, columns=["group", "face", "n_acquisitions", "mean_mm", "repeatability_sd_mm",
+                                       "range_mm", "mean_within_std_mm"])
+
+
+def _reproducibility(runs, values, board, skipped) -> pd.DataFrame:
+    """ISO 5725-2 one-way variance components per face; unbalanced n allowed."""
+    rows = []
+    for f in board:
+        xs = [values[r.label][f].to_numpy(float) for r in runs if f in values[r.label] and len(values[r.label][f]) >= 2]
+        if len(xs) < 2:
+            skipped.append({"table": "reproducibility", "group_a": "all", "group_b": "all", "item": f,
+                            "reason": "fewer than 2 runs with >= 2 acquisitions of this face"})
+            continue
+        n_i = np.array([x.size for x in xs], dtype=np.float64)
+        means = np.array([x.mean() for x in xs])
+        p, n_tot = len(xs), n_i.sum()
+        s_r2 = float(sum((x.size - 1) * x.var(ddof=1) for x in xs) / (n_tot - p))
+        grand = float((n_i * means).sum() / n_tot)
+        ms_between = float((n_i * (means - grand) ** 2).sum() / (p - 1))
+        n_bar = (n_tot - (n_i**2).sum() / n_tot) / (p - 1)  # ISO 5725-2 §7.4.5, unbalanced design
+        s_l2 = max(0.0, (ms_between - s_r2) / n_bar)
+        rows.append({"face": f, "k_runs": p, "n_total": int(n_tot), "repeatability_sd_mm": math.sqrt(s_r2),
+                     "between_run_sd_mm": math.sqrt(s_l2), "reproducibility_sd_mm": math.sqrt(s_r2 + s_l2),
+                     "run_means_sd_mm": float(means.std(ddof=1))})
+    return pd.DataFrame(rows, columns=["face", "k_runs", "n_total", "repeatability_sd_mm", "between_run_sd_mm",
+                                       "reproducibility_sd_mm", "run_means_sd_mm"])
+
+
+# ------------------------------------------------------------------- predicted vs measured
+PREDICTION_COLUMNS = ("group", "face", "distance_mm", "n_acquisitions", "measured_std_mm",
+                      "measured_std_sd_mm", "predicted_sigma_mm", "ratio")
+DEPENDENCE_COLUMNS = ("group_a", "group_b", "distance_a_mm", "distance_b_mm", "measured_ratio",
+                      "predicted_ratio", "measured_exponent", "predicted_exponent")
+
+
+def _sigma_fn(predictor: Any):
+    if hasattr(predictor, "sigma_distance_mm"):
+        return predictor.sigma_distance_mm
+    if callable(predictor):
+        return predictor
+    raise CompareError(
+        "predictor: expected an object with sigma_distance_mm(distance_mm) (plenoptic.depth.DepthAccuracy) "
+        f"or a callable distance_mm -> sigma_mm, got {type(predictor).__name__}"
+    )
+
+
+def predicted_vs_measured(runs: Sequence[Run], predictor: Any, distances_mm: Mapping[str, float] | None = None,
+                          *, skipped: list | None = None) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """Measured within-face spread against the predicted depth precision σ(a_L).
+
+    The measured value is the mean over acquisitions of ``std_mm`` (the SD of the points of a
+    face about its mean height). The prediction is ``predictor`` at the face's object distance:
+    ``face_distance_mm`` when the table has it, else the run's camera-to-board distance minus the
+    face's CAD height (the block top is that much nearer the camera than the plate top, the
+    board facing the camera). ``distance_mm`` is the nominal distance to the plate top.
+
+    Parameters
+    ----------
+    runs : sequence of Run
+    predictor : DepthAccuracy-like or callable or None
+        ``sigma_distance_mm(distance_mm) -> sigma_mm`` (seed 001 eq. 2.10–2.11); None gives
+        empty tables.
+    distances_mm : mapping of label to float, optional
+        Distance per run label, overriding the run's own ``distance_mm``.
+    skipped : list, optional
+        Receives ``{"table": "prediction", ...}`` rows for runs or faces left out.
+
+    Returns
+    -------
+    prediction : DataFrame
+        :data:`PREDICTION_COLUMNS`, ``ratio = measured_std_mm / predicted_sigma_mm``.
+    distance_dependence : DataFrame
+        :data:`DEPENDENCE_COLUMNS` for every pair of runs at different distances: medians over the
+        faces of measured and predicted σ as ratios (b over a) and as exponents
+        ``log(σ_b/σ_a) / log(a_b/a_a)`` (eq. 2.11 predicts about 2 away from baseline steps).
+    """
+    skipped = [] if skipped is None else skipped
+    empty = (pd.DataFrame(columns=list(PREDICTION_COLUMNS)), pd.DataFrame(columns=list(DEPENDENCE_COLUMNS)))
+    if predictor is None:
+        return empty
+    sigma = _sigma_fn(predictor)
+    rows, per_run = [], {}
+    for r in runs:
+        dist = (distances_mm or {}).get(r.label, r.distance_mm)
+        if "std_mm" not in r.faces.columns:
+            skipped.append({"table": "prediction", "group_a": r.label, "group_b": "", "item": "all",
+                            "reason": "the faces table has no std_mm column"})
+            continue
+        if dist is None and "face_distance_mm" not in r.faces.columns:
+            skipped.append({"table": "prediction", "group_a": r.label, "group_b": "", "item": "all",
+                            "reason": "distance unknown: no distance_mm column and none given"})
+            continue
+        g = r.faces.groupby("face", sort=False)
+        std = g["std_mm"].agg(["mean", "std", "count"])
+        if "face_distance_mm" in r.faces.columns and (distances_mm is None or r.label not in distances_mm):
+            a_l = g["face_distance_mm"].mean()
+        else:
+            a_l = pd.Series({f: float(dist) - r.truth_mm[f] for f in std.index})
+        pred = np.asarray(sigma(a_l.loc[std.index].to_numpy(np.float64)), dtype=np.float64)
+        for (f, s), a, p in zip(std.iterrows(), a_l.loc[std.index], pred):
+            if not (np.isfinite(p) and p > 0 and np.isfinite(s["mean"])):
+                skipped.append({"table": "prediction", "group_a": r.label, "group_b": "", "item": f,
+                                "reason": f"prediction undefined at {a:g} mm (got {p!r})"})
+                continue
+            rows.append({"group": r.label, "face": f, "distance_mm": float(a), "n_acquisitions": int(s["count"]),
+                         "measured_std_mm": float(s["mean"]),
+                         "measured_std_sd_mm": float(s["std"]) if s["count"] > 1 else 0.0,
+                         "predicted_sigma_mm": float(p), "ratio": float(s["mean"] / p)})
+        if rows and rows[-1]["group"] == r.label:
+            sub = [x for x in rows if x["group"] == r.label]
+            per_run[r.label] = tuple(float(np.median([x[k] for x in sub]))
+                                     for k in ("distance_mm", "measured_std_mm", "predicted_sigma_mm"))
+    dep = []
+    for la, lb in itertools.combinations(per_run, 2):
+        (da, ma, pa), (db, mb, pb) = per_run[la], per_run[lb]
+        if abs(math.log(db / da)) < 1e-6 or ma <= 0 or mb <= 0:
+            continue
+        dep.append({"group_a": la, "group_b": lb, "distance_a_mm": da, "distance_b_mm": db,
+                    "measured_ratio": mb / ma, "predicted_ratio": pb / pa,
+                    "measured_exponent": math.log(mb / ma) / math.log(db / da),
+                    "predicted_exponent": math.log(pb / pa) / math.log(db / da)})
+    return (pd.DataFrame(rows, columns=list(PREDICTION_COLUMNS)) if rows else empty[0],
+            pd.DataFrame(dep, columns=list(DEPENDENCE_COLUMNS)))
