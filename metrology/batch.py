@@ -53,7 +53,8 @@ class BatchResult:
         run`` + the :class:`metrology.pipeline.Assessment` ``faces`` columns.
     acquisitions : DataFrame
         One row per acquisition × method: ``acquisition, method, path, sha256, n_points,
-        n_unassigned, seconds, distance_mm, run`` (+ registration figures when present).
+        n_unassigned, seconds, board_from_camera`` (the estimated 4×4 pose as JSON),
+        ``distance_mm, run`` (+ ``diag_*`` scalar diagnostics of the assessment).
     failures : DataFrame
         One row per input that was skipped: ``input, acquisition, stage, error_type, error``.
     """
@@ -345,6 +346,7 @@ def assess_files(
                 "n_points": res["n_points"],
                 "n_unassigned": res["n_unassigned"],
                 "seconds": res["seconds"],
+                "board_from_camera": json.dumps(res["board_from_camera"]),
                 "distance_mm": face_frames[-1]["distance_mm"].iloc[0] if len(df) else np.nan,
                 "run": str(extra.get("run") or ""),
             }

@@ -52,7 +52,7 @@ import os
 import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Iterable, Sequence
+from typing import Any, Iterable, Iterator
 
 import numpy as np
 
@@ -67,6 +67,8 @@ __all__ = [
     "render_truth",
     "acquire",
     "capture",
+    "iter_capture",
+    "expected_sigma_mm",
     "write_pcd",
     "write_acquisitions",
     "thesis_camera",
@@ -169,7 +171,10 @@ class SimulatedCamera:
         v = np.asarray(v, dtype=np.float64)
         if self.sigma_px == 0:
             return np.zeros_like(v)
-        return np.asarray(sigma_virtual_depth(v, self.sigma_px, self.micro_lens_diameter_px), dtype=np.float64)
+        # below="nan": a v too small for any pairable micro images has no depth (dropped later)
+        return np.asarray(
+            sigma_virtual_depth(v, self.sigma_px, self.micro_lens_diameter_px, below="nan"), dtype=np.float64
+        )
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-friendly description (the model as a plain dict)."""
@@ -504,12 +509,13 @@ def render_truth(camera: SimulatedCamera, truth: Any, board_from_camera: np.ndar
     prim = ans["primitive_ids"].numpy()[hit].astype(np.int64)
     d = dirs[hit]
     # float64 refinement on the hit triangle's plane: t = n·p0 / n·d (ray origin at the lens)
-    tri = tris[prim]
-    p0, p1, p2 = verts_c[tri[:, 0]], verts_c[tri[:, 1]], verts_c[tri[:, 2]]
-    n = np.cross(p1 - p0, p2 - p0)
+    v0, v1, v2 = verts_c[tris[:, 0]], verts_c[tris[:, 1]], verts_c[tris[:, 2]]
+    tri_n = np.cross(v1 - v0, v2 - v0)  # per triangle (T is small), then gathered per hit
+    tri_c = np.einsum("ij,ij->i", tri_n, v0)
+    n = tri_n[prim]
     denom = np.einsum("ij,ij->i", n, d)
     good = np.abs(denom) > 1e-12
-    t = np.where(good, np.einsum("ij,ij->i", n, p0) / np.where(good, denom, 1.0), t_hit[hit])
+    t = np.where(good, tri_c[prim] / np.where(good, denom, 1.0), t_hit[hit])
     pts = d * t[:, None]
     # front-facing surfaces only (the camera sees a surface whose normal points back at it)
     front = denom < 0
@@ -597,7 +603,9 @@ def acquire(
     n_hits = int(v.size)
     keep = np.ones(n_hits, dtype=bool)
     if camera.sigma_px > 0:
-        v = v + g.standard_normal(n_hits) * camera.sigma_v(v)  # seed 001 eq. (2.8)
+        sv = camera.sigma_v(v)
+        keep &= np.isfinite(sv)
+        v = v + g.standard_normal(n_hits) * np.nan_to_num(sv)  # seed 001 eq. (2.8)
     v_min = float(getattr(camera.model, "min_virtual_depth", 2.0))
     below = v < v_min
     keep &= ~below
@@ -627,6 +635,31 @@ def acquire(
     return Acquisition(points_mm=pts, board_from_camera=view.board_from_camera.copy(), seed=seed, counts=counts)
 
 
+def iter_capture(
+    camera: SimulatedCamera,
+    truth: Any,
+    board_from_camera: np.ndarray,
+    *,
+    count: int = 1,
+    calibration: CameraCalibration | Any | None = None,
+    rng: np.random.Generator | int | None = 0,
+    texture_seed: int = 12345,
+) -> Iterator[Acquisition]:
+    """Like :func:`capture`, one acquisition at a time (a 2-MP cloud is ~25 MB; 30 add up)."""
+    if not isinstance(count, (int, np.integer)) or isinstance(count, bool) or count < 1:
+        raise SimulationError(f"count: expected an integer >= 1, got {count!r}")
+    gen = _rng(rng)
+    bfc = np.asarray(board_from_camera, dtype=np.float64)
+    if calibration is None:
+        dist = float(np.linalg.norm(np.linalg.inv(bfc)[:3, 3]))
+        calibration = camera_calibration(camera, distance_mm=dist, rng=gen)
+    jitter = camera.pose_jitter_mm > 0 or camera.pose_jitter_rad > 0
+    nominal_view = None if jitter else render_truth(camera, truth, bfc)
+    for _ in range(int(count)):
+        view = render_truth(camera, truth, _jitter_pose(bfc, camera, gen)) if jitter else nominal_view
+        yield acquire(camera, view, calibration, gen, texture_seed=texture_seed)
+
+
 def capture(
     camera: SimulatedCamera,
     truth: Any,
@@ -636,7 +669,6 @@ def capture(
     calibration: CameraCalibration | Any | None = None,
     rng: np.random.Generator | int | None = 0,
     texture_seed: int = 12345,
-    progress: Any = None,
 ) -> list[Acquisition]:
     """Capture ``count`` acquisitions of a truth mesh.
 
@@ -644,40 +676,27 @@ def capture(
     ----------
     camera : SimulatedCamera
     truth : BoardTruth
+        Mesh in the board frame (``vertices_mm``, ``triangles``).
     board_from_camera : ndarray (4, 4)
-        Nominal pose; each shot is jittered when the camera asks for pose jitter.
+        Nominal pose (:func:`board_pose`); each shot is jittered when the camera asks for it.
     count : int
         Number of acquisitions (>= 1).
     calibration : CameraCalibration or ProjectionModel, optional
-        Default: :func:`camera_calibration` with ``mode="calibrated"`` at this distance.
+        The model the camera converts with. Default: :func:`camera_calibration` with
+        ``mode="calibrated"`` at this distance (so calibration error propagates).
     rng : Generator or int
+        All randomness (noise, dropouts, jitter, default calibration) derives from it.
     texture_seed : int
-    progress : callable(done, total), optional
+        Seed of the board's contrast field.
 
     Returns
     -------
     list of Acquisition
     """
-    if not isinstance(count, (int, np.integer)) or count < 1:
-        raise SimulationError(f"count: expected an integer >= 1, got {count!r}")
-    gen = _rng(rng)
-    if calibration is None:
-        dist = float(np.linalg.norm(np.linalg.inv(np.asarray(board_from_camera, float))[:3, 3]))
-        calibration = camera_calibration(camera, distance_mm=dist, rng=gen)
-    nominal_view = None
-    out = []
-    for i in range(int(count)):
-        pose = _jitter_pose(np.asarray(board_from_camera, dtype=np.float64), camera, gen)
-        if pose is board_from_camera or (camera.pose_jitter_mm == 0 and camera.pose_jitter_rad == 0):
-            if nominal_view is None:
-                nominal_view = render_truth(camera, truth, board_from_camera)
-            view = nominal_view
-        else:
-            view = render_truth(camera, truth, pose)
-        out.append(acquire(camera, view, calibration, gen, texture_seed=texture_seed))
-        if progress is not None:
-            progress(i + 1, int(count))
-    return out
+    return list(
+        iter_capture(camera, truth, board_from_camera, count=count, calibration=calibration, rng=rng,
+                     texture_seed=texture_seed)
+    )
 
 
 # ---------------------------------------------------------------------------- output
@@ -742,7 +761,7 @@ def _jsonable(obj: Any) -> Any:
 
 def write_acquisitions(
     out_dir: str | Path,
-    acquisitions: Sequence[Acquisition],
+    acquisitions: Iterable[Acquisition],
     *,
     camera: SimulatedCamera,
     calibration: CameraCalibration | None = None,
@@ -752,13 +771,17 @@ def write_acquisitions(
     seeds: dict | None = None,
     extra: dict | None = None,
     overwrite: bool = False,
+    progress: Any = None,
 ) -> Path:
     """Write one PCD per acquisition (camera frame, mm) plus ``manifest.json``.
 
     The manifest holds, per file, the true ``board_from_camera`` pose, the seed and the counts;
     and once the camera (true model and effects), its calibration, the board spec and the seeds.
-    When a manifest exists already (``overwrite=True`` or new files), entries are merged by file
-    name, so several distances can share one directory.
+    When a manifest exists already, entries are merged by file name, so several runs (e.g. one
+    per distance, each with its own ``prefix``) can share one directory. ``acquisitions`` may be
+    a generator (:func:`iter_capture`): each cloud is written as it comes. Files are named
+    ``{prefix}_001.pcd, ...``; existing ones are refused unless ``overwrite``.
+    ``progress(i, file_name)`` is called after each file.
 
     Returns
     -------
@@ -775,13 +798,15 @@ def write_acquisitions(
         except (OSError, json.JSONDecodeError) as exc:
             raise SimulationError(f"out_dir: existing {manifest_path} is not readable JSON ({exc})") from None
     entries = {e["file"]: e for e in manifest.get("acquisitions", [])}
-    names = [f"{prefix}_{i + 1:03d}.pcd" for i in range(len(acquisitions))]
     if not overwrite:
-        clash = [n for n in names if (out / n).exists()]
+        clash = sorted(out.glob(f"{prefix}_[0-9][0-9][0-9].pcd"))
         if clash:
-            raise FileExistsError(f"{out / clash[0]}: exists; pass overwrite=True (CLI: --overwrite) to replace it")
-    for name, acq in zip(names, acquisitions):
+            raise FileExistsError(f"{clash[0]}: exists; pass overwrite=True (CLI: --overwrite) to replace it")
+    for i, acq in enumerate(acquisitions):
+        name = f"{prefix}_{i + 1:03d}.pcd"
         sha = write_pcd(out / name, acq.points_mm, overwrite=overwrite)
+        if progress is not None:
+            progress(i + 1, name)
         entries[name] = {
             "file": name,
             "sha256": sha,
@@ -828,8 +853,9 @@ def write_acquisitions(
 THESIS_SCENE: dict[str, Any] = {
     "distances_mm": (450.0, 750.0),
     "acquisitions": 30,
-    "sigma_px": 0.1,
-    "noise_floor_mm": 0.0,
+    "micro_lens_diameter_px": 23.0,
+    "sigma_px": 0.026,
+    "noise_floor_mm": 0.79,
     "dropout": 0.1,
     "lighting_flicker": 0.3,
     "tilt_x_rad": math.radians(2.0),

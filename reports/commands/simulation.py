@@ -1,0 +1,111 @@
+"""``plenometry simulate``: capture the CAD board with the simulated plenoptic camera.
+
+Writes one PCD per acquisition (camera frame, mm) and ``manifest.json`` (true poses, camera,
+calibration, seeds) — what a camera's software export looks like (seed 001 §3.4).
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import typer
+
+
+def register(app: typer.Typer) -> None:
+    """Add the ``simulate`` command to ``app``."""
+
+    @app.command("simulate")
+    def simulate_cmd(
+        out: Path = typer.Option(..., "--out", help="Output directory for the PCD files and manifest.json."),
+        distance_mm: float = typer.Option(..., "--distance-mm", help="Main lens to board (plate-top centre) distance, mm."),
+        count: int = typer.Option(1, "--count", help="Number of acquisitions."),
+        board: Path | None = typer.Option(None, "--board", help="Board spec TOML (\\[board] table); default: the thesis board."),
+        camera: Path | None = typer.Option(None, "--camera", help="Camera TOML (\\[camera] table); default: the suite's default camera."),
+        sigma_px: float | None = typer.Option(
+            None, "--sigma-px", help="Parallax noise, px (seed 001 eq. 2.8); default: the thesis scene's. 0 = no depth noise."
+        ),
+        noise_floor_mm: float | None = typer.Option(
+            None, "--noise-floor-mm", help="Extra noise along the ray, mm; default: the thesis scene's (0 when --sigma-px 0)."
+        ),
+        dropout: float | None = typer.Option(
+            None, "--dropout", help="Fraction of the surface with no depth (low contrast), 0..1; default: the thesis scene's."
+        ),
+        micro_lens_px: float = typer.Option(23.0, "--micro-lens-px", help="Micro-lens diameter D, px (baseline steps, seed 001 §2.3)."),
+        calibration: str = typer.Option(
+            "auto",
+            "--calibration",
+            help="Model the camera converts with: calibrated (circle-grid calibration, error propagates), true, "
+            "perturbed, or auto (= true when --sigma-px 0, else calibrated).",
+        ),
+        calibration_sigma_px: float = typer.Option(
+            0.3, "--calibration-sigma-px", help="Dot-centre detection noise of the calibration images, px."
+        ),
+        perturb: str = typer.Option(
+            "mla_sensor_distance_mm=0.01",
+            "--perturb",
+            help="With --calibration perturbed: FIELD=RELATIVE_CHANGE[,FIELD=...] of the camera model.",
+        ),
+        tilt_x_deg: float = typer.Option(0.0, "--tilt-x-deg", help="Board tilt about its x axis, degrees."),
+        tilt_y_deg: float = typer.Option(0.0, "--tilt-y-deg", help="Board tilt about its y axis, degrees."),
+        pose_jitter_mm: float = typer.Option(0.0, "--pose-jitter-mm", help="Per-shot random board translation, mm per axis."),
+        pose_jitter_deg: float = typer.Option(0.0, "--pose-jitter-deg", help="Per-shot random board rotation, degrees per axis."),
+        pixel_stride: int = typer.Option(1, "--pixel-stride", help="Cast one ray every N pixels (faster, fewer points)."),
+        prefix: str = typer.Option("acq", "--prefix", help="File name prefix: PREFIX_001.pcd, ..."),
+        seed: int = typer.Option(0, "--seed", help="Seed of all the simulation's randomness."),
+        overwrite: bool = typer.Option(False, "--overwrite", help="Replace existing PCD files of the same names."),
+        quiet: bool = typer.Option(False, "--quiet", help="No progress bar."),
+    ) -> None:
+        """Simulate N acquisitions of the board at one distance; --sigma-px 0 --dropout 0 is noise free."""
+        import numpy as np
+
+        from plenoptic.simulate import THESIS_SCENE, SimulatedCamera, board_pose, camera_calibration, iter_capture, write_acquisitions
+        from targets import BoardSpec, board_truth
+
+        if count < 1:
+            raise ValueError(f"--count: expected an integer >= 1, got {count}")
+        spec = BoardSpec.from_toml(board) if board is not None else BoardSpec()
+        truth = board_truth(spec)
+        if camera is not None:
+            from plenoptic.projection import ProjectionModel
+
+            model = ProjectionModel.from_toml(camera)
+        else:
+            from plenoptic.projection import default_camera
+
+            model = default_camera()
+        s_px = THESIS_SCENE["sigma_px"] if sigma_px is None else sigma_px
+        floor = (THESIS_SCENE["noise_floor_mm"] if s_px > 0 else 0.0) if noise_floor_mm is None else noise_floor_mm
+        drop = THESIS_SCENE["dropout"] if dropout is None else dropout
+        cam = SimulatedCamera(
+            model=model, micro_lens_diameter_px=micro_lens_px, sigma_px=s_px, noise_floor_mm=floor, dropout=drop,
+            lighting_flicker=THESIS_SCENE["lighting_flicker"] if drop > 0 else 0.0,
+            pose_jitter_mm=pose_jitter_mm, pose_jitter_rad=math.radians(pose_jitter_deg), pixel_stride=pixel_stride,
+        )
+        mode = calibration
+        if mode == "auto":
+            mode = "true" if s_px == 0 else "calibrated"
+        pert = {}
+        if mode == "perturbed":
+            for item in (p.strip() for p in perturb.split(",") if p.strip()):
+                name, _, val = item.partition("=")
+                try:
+                    pert[name.strip()] = float(val)
+                except ValueError:
+                    raise ValueError(f"--perturb: expected FIELD=NUMBER, got {item!r}") from None
+        gen = np.random.default_rng(seed)
+        cal = camera_calibration(cam, mode=mode, distance_mm=distance_mm, sigma_px=calibration_sigma_px,
+                                 perturbation=pert, rng=gen)
+        pose = board_pose(truth, distance_mm, tilt_x_rad=math.radians(tilt_x_deg), tilt_y_rad=math.radians(tilt_y_deg))
+        acqs = iter_capture(cam, truth, pose, count=count, calibration=cal, rng=gen)
+        from rich.progress import Progress
+
+        with Progress(disable=quiet, transient=True) as bar:
+            task = bar.add_task(f"capturing {count} x at {distance_mm:g} mm", total=count)
+            manifest = write_acquisitions(
+                out, acqs, camera=cam, calibration=cal, board_spec=spec, distance_mm=distance_mm, prefix=prefix,
+                seeds={"seed": seed}, overwrite=overwrite, progress=lambda i, name: bar.update(task, completed=i),
+                extra={"board_tilt_deg": [tilt_x_deg, tilt_y_deg]},
+            )
+        typer.echo(f"wrote {count} acquisition(s) to {Path(out)} (calibration: {cal.mode})")
+        typer.echo(str(manifest))
