@@ -1,0 +1,99 @@
+"""`plenometry board` / `plenometry target` end to end in a temp dir."""
+
+from __future__ import annotations
+
+import pandas as pd
+import pytest
+
+from targets import BoardSpec, CircleGridSpec
+
+cq = pytest.importorskip("cadquery")
+
+
+def test_board_end_to_end(run_cli, tmp_path):
+    out = tmp_path / "out"
+    r = run_cli(
+        "board", "--out", out / "board.step", "--out", out / "board.stl",
+        "--write-spec", out / "board.toml", "--truth-csv", out / "faces.csv",
+    )
+    assert r.code == 0, r
+    for name in ("board.step", "board.stl", "board.toml", "faces.csv"):
+        assert str(out / name) in r.out
+    assert "494508.0 mm^3" in r.out
+    assert cq.importers.importStep(str(out / "board.step")).val().Volume() == pytest.approx(494508.0, rel=1e-9)
+    faces = pd.read_csv(out / "faces.csv")
+    assert len(faces) == 49 and faces["height_mm"].sum() == 462.0
+    assert BoardSpec.from_toml(out / "board.toml") == BoardSpec()
+    # the written spec, edited, drives the next run
+    text = (out / "board.toml").read_text().replace("gap_mm = 1.0", "gap_mm = 1.0\nlayer_height_mm = 1.0")
+    (tmp_path / "edited.toml").write_text(text)
+    r = run_cli("board", "--spec", tmp_path / "edited.toml", "--truth-csv", tmp_path / "f2.csv")
+    assert r.code == 0, r
+
+
+def test_board_refuses_overwrite_then_overwrites(run_cli, tmp_path):
+    dest = tmp_path / "b.stl"
+    dest.write_text("keep")
+    r = run_cli("board", "--out", dest)
+    assert r.code == 2 and "refusing to overwrite" in r.err and "Traceback" not in r.err
+    assert dest.read_text() == "keep"
+    r = run_cli("board", "--out", dest, "--overwrite", "--tolerance-mm", "0.05")
+    assert r.code == 0, r
+    data = dest.read_bytes()
+    n_triangles = int.from_bytes(data[80:84], "little")
+    assert n_triangles > 49 * 10 and len(data) == 84 + 50 * n_triangles  # a complete binary STL
+
+
+def test_board_errors_are_one_line(run_cli, tmp_path):
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[board]\ngap_mm = -1\n")
+    r = run_cli("board", "--spec", bad, "--out", tmp_path / "b.step")
+    assert r.code == 2 and r.err.startswith("error: gap_mm") and not (tmp_path / "b.step").exists()
+    r = run_cli("board")
+    assert r.code == 2 and "nothing to do" in r.err
+    r = run_cli("board", "--layer-height-mm", "2", "--out", tmp_path / "b.step")
+    assert r.code == 2 and "layer_height_mm" in r.err
+
+
+def test_target_end_to_end(run_cli, tmp_path):
+    r = run_cli(
+        "target", "--rows", "4", "--cols", "6", "--pitch-mm", "10", "--dot-mm", "4",
+        "--out", tmp_path / "g.svg", "--out", tmp_path / "g.pdf", "--out", tmp_path / "g.dxf",
+        "--out", tmp_path / "g.step", "--out", tmp_path / "g.stl",
+        "--write-spec", tmp_path / "g.toml", "--truth-csv", tmp_path / "dots.csv",
+    )
+    assert r.code == 0, r
+    for name in ("g.svg", "g.pdf", "g.dxf", "g.step", "g.stl", "g.toml", "dots.csv"):
+        assert (tmp_path / name).stat().st_size > 0 and str(tmp_path / name) in r.out
+    spec = CircleGridSpec.from_toml(tmp_path / "g.toml")
+    assert (spec.rows, spec.cols, spec.pitch_mm, spec.dot_diameter_mm) == (4, 6, 10.0, 4.0)
+    dots = pd.read_csv(tmp_path / "dots.csv")
+    assert len(dots) == 24 and dots["is_mark"].sum() == 1
+    # --spec plus an override
+    r = run_cli("target", "--spec", tmp_path / "g.toml", "--dot-mm", "3", "--out", tmp_path / "h.svg")
+    assert r.code == 0 and "dots 3 mm" in r.out
+    r = run_cli("target", "--spec", tmp_path / "g.toml", "--dot-mm", "12", "--out", tmp_path / "x.svg")
+    assert r.code == 2 and "dot_diameter_mm" in r.err and not (tmp_path / "x.svg").exists()
+
+
+def test_target_propose(run_cli, tmp_path):
+    r = run_cli("target", "--propose", "--distance-mm", "300,600")
+    assert r.code == 0, r
+    assert "6 x 10 dots of 6 mm, pitch 15 mm" in r.out  # the documented default (test_circle_grid)
+    r = run_cli("target", "--propose", "--distance-mm", "250,2000", "--out", tmp_path / "g.svg")
+    assert r.code == 0, r
+    written = sorted(p.name for p in tmp_path.iterdir())
+    assert len(written) >= 2 and all(n.startswith("g_") and n.endswith("mm.svg") for n in written)
+    r = run_cli("target", "--propose", "--distance-mm", "300", "--focal-length-mm", "25")
+    assert r.code == 2 and "--distance-mm" in r.err
+    r = run_cli(
+        "target", "--propose", "--distance-mm", "500,800", "--focal-length-mm", "50",
+        "--pixel-size-mm", "0.0055", "--sensor-px", "4096,3000", "--effective-resolution", "1",
+    )
+    assert r.code == 0 and "f = 50 mm" in r.out
+
+
+def test_help_on_every_option(run_cli):
+    for cmd in ("board", "target"):
+        r = run_cli(cmd, "--help")
+        assert r.code == 0 and "--out" in r.out and "--write-spec" in r.out

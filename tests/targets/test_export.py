@@ -1,0 +1,100 @@
+"""targets.export: suffix dispatch, overwrite refusal and atomic writes."""
+
+from __future__ import annotations
+
+import pytest
+
+import targets.drawing
+from targets import BoardSpec, CircleGridSpec, ExportError, export
+from targets.export import atomic_output, write_text_atomic
+
+cq = pytest.importorskip("cadquery")
+
+
+def listing(d):
+    return sorted(p.name for p in d.iterdir())
+
+
+def test_refuses_to_overwrite_unless_asked(tmp_path):
+    dest = tmp_path / "grid.svg"
+    dest.write_text("precious")
+    with pytest.raises(FileExistsError, match="refusing to overwrite"):
+        export(CircleGridSpec(), dest)
+    assert dest.read_text() == "precious"
+    export(CircleGridSpec(), dest, overwrite=True)
+    assert dest.read_text().startswith("<?xml")
+    assert listing(tmp_path) == ["grid.svg"]  # no temp files left
+
+
+def test_failed_writer_leaves_no_partial_file(tmp_path, monkeypatch):
+    def broken(drawing, path, fmt=None):
+        with open(path, "w") as fh:
+            fh.write("<svg half")  # partial output, then the writer dies
+        raise RuntimeError("disk on fire")
+
+    monkeypatch.setattr(targets.drawing, "write_drawing", broken)
+    with pytest.raises(RuntimeError, match="disk on fire"):
+        export(CircleGridSpec(), tmp_path / "grid.svg")
+    assert listing(tmp_path) == []
+    # with overwrite=True the old file survives a failed rewrite untouched
+    (tmp_path / "grid.svg").write_text("old")
+    with pytest.raises(RuntimeError):
+        export(CircleGridSpec(), tmp_path / "grid.svg", overwrite=True)
+    assert (tmp_path / "grid.svg").read_text() == "old" and listing(tmp_path) == ["grid.svg"]
+
+
+def test_failed_step_writer_is_reported(tmp_path, monkeypatch):
+    from OCP.IFSelect import IFSelect_ReturnStatus
+
+    def failing(self, name, *a, **k):
+        with open(name, "w") as fh:
+            fh.write("ISO-10303-21; truncated")
+        return IFSelect_ReturnStatus.IFSelect_RetFail
+
+    monkeypatch.setattr(cq.Shape, "exportStep", failing)
+    with pytest.raises(ExportError, match="STEP writer failed"):
+        export(cq.Solid.makeBox(1, 1, 1), tmp_path / "box.step")
+    assert listing(tmp_path) == []
+
+
+def test_empty_output_is_an_error(tmp_path):
+    with pytest.raises(ExportError, match="no data"):
+        with atomic_output(tmp_path / "x.txt"):
+            pass  # a writer that wrote nothing
+    assert listing(tmp_path) == []
+
+
+def test_suffix_dispatch_and_inputs(tmp_path):
+    box = cq.Workplane("XY").box(10, 20, 30)
+    step = export(box, tmp_path / "box.STP")  # case-insensitive suffix, Workplane input
+    assert cq.importers.importStep(str(step)).val().Volume() == pytest.approx(6000.0, rel=1e-9)
+    stl = export(box.val(), tmp_path / "box.stl")
+    assert stl.stat().st_size == 84 + 50 * 12  # binary STL: header + 12 triangles of 50 bytes
+    small = BoardSpec(plate_size_x_mm=60, plate_size_y_mm=30, heights_mm=((1.0, 2.0),))
+    vol = cq.importers.importStep(str(export(small, tmp_path / "b.step"))).val().Volume()
+    assert vol == pytest.approx(60 * 30 * 3 + 28 * 28 * 3, rel=1e-9)
+
+
+@pytest.mark.parametrize(
+    ("obj", "name", "kwargs", "match"),
+    [
+        (CircleGridSpec(), "g.png", {}, "unsupported suffix"),
+        (CircleGridSpec(), "g", {}, "unsupported suffix"),
+        (BoardSpec(), "b.svg", {}, "CircleGridSpec or a Drawing"),
+        ("not a shape", "x.step", {}, "expected a CadQuery Shape"),
+        (CircleGridSpec(), "g.stl", {"tolerance_mm": 0.0}, "tolerance_mm"),
+        (CircleGridSpec(), "g.stl", {"angular_tolerance_rad": float("nan")}, "angular_tolerance_rad"),
+    ],
+)
+def test_bad_requests_raise_export_error(tmp_path, obj, name, kwargs, match):
+    with pytest.raises(ExportError, match=match):
+        export(obj, tmp_path / name, **kwargs)
+    assert listing(tmp_path) == []
+
+
+def test_missing_directory_and_directory_destination(tmp_path):
+    with pytest.raises(FileNotFoundError, match="does not exist"):
+        write_text_atomic(tmp_path / "nope" / "a.toml", "x = 1\n")
+    (tmp_path / "d.svg").mkdir()
+    with pytest.raises(IsADirectoryError):
+        export(CircleGridSpec(), tmp_path / "d.svg", overwrite=True)
