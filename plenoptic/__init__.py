@@ -15,3 +15,42 @@ __all__ = list(globals().get("__all__", [])) + [
     "ProjectionModel",
     "default_camera",
 ]
+
+from plenoptic.depth import (  # noqa: E402  (optics engineer)
+    DepthAccuracy,
+    DepthError,
+    baseline_px,
+    image_distance_from_virtual_depth_mm,
+    object_distance_from_virtual_depth_mm,
+    sigma_object_distance_mm,
+    sigma_virtual_depth,
+    virtual_depth_from_object_distance,
+    virtual_depth_from_parallax,
+)
+from plenoptic.optics import (  # noqa: E402  (optics engineer)
+    OpticsError,
+    circle_of_confusion_mm,
+    depth_of_field,
+    hyperfocal_distance_mm,
+)
+from plenoptic.refocus import RefocusError, StandardPlenopticCamera  # noqa: E402  (optics engineer)
+from plenoptic.refocus_presets import preset as refocus_preset  # noqa: E402  (optics engineer)
+
+__all__ += [
+    "DepthAccuracy",
+    "DepthError",
+    "baseline_px",
+    "image_distance_from_virtual_depth_mm",
+    "object_distance_from_virtual_depth_mm",
+    "sigma_object_distance_mm",
+    "sigma_virtual_depth",
+    "virtual_depth_from_object_distance",
+    "virtual_depth_from_parallax",
+    "OpticsError",
+    "circle_of_confusion_mm",
+    "depth_of_field",
+    "hyperfocal_distance_mm",
+    "RefocusError",
+    "StandardPlenopticCamera",
+    "refocus_preset",
+]
