@@ -1,1 +1,13 @@
 """metrology package."""
+
+# --- metrology core (io, planes, align, faces, stats, pipeline) ---
+from .align import Registration, register_to_cad  # noqa: E402
+from .pipeline import ASSESS_METHODS, Assessment, AssessmentError, assess, possible_methods  # noqa: E402
+from .planes import Plane, PlaneFitError, fit_plane, flatness  # noqa: E402
+from .stats import aggregate, face_statistics  # noqa: E402
+
+__all__ = [
+    "ASSESS_METHODS", "Assessment", "AssessmentError", "Plane", "PlaneFitError", "Registration",
+    "aggregate", "assess", "face_statistics", "fit_plane", "flatness", "possible_methods",
+    "register_to_cad",
+]

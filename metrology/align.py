@@ -1,0 +1,678 @@
+"""Rotation of a camera-frame cloud into the board frame of the CAD truth (seed 001 §3.4).
+
+Rotations
+---------
+``"elementary"``
+    The thesis' sequence, eq. (3.10)–(3.12): the slope of the plane in yz gives Rot(x, α), the
+    slope in xz of the rotated normal gives Rot(y, β), the in-plane angle gives Rot(z, γ);
+    ``R = Rot(z, γ) · Rot(y, β) · Rot(x, α)`` acting on column vectors (the thesis writes the
+    row-vector form v' = v · R, eq. (3.10), i.e. the transpose). Kept for comparability.
+``"direct"``
+    The minimal proper rotation taking the fitted normal to +z
+    (``scipy.spatial.transform.Rotation.align_vectors``), then Rot(z, γ). Both give the same
+    final pose once γ is fitted; they differ in the intermediate frame only.
+
+Pose pipeline (no hand-picked points)
+-------------------------------------
+1. :func:`estimate_board_normal` — local planes on a raster of cells; non-planar cells (edges,
+   walls) rejected; common normal of the planar cells by parallel-plane TLS, oriented towards
+   the camera (origin).
+2. :func:`coarse_pose` — the edge direction modulo 90° from the gradient orientation of the
+   rasterised height map (4θ average); then the 4 quarter turns × 2 normal signs (a board seen
+   rotated by 90°/180° or "upside down") and the translation are chosen by matching the
+   measured height map to the CAD height map (least squares with a free height offset, all
+   shifts at once by FFT correlation).
+3. :func:`refine_in_plane` — in-plane angle and translation from the centres of the faces that
+   are fully in view (mid-range of the height-gated points of each face) by 2-D Procrustes.
+4. :func:`register_to_cad` — Open3D point-to-plane ICP against a sampling of the CAD mesh with
+   exact face normals, started from that pose, then a point-to-plane polish against the face
+   planes with fixed correspondences (Gauss–Newton, float64).
+
+Differences from CloudCompare / PolyWorks practice: those tools start a best fit from manually
+picked point pairs ("N-point pairing") and report RMS over all matched points; here the initial
+guess is automatic and exhaustive over the board's symmetries, and ``fitness``/``rmse_mm`` are
+Open3D's own figures (fraction of source points with a correspondence within the final
+threshold, RMS of those correspondences) — not a deviation statistic of the faces.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from .faces import FaceGrid, face_grid
+
+__all__ = [
+    "AlignmentError",
+    "Registration",
+    "rot_x",
+    "rot_y",
+    "rot_z",
+    "rigid_transform",
+    "apply_transform",
+    "invert_transform",
+    "rotation_to_z",
+    "elementary_rotation",
+    "estimate_board_normal",
+    "coarse_pose",
+    "refine_in_plane",
+    "register_to_cad",
+    "subsample",
+]
+
+
+class AlignmentError(ValueError):
+    """The cloud cannot be aligned to the board (too few points, no structure)."""
+
+
+# ---------------------------------------------------------------------------- elementary tools
+def rot_x(alpha_rad: float) -> np.ndarray:
+    """Rot(x, α), seed 001 eq. (3.12)."""
+    c, s = np.cos(alpha_rad), np.sin(alpha_rad)
+    return np.array([[1.0, 0, 0], [0, c, -s], [0, s, c]])
+
+
+def rot_y(beta_rad: float) -> np.ndarray:
+    """Rot(y, β), seed 001 eq. (3.12)."""
+    c, s = np.cos(beta_rad), np.sin(beta_rad)
+    return np.array([[c, 0, s], [0, 1.0, 0], [-s, 0, c]])
+
+
+def rot_z(gamma_rad: float) -> np.ndarray:
+    """Rot(z, γ), seed 001 eq. (3.12)."""
+    c, s = np.cos(gamma_rad), np.sin(gamma_rad)
+    return np.array([[c, -s, 0], [s, c, 0], [0, 0, 1.0]])
+
+
+def rigid_transform(rotation: np.ndarray, translation) -> np.ndarray:
+    """4 × 4 homogeneous transform from a 3 × 3 rotation and a translation (mm)."""
+    t = np.eye(4)
+    t[:3, :3] = rotation
+    t[:3, 3] = np.asarray(translation, dtype=np.float64).reshape(3)
+    return t
+
+
+def invert_transform(transform: np.ndarray) -> np.ndarray:
+    """Inverse of a rigid 4 × 4 transform."""
+    r, t = transform[:3, :3], transform[:3, 3]
+    return rigid_transform(r.T, -r.T @ t)
+
+
+def apply_transform(transform: np.ndarray, points) -> np.ndarray:
+    """``R p + t`` for points (N, 3); float64 output, computed column by column (fast, exact)."""
+    p = np.asarray(points)
+    r, t = transform[:3, :3], transform[:3, 3]
+    out = np.empty((p.shape[0], 3), dtype=np.float64)
+    x, y, z = p[:, 0], p[:, 1], p[:, 2]
+    for i in range(3):
+        np.multiply(x, r[i, 0], out=out[:, i], casting="unsafe")
+        out[:, i] += r[i, 1] * y
+        out[:, i] += r[i, 2] * z
+        out[:, i] += t[i]
+    return out
+
+
+def _unit(v) -> np.ndarray:
+    v = np.asarray(v, dtype=np.float64).reshape(-1)
+    if v.shape != (3,) or not np.all(np.isfinite(v)):
+        raise AlignmentError(f"normal: expected a finite 3-vector, got {v!r}")
+    n = float(np.linalg.norm(v))
+    if n == 0.0:
+        raise AlignmentError("normal: the zero vector has no direction")
+    return v / n
+
+
+def rotation_to_z(normal) -> np.ndarray:
+    """Minimal proper rotation (3, 3) with ``R @ normal = +z`` (det = +1, no reflection)."""
+    n = _unit(normal)
+    if n[2] < -1.0 + 1e-15:
+        return rot_x(np.pi)  # antiparallel: half turn about x (align_vectors picks arbitrarily)
+    rot, _ = Rotation.align_vectors([[0.0, 0.0, 1.0]], [n])
+    r = rot.as_matrix()
+    # polish: one Gram-Schmidt step keeps det = 1 and R n = z to machine precision
+    u, _, vt = np.linalg.svd(r)
+    return u @ vt
+
+
+def elementary_rotation(normal, gamma_rad: float = 0.0) -> tuple[np.ndarray, float, float]:
+    """Thesis rotation sequence, seed 001 eq. (3.10)–(3.12).
+
+    α zeroes the normal's y component (slope in the yz plane), β then zeroes its x component
+    (slope in the xz plane), γ is the in-plane angle.
+
+    Returns
+    -------
+    (R, alpha_rad, beta_rad) with ``R = Rot(z, γ) Rot(y, β) Rot(x, α)`` and ``R @ normal = +z``.
+    """
+    n = _unit(normal)
+    alpha = float(np.arctan2(n[1], n[2]))  # Rot(x, α): y' = cos α n_y - sin α n_z = 0
+    n1 = rot_x(alpha) @ n
+    beta = float(-np.arctan2(n1[0], n1[2]))  # Rot(y, β): x'' = cos β n_x + sin β n_z = 0
+    r = rot_z(gamma_rad) @ rot_y(beta) @ rot_x(alpha)
+    return r, alpha, beta
+
+
+def subsample(n: int, max_points: int, rng=0) -> np.ndarray:
+    """Indices of at most ``max_points`` of ``n`` rows (random, sorted, reproducible)."""
+    if n <= max_points:
+        return np.arange(n)
+    gen = rng if isinstance(rng, np.random.Generator) else np.random.default_rng(rng)
+    return np.sort(gen.choice(n, size=max_points, replace=False))
+
+
+# ---------------------------------------------------------------------------- normal estimate
+def _cell_moments(q: np.ndarray, cell_mm: float):
+    ij = np.floor((q[:, :2] - q[:, :2].min(axis=0)) / cell_mm).astype(np.int64)
+    key = ij[:, 0] * (int(ij[:, 1].max()) + 1) + ij[:, 1]
+    _, inv, cnt = np.unique(key, return_inverse=True, return_counts=True)
+    k = cnt.size
+    s = np.stack([np.bincount(inv, weights=q[:, j], minlength=k) for j in range(3)], axis=1)
+    mean = s / cnt[:, None]
+    d = q - mean[inv]
+    cov = np.empty((k, 3, 3))
+    for a in range(3):
+        for b in range(a, 3):
+            cov[:, a, b] = cov[:, b, a] = np.bincount(inv, weights=d[:, a] * d[:, b], minlength=k)
+    return inv, cnt, mean, cov
+
+
+def estimate_board_normal(points, *, max_points: int = 60_000, rng=0) -> np.ndarray:
+    """Board normal (3,) from the planar cells of the cloud, pointing towards the origin.
+
+    Works for any tilt: a first PCA frame puts the board roughly in xy, cells of ~6 point
+    spacings get their own scatter matrix, cells that are not planar (their smallest eigenvalue
+    above twice the median) are dropped, and the smallest eigenvector of the summed scatter of
+    the remaining cells is the common normal (parallel-plane TLS). Two rounds.
+    """
+    p = np.asarray(points, dtype=np.float64)
+    if p.shape[0] < 10:
+        raise AlignmentError(f"points: need at least 10 points to find the board plane, got {p.shape[0]}")
+    idx = subsample(p.shape[0], max_points, rng)
+    s = p[idx]
+    c = s.mean(axis=0)
+    q0 = s - c
+    _, sv, vt = np.linalg.svd(q0[:: max(1, q0.shape[0] // 20000)], full_matrices=False)
+    if sv[1] <= 1e-9 * sv[0]:
+        raise AlignmentError("points: the cloud is (nearly) collinear; no board plane")
+    normal = vt[2]
+    for _ in range(2):
+        frame = _frame(normal)
+        q = q0 @ frame.T
+        area = np.ptp(q[:, 0]) * np.ptp(q[:, 1])
+        spacing = np.sqrt(max(area, 1e-12) / q.shape[0])
+        cell = max(6.0 * spacing, 1e-3 * np.sqrt(max(area, 1e-12)))
+        inv, cnt, _, cov = _cell_moments(q, cell)
+        good = cnt >= 8
+        if good.sum() < 3:
+            break
+        lam = np.linalg.eigvalsh(cov[good] / cnt[good][:, None, None])[:, 0]
+        keep_cells = np.flatnonzero(good)[lam <= 3.0 * np.quantile(lam, 0.25) + 1e-24 * float(np.max(lam))]
+        scatter = cov[keep_cells].sum(axis=0)
+        w, v = np.linalg.eigh(scatter)
+        n_local = v[:, 0]
+        normal = frame.T @ n_local
+        normal /= np.linalg.norm(normal)
+    if normal @ c > 0:
+        normal = -normal
+    return normal
+
+
+def _frame(normal: np.ndarray) -> np.ndarray:
+    n = normal / np.linalg.norm(normal)
+    a = np.eye(3)[int(np.argmin(np.abs(n)))]
+    u = np.cross(a, n)
+    u /= np.linalg.norm(u)
+    return np.stack([u, np.cross(n, u), n])
+
+
+# ---------------------------------------------------------------------------- coarse pose
+def _raster(xy: np.ndarray, z: np.ndarray, origin: np.ndarray, cell: float, shape: tuple[int, int]):
+    ij = np.floor((xy - origin) / cell).astype(np.int64)
+    ok = (ij[:, 0] >= 0) & (ij[:, 0] < shape[0]) & (ij[:, 1] >= 0) & (ij[:, 1] < shape[1])
+    key = ij[ok, 0] * shape[1] + ij[ok, 1]
+    cnt = np.bincount(key, minlength=shape[0] * shape[1])
+    sz = np.bincount(key, weights=z[ok], minlength=shape[0] * shape[1])
+    w = (cnt > 0).astype(np.float64)
+    m = np.where(cnt > 0, sz / np.maximum(cnt, 1), 0.0)
+    return m.reshape(shape), w.reshape(shape)
+
+
+def _profile_sharpness(xy: np.ndarray, z: np.ndarray, theta: float, bin_mm: float) -> float:
+    """Variance of the binned mean-height profiles along the two directions θ and θ + 90°.
+
+    Aligned with the block grid the profiles are sharp step functions (with dips at the gaps);
+    misaligned they blur, which lowers their variance.
+    """
+    c, s = np.cos(theta), np.sin(theta)
+    total = 0.0
+    for u in (c * xy[:, 0] + s * xy[:, 1], -s * xy[:, 0] + c * xy[:, 1]):
+        k = np.floor((u - u.min()) / bin_mm).astype(np.int64)
+        cnt = np.bincount(k)
+        sz = np.bincount(k, weights=z)
+        ok = cnt > 0
+        m = sz[ok] / cnt[ok]
+        w = cnt[ok]
+        mu = float((m * w).sum() / w.sum())
+        total += float((w * (m - mu) ** 2).sum() / w.sum())
+    return total
+
+
+def _edge_angle_mod90(xy: np.ndarray, z: np.ndarray, bin_mm: float) -> float:
+    """Edge direction modulo 90° (rad, in [-π/4, π/4)): maximiser of the sharpness of the
+    binned height profiles along the two grid directions (:func:`_profile_sharpness`)."""
+    z = z - np.median(z)
+    step = np.deg2rad(1.0)
+    coarse = np.arange(-np.pi / 4, np.pi / 4, step)
+    f = np.array([_profile_sharpness(xy, z, t, bin_mm) for t in coarse])
+    k = int(np.argmax(f))
+    fine = coarse[k] + np.deg2rad(np.linspace(-1.0, 1.0, 41))
+    f2 = np.array([_profile_sharpness(xy, z, t, bin_mm) for t in fine])
+    k2 = int(np.argmax(f2))
+    a, b = fine[max(k2 - 1, 0)], fine[min(k2 + 1, fine.size - 1)]
+    gr = (np.sqrt(5.0) - 1.0) / 2.0
+    c1, c2 = b - gr * (b - a), a + gr * (b - a)
+    f1, g2 = -_profile_sharpness(xy, z, c1, bin_mm), -_profile_sharpness(xy, z, c2, bin_mm)
+    for _ in range(12):
+        if f1 <= g2:
+            b, c2, g2 = c2, c1, f1
+            c1 = b - gr * (b - a)
+            f1 = -_profile_sharpness(xy, z, c1, bin_mm)
+        else:
+            a, c1, f1 = c1, c2, g2
+            c2 = a + gr * (b - a)
+            g2 = -_profile_sharpness(xy, z, c2, bin_mm)
+    t = 0.5 * (a + b)
+    return float((t + np.pi / 4) % (np.pi / 2) - np.pi / 4)
+
+
+def _next_fast(n: int) -> int:
+    from scipy.fft import next_fast_len
+
+    return int(next_fast_len(n, real=True))
+
+
+@dataclass(frozen=True)
+class _CadMap:
+    grid: FaceGrid
+    cell: float
+    origin: np.ndarray
+    shape: tuple[int, int]
+    f_g: np.ndarray
+    f_g2: np.ndarray
+    fft_shape: tuple[int, int]
+
+
+def _cad_map(grid: FaceGrid, cell: float, pad_mm: float, nm: int) -> _CadMap:
+    from scipy.fft import rfft2
+
+    origin = np.array([-pad_mm, -pad_mm])
+    shape = (int(np.ceil((grid.plate_x_mm + 2 * pad_mm) / cell)), int(np.ceil((grid.plate_y_mm + 2 * pad_mm) / cell)))
+    ii, jj = np.meshgrid(np.arange(shape[0]), np.arange(shape[1]), indexing="ij")
+    xy = np.column_stack([(origin[0] + (ii.ravel() + 0.5) * cell), (origin[1] + (jj.ravel() + 0.5) * cell)])
+    # off the plate: the table the board stands on, z = 0 (plate bottom) in the board frame
+    g = grid.height_map(xy, outside_mm=0.0).reshape(shape)
+    fs = (_next_fast(shape[0] + nm - 1), _next_fast(shape[1] + nm - 1))
+    return _CadMap(grid, cell, origin, shape, rfft2(g, fs), rfft2(g * g, fs), fs)
+
+
+def _match(cm: _CadMap, m: np.ndarray, w: np.ndarray) -> tuple[float, tuple[int, int], float]:
+    """Best integer shift of the measured map (m, w) onto the CAD map, with a free offset."""
+    from scipy.fft import irfft2, rfft2
+
+    nm0, nm1 = m.shape
+    fw = rfft2(w[::-1, ::-1], cm.fft_shape)
+    fwm = rfft2((w * m)[::-1, ::-1], cm.fft_shape)
+    sl = (slice(nm0 - 1, cm.shape[0]), slice(nm1 - 1, cm.shape[1]))
+    c_wg = irfft2(cm.f_g * fw, cm.fft_shape)[sl]
+    c_wg2 = irfft2(cm.f_g2 * fw, cm.fft_shape)[sl]
+    c_wmg = irfft2(cm.f_g * fwm, cm.fft_shape)[sl]
+    n_w = float(w.sum())
+    a = float((w * m * m).sum())
+    b = float((w * m).sum())
+    off = (b - c_wg) / n_w  # optimal offset: measured - cad
+    ssd = a - 2 * c_wmg + c_wg2 - n_w * off * off
+    k = int(np.argmin(ssd))
+    t = np.unravel_index(k, ssd.shape)
+    return float(ssd.flat[k] / n_w), (int(t[0]), int(t[1])), float(off.flat[k])
+
+
+def coarse_pose(points, truth, *, max_points: int = 60_000, cell_mm: float | None = None, rng=0):
+    """Automatic initial ``board_from_camera`` (4 × 4) and a diagnostics dict.
+
+    Robust to any in-plane rotation (including 90° and 180°, "upside down") and to the sign of
+    the normal; the cloud may cover only part of the board (the part must have height structure
+    — a flat patch of one face matches anywhere).
+    """
+    p = np.asarray(points, dtype=np.float64)
+    grid = face_grid(truth)
+    normal = estimate_board_normal(p, max_points=max_points, rng=rng)
+    idx = subsample(p.shape[0], max_points, rng)
+    s = p[idx]
+    c = s.mean(axis=0)
+    r0 = rotation_to_z(normal)
+    q = (s - c) @ r0.T
+    area = np.ptp(q[:, 0]) * np.ptp(q[:, 1])
+    spacing = float(np.sqrt(max(area, 1e-12) / q.shape[0]))
+    it = subsample(q.shape[0], 30_000, rng)
+    theta = _edge_angle_mod90(q[it, :2], q[it, 2], 0.5)
+    q = q @ rot_z(-theta).T
+    cell = float(cell_mm) if cell_mm is not None else max(2.0, 2.0 * spacing)
+    extent = float(np.sqrt(np.ptp(q[:, 0]) ** 2 + np.ptp(q[:, 1]) ** 2))
+    nm = int(np.ceil(extent / cell)) + 2
+    cm = _cad_map(grid, cell, pad_mm=extent, nm=nm)
+    best = None
+    for flip in (1, -1):
+        hf = np.eye(3) if flip == 1 else rot_x(np.pi)
+        for k in range(4):
+            h = rot_z(k * np.pi / 2) @ hf
+            qk = q @ h.T
+            lo = qk[:, :2].min(axis=0)
+            m, w = _raster(qk[:, :2], qk[:, 2], lo, cell, (nm, nm))
+            score, t, off = _match(cm, m, w)
+            if best is None or score < best[0]:
+                best = (score, h, lo, t, off, flip, k)
+    score, h, lo, t, off, flip, k = best
+    # measured raster cell (0,0) lands on CAD cell t: shift xy by (cad origin + t*cell) - lo
+    shift_xy = cm.origin + np.array(t) * cell - lo
+    rot = h @ rot_z(-theta) @ r0
+    trans = np.array([shift_xy[0], shift_xy[1], -off]) - rot @ c
+    info = {
+        "normal_camera": (normal if flip == 1 else -normal),
+        "edge_angle_rad": theta,
+        "quarter_turns": k,
+        "flipped": flip == -1,
+        "match_rms_mm": float(np.sqrt(max(score, 0.0))),
+        "raster_cell_mm": cell,
+        "spacing_mm": spacing,
+    }
+    return rigid_transform(rot, trans), info
+
+
+# ---------------------------------------------------------------------------- in-plane refine
+def _neighbour_min_step(grid: FaceGrid) -> np.ndarray:
+    z = grid.face_z_mm
+    pad = np.pad(z, 1, constant_values=grid.plate_top_z_mm)
+    steps = np.full(z.shape, np.inf)
+    for di in (-1, 0, 1):
+        for dj in (-1, 0, 1):
+            if di == dj == 0:
+                continue
+            nb = pad[1 + di : 1 + di + z.shape[0], 1 + dj : 1 + dj + z.shape[1]]
+            steps = np.minimum(steps, np.abs(z - nb))
+    return np.minimum(steps, np.abs(z - grid.plate_top_z_mm))
+
+
+def face_centres_measured(points_board: np.ndarray, grid: FaceGrid, *, grow_mm: float, spacing_mm: float):
+    """Measured (x, y) centres of the faces fully in view (mid-range of height-gated points).
+
+    Returns (face_index (K,), centres (K, 2)).
+    """
+    x, y, z = points_board[:, 0], points_board[:, 1], points_board[:, 2]
+    # nearest block of the grid (its Voronoi cell reaches half a gap beyond the footprint)
+    col = np.rint((x - grid.x0_mm - grid.block_mm / 2) / grid.pitch_x_mm).astype(np.int64)
+    row = np.rint((y - grid.y0_mm - grid.block_mm / 2) / grid.pitch_y_mm).astype(np.int64)
+    lx = x - grid.x0_mm - col * grid.pitch_x_mm
+    ly = y - grid.y0_mm - row * grid.pitch_y_mm
+    ok = (col >= 0) & (col < grid.n_cols) & (row >= 0) & (row < grid.n_rows)
+    half = max(grid.pitch_x_mm, grid.pitch_y_mm) / 2 + grow_mm
+    ok &= (np.abs(lx - grid.block_mm / 2) <= half) & (np.abs(ly - grid.block_mm / 2) <= half)
+    steps = _neighbour_min_step(grid)
+    fid = np.where(ok, row * grid.n_cols + col, 0)
+    gate = 0.45 * steps.ravel()[fid]
+    ok &= np.abs(z - grid.face_z_mm.ravel()[fid]) <= gate
+    fid = fid[ok]
+    xs, ys = x[ok], y[ok]
+    order = np.argsort(fid, kind="stable")
+    fid, xs, ys = fid[order], xs[order], ys[order]
+    bounds = np.flatnonzero(np.diff(fid)) + 1
+    starts = np.concatenate([[0], bounds])
+    ends = np.concatenate([bounds, [fid.size]])
+    faces, centres = [], []
+    need = grid.block_mm - 1.0 - 4.0 * spacing_mm
+    for a, b in zip(starts, ends):
+        if b - a < 20:
+            continue
+        qx = np.percentile(xs[a:b], [0.1, 99.9])
+        qy = np.percentile(ys[a:b], [0.1, 99.9])
+        ex, ey = qx[1] - qx[0], qy[1] - qy[0]
+        if ex < need or ey < need or ex > grid.block_mm + 2 * grow_mm or ey > grid.block_mm + 2 * grow_mm:
+            continue
+        faces.append(int(fid[a]))
+        centres.append([0.5 * (qx[0] + qx[1]), 0.5 * (qy[0] + qy[1])])
+    return np.asarray(faces, dtype=np.int64), np.asarray(centres, dtype=np.float64).reshape(-1, 2)
+
+
+def refine_in_plane(points, truth, board_from_camera: np.ndarray, *, iterations: int = 6,
+                    spacing_mm: float | None = None) -> tuple[np.ndarray, dict]:
+    """Correct the in-plane angle and translation of a pose from the face centres in view.
+
+    Only the rotation about the board z axis and the (x, y) translation change. Needs ≥ 2 faces
+    fully in view for the angle (1 face: translation only; 0: pose unchanged, flagged).
+    """
+    grid = face_grid(truth)
+    t = board_from_camera.copy()
+    p = np.asarray(points, dtype=np.float64)
+    info = {"n_faces_for_inplane": 0}
+    if spacing_mm is None:
+        b = apply_transform(t, p)
+        area = np.ptp(b[:, 0]) * np.ptp(b[:, 1])
+        spacing_mm = float(np.sqrt(max(area, 1e-12) / max(p.shape[0], 1)))
+    cad_c = grid.centres_xy()
+    grow = 0.0
+    for _ in range(iterations):
+        b = apply_transform(t, p)
+        fids, meas = face_centres_measured(b, grid, grow_mm=grow, spacing_mm=spacing_mm)
+        info["n_faces_for_inplane"] = int(fids.size)
+        if fids.size == 0:
+            break
+        ref = cad_c[fids]
+        if fids.size == 1:
+            r2 = np.eye(2)
+            d = ref[0] - meas[0]
+        else:
+            mu_m, mu_r = meas.mean(axis=0), ref.mean(axis=0)
+            hmat = (meas - mu_m).T @ (ref - mu_r)
+            u, _, vt = np.linalg.svd(hmat)
+            dd = np.sign(np.linalg.det(vt.T @ u.T))
+            r2 = vt.T @ np.diag([1.0, dd]) @ u.T
+            d = mu_r - r2 @ mu_m
+        corr = np.eye(4)
+        corr[:2, :2] = r2
+        corr[:2, 3] = d
+        t = corr @ t
+        info["inplane_step_mm"] = float(np.abs(d).max())
+        if np.abs(d).max() < 1e-9 and abs(r2[1, 0]) < 1e-12:
+            break
+    return t, info
+
+
+# ---------------------------------------------------------------------------- ICP
+@dataclass(frozen=True)
+class Registration:
+    """Result of :func:`register_to_cad`.
+
+    Attributes
+    ----------
+    board_from_camera : ndarray (4, 4)
+    fitness : float
+        Open3D ICP fitness: fraction of the source points with a CAD correspondence within
+        ``max_correspondence_mm`` at the end of ICP.
+    rmse_mm : float
+        Open3D ICP ``inlier_rmse``: RMS point-to-CAD distance of those correspondences, mm.
+    polish_rms_mm : float
+        RMS point-to-plane residual of the final face polish (face and plate points), mm.
+    n_source : int
+        Points used (after subsampling).
+    max_correspondence_mm : float
+    initial : ndarray (4, 4)
+        The automatic initial guess ICP started from.
+    diagnostics : dict
+    """
+
+    board_from_camera: np.ndarray
+    fitness: float
+    rmse_mm: float
+    polish_rms_mm: float
+    n_source: int
+    max_correspondence_mm: float
+    initial: np.ndarray
+    diagnostics: dict = field(default_factory=dict)
+
+
+def _cad_samples(truth, spacing_mm: float) -> tuple[np.ndarray, np.ndarray]:
+    """Points on the truth mesh triangles (≈ ``spacing_mm`` apart) with their exact normals."""
+    v = np.asarray(truth.vertices_mm, dtype=np.float64)
+    tri = np.asarray(truth.triangles, dtype=np.int64)
+    a, b, c = v[tri[:, 0]], v[tri[:, 1]], v[tri[:, 2]]
+    nrm = np.cross(b - a, c - a)
+    area = 0.5 * np.linalg.norm(nrm, axis=1)
+    nrm = nrm / np.maximum(2 * area, 1e-300)[:, None]
+    keep = nrm[:, 2] > -0.5  # nothing on the plate bottom faces a camera above the board
+    a, b, c, nrm, area = a[keep], b[keep], c[keep], nrm[keep], area[keep]
+    pts, nrms = [], []
+    for k in range(a.shape[0]):
+        m = max(1, int(np.ceil(np.sqrt(2 * area[k]) / spacing_mm)))
+        i, j = np.meshgrid(np.arange(m + 1), np.arange(m + 1), indexing="ij")
+        sel = (i + j) <= m
+        u, w = i[sel] / m, j[sel] / m
+        pk = a[k] + u[:, None] * (b[k] - a[k]) + w[:, None] * (c[k] - a[k])
+        pts.append(pk)
+        nrms.append(np.repeat(nrm[k][None], pk.shape[0], axis=0))
+    return np.vstack(pts), np.vstack(nrms)
+
+
+def polish_to_faces(points_board: np.ndarray, labels: np.ndarray, grid: FaceGrid, iterations: int = 3) -> tuple[np.ndarray, float]:
+    """Small-angle point-to-plane Gauss–Newton against the face (and plate) planes z = z_f.
+
+    Solves for rotations about x and y and the z translation only (the top planes do not
+    constrain x, y or the rotation about z). Returns (4 × 4 correction, rms_mm).
+    """
+    from .faces import PLATE
+
+    sel = labels >= 0
+    sel_p = labels == PLATE
+    b = points_board[sel | sel_p]
+    zt = np.where(labels[sel | sel_p] == PLATE, grid.plate_top_z_mm,
+                  grid.face_z_mm.ravel()[np.maximum(labels[sel | sel_p], 0)])
+    if b.shape[0] < 3:
+        return np.eye(4), float("nan")
+    corr = np.eye(4)
+    centre = b.mean(axis=0)
+    for _ in range(iterations):
+        q = apply_transform(corr, b) - centre
+        r = q[:, 2] + centre[2] - zt
+        # z' = z + a*y - b*x + tz  (rotation ωx = a about x: z += y a; ωy = b about y: z -= x b)
+        jac = np.column_stack([q[:, 1], -q[:, 0], np.ones(q.shape[0])])
+        sol, *_ = np.linalg.lstsq(jac, -r, rcond=None)
+        rot = Rotation.from_rotvec([sol[0], sol[1], 0.0]).as_matrix()
+        step = rigid_transform(rot, [0, 0, 0])
+        step = rigid_transform(np.eye(3), centre) @ step @ rigid_transform(np.eye(3), -centre)
+        step[2, 3] += sol[2]
+        corr = step @ corr
+    q = apply_transform(corr, b)
+    rms = float(np.sqrt(np.mean((q[:, 2] - zt) ** 2)))
+    return corr, rms
+
+
+def register_to_cad(
+    points_mm,
+    truth,
+    *,
+    init: np.ndarray | None = None,
+    max_points: int = 30_000,
+    max_correspondence_mm: float | None = None,
+    cad_spacing_mm: float = 1.0,
+    max_iterations: int = 30,
+    polish: bool = True,
+    margin_mm: float | None = None,
+    rng=0,
+) -> Registration:
+    """Register a camera-frame cloud to the CAD truth mesh.
+
+    Parameters
+    ----------
+    points_mm : ndarray (N, 3)
+        Camera-frame points, mm.
+    truth : targets.BoardTruth
+    init : ndarray (4, 4), optional
+        Initial ``board_from_camera``; default :func:`coarse_pose` + :func:`refine_in_plane`.
+    max_points : int
+        Source subsample for ICP (default 30 000).
+    max_correspondence_mm : float, optional
+        ICP correspondence threshold (default: 3 × spacing, at least 1 mm); a first round runs
+        at 3 × this value.
+    cad_spacing_mm : float
+        Sampling of the CAD mesh (exact normals from the triangles).
+    polish : bool
+        Finish with :func:`polish_to_faces` (tilt and z from the face planes with fixed
+        correspondences) — removes the small bias that nearest-neighbour correspondences at the
+        block edges leave in ICP.
+
+    Returns
+    -------
+    Registration
+    """
+    import open3d as o3d
+
+    from .faces import segment_faces
+
+    p = np.asarray(points_mm, dtype=np.float64)
+    if p.ndim != 2 or p.shape[1] != 3 or p.shape[0] < 10:
+        raise AlignmentError(f"points_mm: expected at least 10 points of shape (N, 3), got {p.shape}")
+    idx = subsample(p.shape[0], max_points, rng)
+    s = p[idx]
+    diag: dict = {}
+    if init is None:
+        init, info = coarse_pose(s, truth, rng=rng)
+        init, info2 = refine_in_plane(s, truth, init)
+        diag.update(info)
+        diag.update(info2)
+    init = np.asarray(init, dtype=np.float64)
+    b = apply_transform(init, s)
+    area = np.ptp(b[:, 0]) * np.ptp(b[:, 1])
+    spacing = float(np.sqrt(max(area, 1e-12) / s.shape[0]))
+    if max_correspondence_mm is None:
+        max_correspondence_mm = max(1.0, 3.0 * spacing)
+    tgt_p, tgt_n = _cad_samples(truth, cad_spacing_mm)
+    # work in a frame centred on the board so coordinates are small
+    centre = np.array([truth.spec.plate_size_x_mm / 2, truth.spec.plate_size_y_mm / 2, truth.plate_top_z_mm])
+    tgt = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(tgt_p - centre))
+    tgt.normals = o3d.utility.Vector3dVector(tgt_n)
+    src = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(b - centre))
+    est = o3d.pipelines.registration.TransformationEstimationPointToPlane()
+    crit = o3d.pipelines.registration.ICPConvergenceCriteria(1e-12, 1e-12, int(max_iterations))
+    cur = np.eye(4)
+    res = None
+    for thr in (2.0 * max_correspondence_mm, max_correspondence_mm):
+        res = o3d.pipelines.registration.registration_icp(src, tgt, float(thr), cur, est, crit)
+        cur = np.asarray(res.transformation)
+    # board_from_camera = C · cur · C⁻¹ · init
+    cmat = rigid_transform(np.eye(3), centre)
+    t = cmat @ cur @ invert_transform(cmat) @ init
+    polish_rms = float("nan")
+    if polish:
+        grid = face_grid(truth)
+        for k in range(2):
+            bb = apply_transform(t, s)
+            seg = segment_faces(bb, truth, margin_mm=margin_mm, grid=grid)
+            corr, polish_rms = polish_to_faces(bb, seg.labels, grid)
+            t = corr @ t
+            if k == 0:
+                # the top planes do not constrain x, y or the angle about z; nearest-neighbour
+                # correspondences at block edges bias them slightly: re-take them from the faces
+                s_big = p[subsample(p.shape[0], max(max_points, 200_000), rng)]
+                t, info3 = refine_in_plane(s_big, truth, t)
+                diag["n_faces_for_inplane"] = info3["n_faces_for_inplane"]
+    diag["icp_correspondences"] = int(np.asarray(res.correspondence_set).shape[0])
+    return Registration(
+        board_from_camera=t,
+        fitness=float(res.fitness),
+        rmse_mm=float(res.inlier_rmse),
+        polish_rms_mm=polish_rms,
+        n_source=int(s.shape[0]),
+        max_correspondence_mm=float(max_correspondence_mm),
+        initial=init,
+        diagnostics=diag,
+    )

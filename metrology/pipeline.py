@@ -1,0 +1,378 @@
+"""End-to-end assessment of one acquisition: fit → align → segment → statistics (seed 001 §3.4).
+
+Methods of :func:`assess` (how the board plane — and so the rotation — is found):
+
+``"cad"``
+    Full registration to the CAD truth (:func:`metrology.align.register_to_cad`): Open3D
+    point-to-plane ICP from the automatic initial pose, then a point-to-plane polish against
+    the face planes. The z datum is the best fit of the whole board (not the plate alone).
+``"tls"``
+    One common normal for all faces and the plate top by parallel-plane orthogonal least
+    squares over every segmented point (each face centred on its own centroid).
+``"three_point"``
+    The thesis' algorithm 1 with automatic points: the plane through the means of the three
+    faces of equal CAD height that span the largest triangle (seed 001 eq. (3.2)).
+``"height_lsq"``
+    The thesis' algorithm 2: ``z = a0 + a1 x + a2 y`` over the means of the faces of one CAD
+    height (the group with the most faces in view; ≥ 4 as in the thesis, or 3 non-collinear),
+    eq. (3.3)–(3.5). The regression runs in the coarse board frame, where the plane is near
+    horizontal (in the camera frame it is equivalent when the board faces the camera).
+
+For the non-``cad`` methods the in-plane angle and the translation come from the face centres
+(:func:`metrology.align.refine_in_plane`) and the z datum from the plate top when at least
+``max(30, 0.2 %)`` plate points are in view (``diagnostics["z_datum"] = "plate"``), else from
+the mean offset of the faces to their CAD heights (``"faces_best_fit"``, which by construction
+hides a common height bias).
+
+Speed: the plane, the pose and the segmentation parameters are found on a subsample of
+``max_fit_points`` points; the full cloud is then transformed and labelled once and the
+statistics are computed per face from one stable counting sort.
+
+Differences from CloudCompare/PolyWorks practice: a CloudCompare user would best-fit the cloud
+to the CAD (our ``"cad"``), then segment faces by hand and read "mean distance / std" per face
+from the cloud-to-mesh distance; here the faces are segmented automatically, heights are
+reported above the plate top (a datum, as a CMM report would), the thesis' two algorithms are
+kept as methods, and every face reports how many points it used and a status.
+"""
+
+from __future__ import annotations
+
+import itertools
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+import pandas as pd
+
+from .align import (
+    AlignmentError,
+    Registration,
+    apply_transform,
+    coarse_pose,
+    elementary_rotation,
+    refine_in_plane,
+    register_to_cad,
+    rigid_transform,
+    rotation_to_z,
+    subsample,
+)
+from .faces import PLATE, default_margin_mm, face_grid, point_spacing_mm, segment_faces
+from .planes import PlaneFitError, fit_plane
+from .stats import face_statistics
+
+__all__ = ["ASSESS_METHODS", "Assessment", "AssessmentError", "assess", "possible_methods", "check_cloud"]
+
+ASSESS_METHODS = ("cad", "tls", "three_point", "height_lsq")
+
+
+class AssessmentError(ValueError):
+    """The assessment cannot be done as asked (method impossible for the view, bad input)."""
+
+
+@dataclass(frozen=True)
+class Assessment:
+    """Result of :func:`assess`.
+
+    Attributes
+    ----------
+    faces : pandas.DataFrame
+        One row per CAD face, columns :data:`metrology.stats.FACE_COLUMNS` (heights above the
+        plate top in the board frame, mm).
+    board_from_camera : ndarray (4, 4)
+    method : str
+    n_points : int
+        Finite input points used.
+    n_unassigned : int
+        Points on no face and not on the plate (walls, gaps, edges, outliers, background).
+    n_plate : int
+        Points on the plate top.
+    diagnostics : dict
+        Parameters used and intermediate figures (spacing, margin, gate, z datum, normal,
+        elementary angles, ICP fitness/RMSE for ``cad``, timings, dropped non-finite rows, ...).
+    possible_methods : dict
+        ``{method: reason}`` with an empty reason when the method is possible for this view.
+    registration : Registration or None
+        For ``cad``.
+    """
+
+    faces: pd.DataFrame
+    board_from_camera: np.ndarray
+    method: str
+    n_points: int
+    n_unassigned: int
+    n_plate: int
+    diagnostics: dict = field(default_factory=dict)
+    possible_methods: dict = field(default_factory=dict)
+    registration: Registration | None = None
+
+
+def check_cloud(points_mm) -> tuple[np.ndarray, int]:
+    """Validate a cloud (N, 3); drop rows with NaN/inf. Returns (points float64, n_dropped)."""
+    p = np.asarray(points_mm)
+    if p.ndim != 2 or p.shape[1] != 3:
+        raise AssessmentError(f"points_mm: expected an array of shape (N, 3), got shape {p.shape}")
+    if not np.issubdtype(p.dtype, np.number):
+        raise AssessmentError(f"points_mm: expected numbers, got dtype {p.dtype}")
+    finite = np.isfinite(p).all(axis=1)
+    n_bad = int(p.shape[0] - np.count_nonzero(finite))
+    if n_bad:
+        p = p[finite]
+    p = np.ascontiguousarray(p, dtype=np.float64)
+    if p.shape[0] < 10:
+        raise AssessmentError(f"points_mm: need at least 10 finite points, got {p.shape[0]}")
+    return p, n_bad
+
+
+def _face_means(b: np.ndarray, labels: np.ndarray, nf: int, min_points: int = 3):
+    sel = labels >= 0
+    lab = labels[sel]
+    cnt = np.bincount(lab, minlength=nf)
+    sums = np.stack([np.bincount(lab, weights=b[sel, j], minlength=nf) for j in range(3)], axis=1)
+    ok = cnt >= min_points
+    means = np.full((nf, 3), np.nan)
+    means[ok] = sums[ok] / cnt[ok, None]
+    return means, cnt, ok
+
+
+def _height_groups(truth, ok: np.ndarray) -> dict[float, np.ndarray]:
+    h = truth.faces["height_mm"].to_numpy(dtype=np.float64)
+    groups: dict[float, list[int]] = {}
+    for f in np.flatnonzero(ok):
+        groups.setdefault(round(float(h[f]), 9), []).append(int(f))
+    return {k: np.asarray(v) for k, v in groups.items()}
+
+
+def _tri_area(a, b, c) -> float:
+    return 0.5 * float(np.linalg.norm(np.cross(b - a, c - a)))
+
+
+def _best_triangle(xy: np.ndarray, faces: np.ndarray) -> tuple[tuple[int, int, int] | None, float]:
+    best, area = None, 0.0
+    if faces.size > 14:  # keep the search small: hull-extreme candidates only
+        c = xy[faces].mean(axis=0)
+        d = np.linalg.norm(xy[faces] - c, axis=1)
+        faces = faces[np.argsort(-d)[:14]]
+    for tri in itertools.combinations(faces.tolist(), 3):
+        a = _tri_area(*(np.append(xy[t], 0.0) for t in tri))
+        if a > area:
+            best, area = tri, a
+    return best, area
+
+
+def possible_methods(counts: np.ndarray, truth, *, min_points: int = 3) -> dict[str, str]:
+    """Which assessment methods the view allows: ``{method: ""}`` if possible, else the reason.
+
+    ``height_lsq`` needs ≥ 4 faces of one CAD height in view (the thesis' requirement) or 3
+    whose centres are not collinear; ``three_point`` 3 non-collinear equal-height faces; ``tls``
+    one face; ``cad`` 3 faces with at least 2 distinct heights (otherwise the height map has no
+    structure to register on).
+    """
+    ok = np.asarray(counts) >= min_points
+    xy = np.column_stack([truth.faces["centroid_x_mm"], truth.faces["centroid_y_mm"]])
+    groups = _height_groups(truth, ok)
+    out: dict[str, str] = {}
+    n_ok = int(ok.sum())
+    heights = {k for k in groups}
+    out["cad"] = "" if n_ok >= 3 and len(heights) >= 2 else (
+        f"needs >= 3 faces in view with >= 2 distinct heights (has {n_ok} faces, {len(heights)} heights)")
+    out["tls"] = "" if n_ok >= 1 else "needs at least one face in view"
+    tri_area = max((_best_triangle(xy, g)[1] for g in groups.values() if g.size >= 3), default=0.0)
+    block = float(truth.spec.block_size_mm)
+    noncollinear = tri_area > 0.05 * block * block
+    out["three_point"] = "" if noncollinear else "needs 3 faces of equal height whose centres are not collinear"
+    big = max((g.size for g in groups.values()), default=0)
+    out["height_lsq"] = "" if (big >= 4 or noncollinear) else (
+        f"needs >= 4 faces of equal height in view (or 3 non-collinear); the largest group has {big}")
+    return out
+
+
+def _method_normal(method: str, b: np.ndarray, labels: np.ndarray, truth, diag: dict) -> np.ndarray:
+    nf = len(truth.faces)
+    if method == "tls":
+        sel = (labels >= 0) | (labels == PLATE)
+        if np.count_nonzero(sel) < 3:
+            raise AssessmentError("method 'tls': fewer than 3 points on faces or plate")
+        pl = fit_plane(b[sel], "tls", orient="+z", groups=labels[sel])
+        diag["plane_rms_mm"] = pl.rms_mm
+        diag["plane_condition_number"] = pl.condition_number
+        return pl.normal
+    means, cnt, ok = _face_means(b, labels, nf)
+    groups = _height_groups(truth, ok)
+    xy = np.column_stack([truth.faces["centroid_x_mm"], truth.faces["centroid_y_mm"]])
+    if method == "three_point":
+        best = (None, 0.0, None)
+        for h, g in groups.items():
+            if g.size < 3:
+                continue
+            tri, area = _best_triangle(xy, g)
+            if area > best[1]:
+                best = (tri, area, h)
+        tri, area, h = best
+        if tri is None or area <= 0.05 * float(truth.spec.block_size_mm) ** 2:
+            raise AssessmentError(
+                "method 'three_point': needs 3 faces of equal CAD height in view whose centres are not "
+                f"collinear; possible methods: {_possible_list(cnt, truth)}")
+        pl = fit_plane(means[list(tri)], "three_point", orient="+z")
+        diag["plane_faces"] = [str(truth.faces['face'].iloc[t]) for t in tri]
+        diag["plane_height_mm"] = h
+        diag["plane_condition_number"] = pl.condition_number
+        return pl.normal
+    # height_lsq
+    cands = [(g.size, _best_triangle(xy, g)[1], h, g) for h, g in groups.items() if g.size >= 3]
+    cands = [c for c in cands if c[0] >= 4 or c[1] > 0.05 * float(truth.spec.block_size_mm) ** 2]
+    if not cands:
+        raise AssessmentError(
+            "method 'height_lsq': needs >= 4 faces of equal CAD height in view (or 3 non-collinear); "
+            f"possible methods: {_possible_list(cnt, truth)}")
+    size, area, h, g = max(cands, key=lambda c: (c[0], c[1]))
+    try:
+        pl = fit_plane(means[g], "height_lsq", orient="+z")
+    except PlaneFitError as exc:
+        raise AssessmentError(f"method 'height_lsq': {exc}") from None
+    diag["plane_faces"] = [str(truth.faces['face'].iloc[t]) for t in g]
+    diag["plane_height_mm"] = h
+    diag["plane_condition_number"] = pl.condition_number
+    return pl.normal
+
+
+def _possible_list(cnt, truth) -> list[str]:
+    return [m for m, why in possible_methods(cnt, truth).items() if not why]
+
+
+def assess(
+    points_mm,
+    truth,
+    method: str = "cad",
+    reference_face: str | None = None,
+    *,
+    rotation: str = "direct",
+    selection: str = "footprint",
+    margin_mm: float | None = None,
+    height_gate_mm: float | None = None,
+    radius_mm: float | None = None,
+    minimum_zone: bool = True,
+    max_fit_points: int = 60_000,
+    init: np.ndarray | None = None,
+    rng=0,
+) -> Assessment:
+    """Assess one acquisition of the board against its CAD truth.
+
+    Parameters
+    ----------
+    points_mm : array_like (N, 3)
+        Camera-frame cloud, mm (any float dtype; NaN/inf rows are dropped and counted).
+    truth : targets.BoardTruth
+        CAD truth of the board (any :class:`targets.BoardSpec`).
+    method : {"cad", "tls", "three_point", "height_lsq"}
+        How the board plane / pose is found (module docstring).
+    reference_face : str, optional
+        Face id or alias for the relative heights (default: lowest face in view).
+    rotation : {"direct", "elementary"}
+        Rotation construction (:mod:`metrology.align`); both give the same final pose, the
+        elementary angles α, β, γ are reported in ``diagnostics``.
+    selection : {"footprint", "radius"}
+        Face selection (:mod:`metrology.faces`).
+    margin_mm, height_gate_mm, radius_mm : float, optional
+        Segmentation parameters (defaults in :mod:`metrology.faces`).
+    minimum_zone : bool
+        Compute the minimum-zone flatness per face (linear programming; the slowest statistic).
+    max_fit_points : int
+        Subsample used for the pose (the statistics always use every point).
+    init : ndarray (4, 4), optional
+        Initial ``board_from_camera``; skips the automatic coarse pose.
+    rng : numpy.random.Generator or int
+        Subsampling seed.
+
+    Returns
+    -------
+    Assessment
+    """
+    if method not in ASSESS_METHODS:
+        raise AssessmentError(f"method: expected one of {ASSESS_METHODS}, got {method!r}")
+    if rotation not in ("direct", "elementary"):
+        raise AssessmentError(f"rotation: expected 'direct' or 'elementary', got {rotation!r}")
+    t_start = time.perf_counter()
+    p, n_bad = check_cloud(points_mm)
+    n = p.shape[0]
+    grid = face_grid(truth)
+    gen = rng if isinstance(rng, np.random.Generator) else np.random.default_rng(rng)
+    s = p[subsample(n, int(max_fit_points), gen)]
+    diag: dict = {"n_nonfinite_dropped": n_bad, "n_fit_points": int(s.shape[0])}
+    try:
+        if init is None:
+            t, info = coarse_pose(s, truth, rng=gen)
+            diag.update({f"coarse_{k}": v for k, v in info.items()})
+            t, _ = refine_in_plane(s, truth, t)
+        else:
+            t = np.asarray(init, dtype=np.float64)
+            if t.shape != (4, 4):
+                raise AssessmentError(f"init: expected a 4 x 4 transform, got shape {t.shape}")
+    except AlignmentError as exc:
+        raise AssessmentError(str(exc)) from None
+    diag["t_coarse_s"] = time.perf_counter() - t_start
+    b = apply_transform(t, s)
+    spacing_s = point_spacing_mm(b[:, :2])
+    spacing = spacing_s * float(np.sqrt(s.shape[0] / n))
+    margin = default_margin_mm(spacing) if margin_mm is None else float(margin_mm)
+    margin_fit = max(margin, default_margin_mm(spacing_s))
+    diag.update(spacing_mm=spacing, margin_mm=margin)
+    registration = None
+    centre = np.array([grid.plate_x_mm / 2, grid.plate_y_mm / 2, grid.plate_top_z_mm])
+    to_c, from_c = rigid_transform(np.eye(3), -centre), rigid_transform(np.eye(3), centre)
+    if method == "cad":
+        registration = register_to_cad(p, truth, init=t, margin_mm=margin_fit, rng=gen)
+        t = registration.board_from_camera
+        diag.update(icp_fitness=registration.fitness, icp_rmse_mm=registration.rmse_mm,
+                    polish_rms_mm=registration.polish_rms_mm, z_datum="cad_best_fit")
+    else:
+        for _ in range(2):
+            b = apply_transform(t, s)
+            seg = segment_faces(b, truth, margin_mm=margin_fit, height_gate_mm=height_gate_mm, grid=grid)
+            n_board = _method_normal(method, b, seg.labels, truth, diag)
+            r_fix = rotation_to_z(n_board)
+            t = from_c @ rigid_transform(r_fix, [0, 0, 0]) @ to_c @ t
+            t, info = refine_in_plane(s, truth, t, spacing_mm=spacing_s)
+            diag["n_faces_for_inplane"] = info["n_faces_for_inplane"]
+            b = apply_transform(t, s)
+            seg = segment_faces(b, truth, margin_mm=margin_fit, height_gate_mm=height_gate_mm, grid=grid)
+            plate_pts = seg.labels == PLATE
+            if np.count_nonzero(plate_pts) >= max(30, int(0.002 * s.shape[0])):
+                dz = grid.plate_top_z_mm - float(b[plate_pts, 2].mean())
+                diag["z_datum"] = "plate"
+            else:
+                means, _, ok = _face_means(b, seg.labels, grid.n_faces)
+                if not ok.any():
+                    raise AssessmentError("no face has enough points to set the height datum")
+                dz = -float(np.mean(means[ok, 2] - grid.face_z_mm.ravel()[ok]))
+                diag["z_datum"] = "faces_best_fit"
+            t = rigid_transform(np.eye(3), [0, 0, dz]) @ t
+        diag["normal_camera"] = t[2, :3].copy()
+    # elementary angles of the final rotation (seed 001 eq. (3.10)-(3.12))
+    r_el, alpha, beta = elementary_rotation(t[2, :3])
+    r_rest = t[:3, :3] @ r_el.T
+    gamma = float(np.arctan2(r_rest[1, 0], r_rest[0, 0]))
+    diag.update(alpha_rad=alpha, beta_rad=beta, gamma_rad=gamma, rotation=rotation)
+    if rotation == "elementary":
+        from .align import rot_z
+
+        t = t.copy()
+        t[:3, :3] = rot_z(gamma) @ r_el
+    diag["t_pose_s"] = time.perf_counter() - t_start
+    bf = apply_transform(t, p)
+    seg = segment_faces(bf, truth, selection=selection, margin_mm=margin, height_gate_mm=height_gate_mm,
+                        radius_mm=radius_mm, grid=grid)
+    diag.update(height_gate_mm=seg.height_gate_mm, radius_mm=seg.radius_mm, selection=selection)
+    faces = face_statistics(bf, seg.labels, truth, reference_face=reference_face, minimum_zone=minimum_zone)
+    diag["reference_face"] = faces.attrs.get("reference_face")
+    diag["t_total_s"] = time.perf_counter() - t_start
+    return Assessment(
+        faces=faces,
+        board_from_camera=t,
+        method=method,
+        n_points=int(n),
+        n_unassigned=seg.n_unassigned,
+        n_plate=seg.n_plate,
+        diagnostics=diag,
+        possible_methods=possible_methods(seg.counts, truth),
+        registration=registration,
+    )

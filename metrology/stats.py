@@ -1,0 +1,220 @@
+"""Per-face statistics against the CAD truth and their aggregation over acquisitions.
+
+Per acquisition (:func:`face_statistics`), for every CAD face, heights above the plate top in
+the board frame:
+
+- ``n``; ``mean_mm`` (seed 001 eq. (3.13)); ``std_mm`` with N − 1 (eq. (3.14));
+  ``median_mm``; ``mad_mm`` — the *raw* median absolute deviation from the median (multiply by
+  1.4826 for a normal-consistent σ; CloudCompare and PolyWorks print σ, not the MAD);
+  ``min_mm``/``max_mm``;
+- ``flatness_mm`` — range of signed distances to the face's own TLS plane (as CloudCompare
+  prints it), ``flatness_minzone_mm`` — ISO 1101 minimum zone (linear programming);
+- ``truth_mm`` (CAD height), ``error_mm = mean − truth``;
+- ``relative_mm``/``relative_truth_mm``/``relative_error_mm`` — heights relative to a reference
+  face, as in the thesis' tables (seed 001 §4, "relative height").
+
+``status``: ``"ok"`` (n ≥ 3 and a plane could be fitted), ``"too_few"`` (1 or 2 points — mean,
+median, min and max are given, spread statistics and flatness are NaN), ``"empty"`` (no point:
+every statistic NaN). NaN appears *only* together with such a status.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+
+from .planes import PlaneFitError, flatness
+
+__all__ = ["FACE_COLUMNS", "StatsError", "face_statistics", "aggregate", "sorted_groups"]
+
+FACE_COLUMNS = [
+    "face", "alias", "n", "mean_mm", "std_mm", "median_mm", "mad_mm", "min_mm", "max_mm",
+    "flatness_mm", "flatness_minzone_mm", "truth_mm", "error_mm", "relative_mm", "relative_truth_mm",
+    "relative_error_mm", "status",
+]
+
+
+class StatsError(ValueError):
+    """Invalid input to the statistics."""
+
+
+def sorted_groups(labels: np.ndarray, n_groups: int) -> tuple[np.ndarray, np.ndarray]:
+    """Order of the points grouped by label (labels < 0 dropped) and the group start offsets.
+
+    Returns (order (M,), starts (n_groups + 1,)) so that group g is ``order[starts[g]:starts[g+1]]``.
+    One stable counting sort (radix for small integer labels).
+    """
+    lab = np.asarray(labels)
+    sel = np.flatnonzero(lab >= 0)
+    order = sel[np.argsort(lab[sel], kind="stable")]
+    counts = np.bincount(lab[sel], minlength=n_groups)
+    starts = np.concatenate([[0], np.cumsum(counts)])
+    return order, starts
+
+
+def face_statistics(
+    points_board: np.ndarray,
+    labels: np.ndarray,
+    truth,
+    *,
+    reference_face: str | None = None,
+    minimum_zone: bool = True,
+    min_points: int = 3,
+) -> pd.DataFrame:
+    """Statistics of every CAD face for one acquisition.
+
+    Parameters
+    ----------
+    points_board : ndarray (N, 3)
+        Board-frame points, mm.
+    labels : ndarray of int (N,)
+        Face index per point (order of ``truth.faces``), negative = not on a face.
+    truth : targets.BoardTruth
+    reference_face : str, optional
+        Face id (or alias) for relative heights; default: the lowest CAD face with status ok
+        (first in face order among equals) — the thesis' convention (reference at 0 mm).
+    minimum_zone : bool
+        Compute ``flatness_minzone_mm`` (linear programming per face; NaN and noted when off).
+    min_points : int
+        Minimum points for status ``ok`` (≥ 3).
+
+    Returns
+    -------
+    pandas.DataFrame with :data:`FACE_COLUMNS`, one row per CAD face in truth order.
+    """
+    p = np.asarray(points_board)
+    lab = np.asarray(labels)
+    if p.ndim != 2 or p.shape[1] != 3 or lab.shape != (p.shape[0],):
+        raise StatsError(f"points_board (N, 3) and labels (N,) expected, got {p.shape} and {lab.shape}")
+    if int(min_points) < 3:
+        raise StatsError(f"min_points: must be >= 3 (a plane needs 3 points), got {min_points!r}")
+    faces = truth.faces
+    nf = len(faces)
+    if lab.size and lab.max() >= nf:
+        raise StatsError(f"labels: face index {int(lab.max())} out of range for {nf} faces")
+    plate = float(truth.plate_top_z_mm)
+    order, starts = sorted_groups(lab, nf)
+    cols = {k: np.full(nf, np.nan) for k in FACE_COLUMNS if k.endswith("_mm")}
+    n = np.diff(starts).astype(np.int64)
+    status = np.where(n == 0, "empty", np.where(n < int(min_points), "too_few", "ok")).astype(object)
+    for f in range(nf):
+        if n[f] == 0:
+            continue
+        idx = order[starts[f]: starts[f + 1]]
+        z = p[idx, 2].astype(np.float64) - plate
+        mu = z.mean()
+        mu = mu + (z - mu).mean()  # two-pass mean
+        cols["mean_mm"][f] = mu
+        med = float(np.median(z))
+        cols["median_mm"][f] = med
+        cols["min_mm"][f] = float(z.min())
+        cols["max_mm"][f] = float(z.max())
+        if n[f] >= 2:
+            cols["std_mm"][f] = float(np.sqrt(np.sum((z - mu) ** 2) / (n[f] - 1)))  # seed 001 eq. (3.14)
+            cols["mad_mm"][f] = float(np.median(np.abs(z - med)))
+        if n[f] >= int(min_points):
+            pts = p[idx].astype(np.float64)
+            try:
+                cols["flatness_mm"][f] = flatness(pts, "lsq")
+                if minimum_zone:
+                    cols["flatness_minzone_mm"][f] = flatness(pts, "minimum_zone")
+            except PlaneFitError:
+                status[f] = "too_few"  # collinear points: no plane, flagged like too few
+    truth_mm = faces["height_mm"].to_numpy(dtype=np.float64)
+    cols["truth_mm"] = truth_mm
+    cols["error_mm"] = cols["mean_mm"] - truth_mm
+    ref = _reference_index(faces, status, reference_face)
+    if ref is not None:
+        cols["relative_mm"] = cols["mean_mm"] - cols["mean_mm"][ref]
+        cols["relative_truth_mm"] = truth_mm - truth_mm[ref]
+        cols["relative_error_mm"] = cols["relative_mm"] - cols["relative_truth_mm"]
+    out = pd.DataFrame({"face": faces["face"].to_numpy(), "alias": faces["alias"].to_numpy(), "n": n})
+    for k in FACE_COLUMNS[3:-1]:
+        out[k] = cols[k]
+    out["status"] = [str(v) for v in status]
+    out.attrs["reference_face"] = None if ref is None else str(faces["face"].iloc[ref])
+    return out[FACE_COLUMNS]
+
+
+def _reference_index(faces: pd.DataFrame, status: np.ndarray, reference_face: str | None) -> int | None:
+    ids = faces["face"].astype(str).tolist()
+    aliases = faces["alias"].astype(str).tolist()
+    if reference_face is not None:
+        key = str(reference_face)
+        if key in ids:
+            k = ids.index(key)
+        elif key and key in aliases:
+            k = aliases.index(key)
+        else:
+            raise StatsError(f"reference_face: {reference_face!r} is neither a face id nor an alias of this board")
+        if status[k] != "ok":
+            raise StatsError(f"reference_face: face {ids[k]} has status {status[k]!r}; choose a face in view")
+        return k
+    ok = np.flatnonzero(status == "ok")
+    if ok.size == 0:
+        return None
+    h = faces["height_mm"].to_numpy(dtype=np.float64)[ok]
+    return int(ok[int(np.argmin(h))])
+
+
+def aggregate(faces_df: pd.DataFrame, by: tuple[str, ...] | list[str] | None = None) -> pd.DataFrame:
+    """Aggregate per-face statistics over acquisitions.
+
+    Parameters
+    ----------
+    faces_df : pandas.DataFrame
+        Rows of :func:`face_statistics` stacked with an ``acquisition`` column (and optionally
+        ``method`` or other grouping columns).
+    by : sequence of str, optional
+        Grouping columns; default ``face`` plus ``method`` when present.
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per group: ``n_acquisitions`` (with status ok), ``mean_of_means_mm``,
+        ``repeatability_mm`` (std N − 1 of the acquisition means; NaN for a single acquisition,
+        flagged by ``n_acquisitions`` = 1), ``range_mm`` (max − min of the means),
+        ``mean_std_mm`` (mean within-face std), ``truth_mm``, ``error_mm`` (mean of means −
+        truth), ``mean_relative_mm``, ``relative_error_mm``, ``n_points`` (total).
+    """
+    if "acquisition" not in faces_df.columns:
+        raise StatsError("faces_df: needs an 'acquisition' column (one value per acquisition)")
+    need = {"face", "mean_mm", "std_mm", "truth_mm", "status", "n"}
+    missing = sorted(need - set(faces_df.columns))
+    if missing:
+        raise StatsError(f"faces_df: missing column(s) {missing}")
+    if by is None:
+        by = ["face"] + (["method"] if "method" in faces_df.columns else [])
+    by = list(by)
+    ok = faces_df[faces_df["status"] == "ok"]
+    rows = []
+    keys_all = faces_df[by].drop_duplicates()
+    grouped = {k if isinstance(k, tuple) else (k,): g for k, g in ok.groupby(by, sort=False)}
+    for _, key_row in keys_all.iterrows():
+        key = tuple(key_row[c] for c in by)
+        g = grouped.get(key)
+        sub = faces_df.loc[(faces_df[by] == pd.Series(key, index=by)).all(axis=1)]
+        truth_v = float(sub["truth_mm"].iloc[0])
+        rec = dict(zip(by, key))
+        if g is None or len(g) == 0:
+            rec.update(n_acquisitions=0, mean_of_means_mm=np.nan, repeatability_mm=np.nan, range_mm=np.nan,
+                       mean_std_mm=np.nan, truth_mm=truth_v, error_mm=np.nan, mean_relative_mm=np.nan,
+                       relative_error_mm=np.nan, n_points=int(sub["n"].sum()))
+        else:
+            m = g["mean_mm"].to_numpy(dtype=np.float64)
+            rec.update(
+                n_acquisitions=int(m.size),
+                mean_of_means_mm=float(m.mean()),
+                repeatability_mm=float(m.std(ddof=1)) if m.size >= 2 else np.nan,
+                range_mm=float(m.max() - m.min()),
+                mean_std_mm=float(np.nanmean(g["std_mm"].to_numpy(dtype=np.float64))),
+                truth_mm=truth_v,
+                error_mm=float(m.mean() - truth_v),
+                mean_relative_mm=float(np.nanmean(g["relative_mm"].to_numpy(dtype=np.float64)))
+                if "relative_mm" in g else np.nan,
+                relative_error_mm=float(np.nanmean(g["relative_error_mm"].to_numpy(dtype=np.float64)))
+                if "relative_error_mm" in g else np.nan,
+                n_points=int(sub["n"].sum()),
+            )
+        rows.append(rec)
+    return pd.DataFrame(rows)
