@@ -170,49 +170,43 @@ def form_table(points_by_face: Mapping[str, Any], *, trim_fraction: float = VDI_
 
 
 # ------------------------------------------------------------------------------- from runs
-def _face_rows(run, figure: str, column: str, source: str, mpe: float | None) -> list[dict]:
-    m = run.matrix(column)
-    rows = []
-    for f in run.board_faces:
-        if f not in m:
-            continue
-        v = m[f].dropna().to_numpy(np.float64)
-        if v.size == 0:
-            continue
-        worst = float(np.abs(v).max())
-        rows.append({"group": run.label, "figure": figure, "item": f, "face_a": f, "face_b": "",
-                     "nominal_mm": run.truth_mm[f], "n_acquisitions": int(v.size), "mean_mm": float(v.mean()),
-                     "max_abs_mm": worst, "mpe_mm": np.nan if mpe is None else mpe,
-                     "verdict": "no_mpe" if mpe is None else ("pass" if worst <= mpe else "fail"), "source": source})
-    return rows
+def _frame(group: str, figure: str, x: np.ndarray, face_a: list[str], face_b: list[str], nominal: np.ndarray,
+           mpe: float | None, source: str) -> pd.DataFrame:
+    """Rows of one figure from signed values ``x`` (acquisitions, items); NaN = not measured."""
+    n = np.isfinite(x).sum(axis=0)
+    keep = n > 0  # an item never measured has no figure (the comparison lists missing faces)
+    x, n = x[:, keep], n[keep]
+    fa, fb = [f for f, k in zip(face_a, keep) if k], [f for f, k in zip(face_b, keep) if k]
+    filled = np.where(np.isfinite(x), x, 0.0)
+    worst = np.abs(filled).max(axis=0) if x.size else np.zeros(0)
+    verdict = np.full(n.size, "no_mpe", dtype=object) if mpe is None else np.where(worst <= mpe, "pass", "fail")
+    return pd.DataFrame({
+        "group": group, "figure": figure, "item": [f"{p}-{q}" if q else p for p, q in zip(fa, fb)],
+        "face_a": fa, "face_b": fb, "nominal_mm": nominal[keep], "n_acquisitions": n.astype(np.int64),
+        "mean_mm": filled.sum(axis=0) / np.maximum(n, 1), "max_abs_mm": worst,
+        "mpe_mm": np.nan if mpe is None else float(mpe), "verdict": verdict.astype(str), "source": source,
+    }, columns=list(ACCEPTANCE_COLUMNS))
 
 
-def _step_rows(run, mpe: float | None) -> list[dict]:
-    """Step-height error of every face pair, per acquisition, then worst and mean."""
+def _face_figure(run, figure: str, column: str, source: str, mpe: float | None) -> pd.DataFrame:
+    m = run.matrix(column).reindex(columns=list(run.board_faces))
+    faces = list(run.board_faces)
+    return _frame(run.label, figure, m.to_numpy(np.float64), faces, [""] * len(faces),
+                  np.array([run.truth_mm[f] for f in faces]), mpe, source)
+
+
+def _step_figure(run, mpe: float | None) -> pd.DataFrame:
+    """Step-height error of every face pair per acquisition: measured minus CAD height difference."""
     col = "mean_mm" if "mean_mm" in run.faces.columns else "error_mm"
-    m = run.matrix(col)
-    faces = [f for f in run.board_faces if f in m]
+    faces = list(run.board_faces)
     truth = np.array([run.truth_mm[f] for f in faces])
-    h = m[faces].to_numpy(np.float64)
+    h = run.matrix(col).reindex(columns=faces).to_numpy(np.float64)
     if col == "error_mm":
         h = h + truth  # measured height = CAD height + error
     i, j = np.triu_indices(len(faces), k=1)
     se = (h[:, i] - h[:, j]) - (truth[i] - truth[j])  # (acquisitions, pairs); NaN where a face is missing
-    n = np.isfinite(se).sum(axis=0)
-    rows = []
-    with np.errstate(invalid="ignore"):
-        mean = np.nanmean(np.where(n > 0, se, 0.0), axis=0) if se.size else np.empty(0)
-        worst = np.nanmax(np.abs(np.where(np.isfinite(se), se, 0.0)), axis=0) if se.size else np.empty(0)
-    for k in np.flatnonzero(n > 0):
-        fa, fb = faces[i[k]], faces[j[k]]
-        w = float(worst[k])
-        rows.append({"group": run.label, "figure": "step_height", "item": f"{fa}-{fb}", "face_a": fa, "face_b": fb,
-                     "nominal_mm": float(truth[i[k]] - truth[j[k]]), "n_acquisitions": int(n[k]),
-                     "mean_mm": float(np.nanmean(se[:, k])), "max_abs_mm": w,
-                     "mpe_mm": np.nan if mpe is None else mpe,
-                     "verdict": "no_mpe" if mpe is None else ("pass" if w <= mpe else "fail"),
-                     "source": f"faces table ({col})"})
-    return rows
+    return _frame(run.label, "step_height", se, [faces[k] for k in i], [faces[k] for k in j],
+                  truth[i] - truth[j], mpe, f"faces table ({col})")
 
 
 def acceptance_figures(
@@ -251,7 +245,7 @@ def acceptance_figures(
     runs = list(runs) if all(isinstance(r, Run) for r in runs) else load_runs(runs, labels)
     mpe = _mpe_dict(mpe_mm)
     notes: list[str] = []
-    rows: list[dict] = []
+    parts: list[pd.DataFrame] = []
     for run in runs:
         faces = run.faces
         form_src = {"flatness": "faces table", "flatness_minzone": "faces table",
@@ -271,12 +265,13 @@ def acceptance_figures(
             src = form_src.get(figure, "faces table (error_mm)")
             if figure == "probing_form" and column == "probing_form_mm" and "trimmed" not in src:
                 src = "faces table (probing_form_mm)"
-            rows += _face_rows(run, figure, column, src, mpe.get(figure))
+            parts.append(_face_figure(run, figure, column, src, mpe.get(figure)))
         if "mean_mm" in faces.columns or "error_mm" in faces.columns:
-            rows += _step_rows(run, mpe.get("step_height"))
+            parts.append(_step_figure(run, mpe.get("step_height")))
         else:
             notes.append(f"run {run.label!r}: step_height not computed (no mean_mm or error_mm)")
-    figures = pd.DataFrame(rows, columns=list(ACCEPTANCE_COLUMNS))
+    parts = [p for p in parts if len(p)]
+    figures = pd.concat(parts, ignore_index=True) if parts else pd.DataFrame(columns=list(ACCEPTANCE_COLUMNS))
     return AcceptanceResult(figures=figures, summary=_summary(figures), mpe_mm=mpe, notes=notes)
 
 

@@ -203,7 +203,7 @@ def load_run(source: Any, label: str, *, source_name: str | None = None) -> Run:
         table["acquisition"] = 0
     table["acquisition"] = table["acquisition"].astype(str)
     table["face"] = table["face"].astype(str)
-    table["alias"] = table["alias"].fillna("").astype(str) if "alias" in table.columns else ""
+    table["alias"] = [("" if pd.isna(v) else str(v)) for v in table["alias"]] if "alias" in table.columns else ""
     for c in NUMERIC_COLUMNS:
         if c in table.columns:
             table[c] = pd.to_numeric(table[c], errors="coerce").astype(np.float64)
@@ -456,6 +456,18 @@ BLAND_ALTMAN_COLUMNS = ("group_a", "group_b", "face", "n", "bias_mm", "sd_mm", "
                         "loa_low_ci_high_mm", "loa_high_ci_low_mm", "loa_high_ci_high_mm")
 
 
+def _samples(run: Run, column: str) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """Per face: (acquisition ids, finite values) of ``column``, as numpy arrays."""
+    m = run.matrix(column)
+    arr, acq = m.to_numpy(np.float64), m.index.to_numpy().astype(str)
+    out = {}
+    for j, f in enumerate(m.columns):
+        ok = np.isfinite(arr[:, j])
+        if ok.any():
+            out[str(f)] = (acq[ok], arr[ok, j])
+    return out
+
+
 def _sample_reason(samples: Sequence[tuple[str, np.ndarray | None]], min_n: int = 2) -> str:
     """Why these per-run samples cannot be tested ("" if they can)."""
     for label, v in samples:
@@ -676,7 +688,7 @@ def compare_runs(
     board, alias = runs[0].board_faces, {}
     for r in runs:
         alias.update({f: a for f, a in zip(r.faces["face"], r.faces["alias"]) if a})
-    values = {r.label: {f: s.dropna() for f, s in r.matrix(metric).items()} for r in runs}
+    values = {r.label: _samples(r, metric) for r in runs}
     skipped: list[dict] = []
     kw = dict(n_resamples=int(n_resamples), confidence=confidence, rng=gen)
 
@@ -687,24 +699,22 @@ def compare_runs(
             paired_pairs.append((a.label, b.label))
         ind, xa, xb, pa, pb = [], {}, {}, {}, {}
         for f in board:
-            va, vb = values[a.label].get(f), values[b.label].get(f)
-            arr = [(a.label, None if va is None else va.to_numpy(float)),
-                   (b.label, None if vb is None else vb.to_numpy(float))]
-            reason = _sample_reason(arr)
+            (ia, va), (ib, vb) = values[a.label].get(f, (None, None)), values[b.label].get(f, (None, None))
+            reason = _sample_reason([(a.label, va), (b.label, vb)])
             if reason:
                 skipped.append({"table": "pairwise", "group_a": a.label, "group_b": b.label, "item": f, "reason": reason})
                 continue
             ind.append(f)
-            xa[f], xb[f] = arr[0][1], arr[1][1]
+            xa[f], xb[f] = va, vb
             if is_paired:
-                common = va.index.intersection(vb.index)
-                d = (vb.loc[common] - va.loc[common]).to_numpy(float)
+                common, ka, kb = np.intersect1d(ia, ib, assume_unique=True, return_indices=True)
+                d = vb[kb] - va[ka]
                 reason = _sample_reason([("paired differences", d)])
                 if reason:
                     skipped.append({"table": "paired", "group_a": a.label, "group_b": b.label, "item": f,
                                     "reason": f"{reason} ({len(common)} matched acquisitions)"})
                     continue
-                pa[f], pb[f] = va.loc[common].to_numpy(float), vb.loc[common].to_numpy(float)
+                pa[f], pb[f] = va[ka], vb[kb]
                 ba_rows.append({"group_a": a.label, "group_b": b.label, "face": f, **_bland_altman(d, confidence)})
                 ba_pts.extend({"group_a": a.label, "group_b": b.label, "face": f, "acquisition": acq,
                                "mean_of_pair_mm": 0.5 * (x0 + x1), "diff_mm": x1 - x0}
@@ -745,7 +755,7 @@ def compare_runs(
         bland_altman=pd.DataFrame(ba_rows, columns=list(BLAND_ALTMAN_COLUMNS)),
         bland_altman_points=pd.DataFrame(ba_pts, columns=["group_a", "group_b", "face", "acquisition",
                                                           "mean_of_pair_mm", "diff_mm"]),
-        repeatability=_repeatability(runs, metric, skipped),
+        repeatability=_repeatability(runs, values, skipped),
         reproducibility=_reproducibility(runs, values, board, skipped),
         prediction=prediction, distance_dependence=dependence,
         skipped=pd.DataFrame(skipped, columns=list(SKIPPED_COLUMNS)),
@@ -765,7 +775,8 @@ def _overall(a: Run, b: Run, is_paired: bool, kw: dict, alpha: float, skipped: l
                             "reason": f"column {src!r} missing in one run"})
             continue
         ma, mb = a.matrix(q), b.matrix(q)
-        complete = [f for f in a.board_faces if f in ma and f in mb and ma[f].notna().all() and mb[f].notna().all()]
+        full_a, full_b = ma.notna().all(axis=0), mb.notna().all(axis=0)
+        complete = [f for f in a.board_faces if full_a.get(f, False) and full_b.get(f, False)]
         xa, xb = ma[complete].mean(axis=1), mb[complete].mean(axis=1)
         reason = _sample_reason([(a.label, xa.to_numpy()), (b.label, xb.to_numpy())]) if complete else \
             "no face has data in every acquisition of both runs"
@@ -785,22 +796,30 @@ def _omnibus(runs, values, board, alias, alpha, skipped) -> pd.DataFrame:
     """One-way ANOVA and Kruskal–Wallis per face across all runs (Holm across faces)."""
     cols = ["face", "alias", "k_groups", "n_total", "anova_f", "anova_p", "anova_p_holm", "eta_squared",
             "kruskal_h", "kruskal_p", "kruskal_p_holm", "epsilon_squared", "significant"]
-    rows = []
+    rows, by_n = [], {}
     for f in board:
-        arr = [(r.label, values[r.label][f].to_numpy(float) if f in values[r.label] else None) for r in runs]
+        arr = [(r.label, values[r.label].get(f, (None, None))[1]) for r in runs]
         reason = _sample_reason(arr)
         if reason:
             skipped.append({"table": "omnibus", "group_a": "all", "group_b": "all", "item": f, "reason": reason})
             continue
-        xs = [v for _, v in arr]
-        allv = np.concatenate(xs)
-        an, kw = stats.f_oneway(*xs), stats.kruskal(*xs)
-        ss_b = sum(x.size * (x.mean() - allv.mean()) ** 2 for x in xs)
-        rows.append({"face": f, "alias": alias.get(f, ""), "k_groups": len(xs), "n_total": allv.size,
-                     "anova_f": float(an.statistic), "anova_p": float(an.pvalue),
-                     "eta_squared": float(ss_b / ((allv - allv.mean()) ** 2).sum()),
-                     "kruskal_h": float(kw.statistic), "kruskal_p": float(kw.pvalue),
-                     "epsilon_squared": float(kw.statistic) / (allv.size - 1)})  # Tomczak & Tomczak 2014
+        by_n.setdefault(tuple(v.size for _, v in arr), []).append((f, [v for _, v in arr]))
+    for sizes, batch in by_n.items():  # faces with equal group sizes: one vectorised scipy call
+        groups = [np.stack([xs[g] for _, xs in batch]) for g in range(len(sizes))]
+        an, kw = stats.f_oneway(*groups, axis=1), stats.kruskal(*groups, axis=1)
+        allv = np.concatenate(groups, axis=1)
+        grand = allv.mean(axis=1, keepdims=True)
+        ss_b = sum(g.shape[1] * (g.mean(axis=1, keepdims=True) - grand) ** 2 for g in groups)[:, 0]
+        eta2 = ss_b / ((allv - grand) ** 2).sum(axis=1)
+        n = allv.shape[1]
+        for i, (f, _) in enumerate(batch):
+            rows.append({"face": f, "alias": alias.get(f, ""), "k_groups": len(sizes), "n_total": n,
+                         "anova_f": float(an.statistic[i]), "anova_p": float(an.pvalue[i]),
+                         "eta_squared": float(eta2[i]), "kruskal_h": float(kw.statistic[i]),
+                         "kruskal_p": float(kw.pvalue[i]),
+                         "epsilon_squared": float(kw.statistic[i]) / (n - 1)})  # Tomczak & Tomczak 2014
+    order = {f: i for i, f in enumerate(board)}
+    rows.sort(key=lambda r: order[r["face"]])
     if not rows:
         return pd.DataFrame(columns=cols)
     o = pd.DataFrame(rows)
@@ -810,29 +829,31 @@ def _omnibus(runs, values, board, alias, alpha, skipped) -> pd.DataFrame:
     return o[cols]
 
 
-def _repeatability(runs, metric, skipped) -> pd.DataFrame:
+def _repeatability(runs, values, skipped) -> pd.DataFrame:
+    """Within-run spread of the per-acquisition values, per run and face."""
     rows = []
     for r in runs:
-        m = r.matrix(metric)
-        w = r.matrix("std_mm") if "std_mm" in r.faces.columns else None
+        within = _samples(r, "std_mm") if "std_mm" in r.faces.columns else {}
         for f in r.board_faces:
-            v = m[f].dropna().to_numpy() if f in m else np.empty(0)
+            v = values[r.label].get(f, (None, np.empty(0)))[1]
             if v.size < 2:
                 skipped.append({"table": "repeatability", "group_a": r.label, "group_b": "", "item": f,
                                 "reason": f"{v.size} usable acquisition(s); a spread needs 2"})
                 continue
-            rows.append({"group": r.label, "face": f, "n_acquisitions": v.size, "mean_mm": float(v.mean()),
-                         "repeatability_sd_mm": float(v.std(ddof=1)), "range_mm": float(np.ptp(v)),
-                         "mean_within_std_mm": float(w[f].dropna().mean()) if w is not None else 0.0})
-    return pd.DataFrame(rows, columns=["group", "face", "n_acquisitions", "mean_mm", "repeatability_sd_mm",
-                                       "range_mm", "mean_within_std_mm"])
+            row = {"group": r.label, "face": f, "n_acquisitions": v.size, "mean_mm": float(v.mean()),
+                   "repeatability_sd_mm": float(v.std(ddof=1)), "range_mm": float(np.ptp(v))}
+            if within:  # the faces table has std_mm (it always has when it comes from assess)
+                row["mean_within_std_mm"] = float(within[f][1].mean()) if f in within else 0.0
+            rows.append(row)
+    cols = ["group", "face", "n_acquisitions", "mean_mm", "repeatability_sd_mm", "range_mm"]
+    return pd.DataFrame(rows, columns=cols + (["mean_within_std_mm"] if rows and "mean_within_std_mm" in rows[0] else []))
 
 
 def _reproducibility(runs, values, board, skipped) -> pd.DataFrame:
     """ISO 5725-2 one-way variance components per face; unbalanced n allowed."""
     rows = []
     for f in board:
-        xs = [values[r.label][f].to_numpy(float) for r in runs if f in values[r.label] and len(values[r.label][f]) >= 2]
+        xs = [values[r.label][f][1] for r in runs if f in values[r.label] and values[r.label][f][1].size >= 2]
         if len(xs) < 2:
             skipped.append({"table": "reproducibility", "group_a": "all", "group_b": "all", "item": f,
                             "reason": "fewer than 2 runs with >= 2 acquisitions of this face"})
