@@ -335,9 +335,9 @@ def camera_calibration(
     sigma_px : float
         Dot-centre detection noise of the calibration images, px.
     sigma_v : float, optional
-        Virtual-depth noise of a dot; default: the camera's σ_v at the dot's virtual depth
-        divided by √(dot area in px) is not known to the calibration API, so the theory's σ_v
-        at the working distance divided by 10 (a dot averages ~100 depth pixels).
+        Virtual-depth noise of a dot centre at ``v = 2`` (scaled by ``(v/2)²`` by
+        :func:`plenoptic.calibration.simulate_observations`, eq. 2.8). Default:
+        ``THESIS_SCENE["calibration_sigma_v"]``.
     grid_spec : CircleGridSpec, optional
         The target; default :class:`targets.CircleGridSpec` defaults.
     perturbation : dict, optional
@@ -378,13 +378,18 @@ def camera_calibration(
     grid = circle_grid_truth(spec)
     poses = np.asarray(_call_target_poses(target_poses, true_model, distance_mm, int(n_poses), seed), dtype=np.float64)
     if sigma_v is None:
-        v_mid = float(np.asarray(true_model.to_virtual(np.array([[0.0, 0.0, float(distance_mm)]])))[2].ravel()[0])
-        sv = camera.sigma_v(np.array([v_mid]))[0] / 10.0 if camera.sigma_px > 0 else 0.0
-        sigma_v = float(sv)
+        sigma_v = float(THESIS_SCENE["calibration_sigma_v"])
     obs = simulate_observations(
         true_model, grid.centres_mm, poses, sigma_px=float(sigma_px), sigma_v=float(sigma_v), rng=seed
     )
-    result = calibrate(obs, true_model, terms=terms)
+    # start from the lens's nominal data, not from the truth: a few per cent off, as a datasheet is
+    nominal = true_model.replace(
+        focal_length_mm=true_model.focal_length_mm * 1.02,
+        mla_sensor_distance_mm=true_model.mla_sensor_distance_mm * 1.05,
+        focus_distance_mm=true_model.focus_distance_mm * 1.03,
+    )
+    # weights need a positive noise level even for a noise-free calibration
+    result = calibrate(obs, nominal, terms=terms, sigma_px=max(float(sigma_px), 1e-3), sigma_v=max(float(sigma_v), 1e-5))
     quality = {}
     for key in ("mean_distance_mm", "std_distance_mm", "max_distance_mm"):
         if hasattr(result, key):
@@ -440,6 +445,9 @@ class TrueView:
         Unit viewing directions (for the metric noise floor).
     n_rays : int
         Rays cast (pixels sampled).
+    n_unmappable : int
+        Front-facing hits the true model cannot map (flagged by ``to_virtual``: e.g. true
+        ``v < min_virtual_depth``, beyond the measurable range); they are not in the arrays.
     """
 
     board_from_camera: np.ndarray
@@ -450,6 +458,7 @@ class TrueView:
     surface_xy_mm: np.ndarray
     ray_dirs: np.ndarray
     n_rays: int
+    n_unmappable: int = 0
 
 
 def _pixel_grid(model: Any, stride: int) -> tuple[np.ndarray, np.ndarray]:
@@ -522,6 +531,7 @@ def render_truth(camera: SimulatedCamera, truth: Any, board_from_camera: np.ndar
     pts, d = pts[front], d[front]
     xh, yh, vh = (np.asarray(a, dtype=np.float64).ravel() for a in model.to_virtual(pts))
     finite = np.isfinite(xh) & np.isfinite(yh) & np.isfinite(vh)
+    n_unmappable = int(np.count_nonzero(~finite))
     pts, d, xh, yh, vh = pts[finite], d[finite], xh[finite], yh[finite], vh[finite]
     surf = pts @ bfc[:3, :3].T + bfc[:3, 3]
     return TrueView(
@@ -533,6 +543,7 @@ def render_truth(camera: SimulatedCamera, truth: Any, board_from_camera: np.ndar
         surface_xy_mm=surf[:, :2].copy(),
         ray_dirs=d,
         n_rays=n_rays,
+        n_unmappable=n_unmappable,
     )
 
 
@@ -550,7 +561,10 @@ class Acquisition:
     seed : int
         Seed of this acquisition's randomness.
     counts : dict
-        ``n_rays, n_hits, n_below_min_v, n_dropout, n_flagged, n_points``.
+        ``n_rays`` cast, ``n_hits`` (front-facing surface hits), ``n_unmappable`` (true
+        virtual depth out of the model's range), ``n_below_min_v`` (noisy ``v`` below the
+        minimum), ``n_dropout`` (low contrast), ``n_flagged`` (the calibrated model could not
+        convert), ``n_points`` exported.
     """
 
     points_mm: np.ndarray
@@ -626,7 +640,8 @@ def acquire(
         pts = pts + dirs * (g.standard_normal(len(pts)) * camera.noise_floor_mm)[:, None]
     counts = {
         "n_rays": view.n_rays,
-        "n_hits": n_hits,
+        "n_hits": n_hits + view.n_unmappable,
+        "n_unmappable": view.n_unmappable,
         "n_below_min_v": int(np.count_nonzero(below)),
         "n_dropout": n_drop,
         "n_flagged": int(np.count_nonzero(flagged)),
@@ -862,6 +877,7 @@ THESIS_SCENE: dict[str, Any] = {
     "tilt_y_rad": math.radians(-1.5),
     "calibration_sigma_px": {450.0: 0.2, 750.0: 0.4},
     "calibration_poses": 8,
+    "calibration_sigma_v": 0.002,
 }
 
 

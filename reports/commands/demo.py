@@ -1,0 +1,68 @@
+"""``plenometry demo``: the thesis experiment simulated end to end; prints the report path last."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import typer
+
+from reports.commands._common import parse_float_list
+
+
+def register(app: typer.Typer) -> None:
+    """Add the ``demo`` command to ``app``."""
+
+    @app.command("demo")
+    def demo_cmd(
+        out: Path = typer.Option(Path("demo-output"), "--out", help="Output directory (its earlier demo outputs are replaced)."),
+        acquisitions: int | None = typer.Option(
+            None, "--acquisitions", help="Acquisitions per distance (default 30; 3 with --quick)."
+        ),
+        distances: str = typer.Option("450,750", "--distances", help="Comma-separated working distances, mm."),
+        quick: bool = typer.Option(False, "--quick", help="A fast run: 3 acquisitions per distance, a quarter of the rays."),
+        seed: int = typer.Option(2021, "--seed", help="Root seed of the whole simulation."),
+        workers: int | None = typer.Option(None, "--workers", help="Assessment worker processes (default: one per core)."),
+        calibration: str = typer.Option(
+            "calibrated", "--calibration", help="calibrated (circle-grid calibration per distance) | true | perturbed."
+        ),
+        quiet: bool = typer.Option(False, "--quiet", help="No progress bars; print only the report path."),
+    ) -> None:
+        """Simulate the thesis experiment (30 shots at 450 and 750 mm), assess it and write the report."""
+        from rich.console import Console
+        from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+        from reports.demo import DemoConfig, run_demo
+
+        dists = tuple(float(d) for d in parse_float_list(distances, "--distances"))
+        kw = {"distances_mm": dists, "seed": seed, "workers": workers, "calibration": calibration}
+        if acquisitions is not None:
+            kw["acquisitions"] = acquisitions
+        config = DemoConfig.quick(**kw) if quick else DemoConfig(**kw)
+        config.validate()
+        console = Console(stderr=True)
+        with Progress(
+            TextColumn("{task.description:<18}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
+            console=console, disable=quiet, transient=False,
+        ) as bar:
+            tasks: dict[str, int] = {}
+
+            def _progress(stage: str, done: int, total: int) -> None:
+                if stage not in tasks:
+                    tasks[stage] = bar.add_task(stage, total=total)
+                bar.update(tasks[stage], completed=done, total=total)
+
+            result = run_demo(out, config, progress=_progress)
+        if not quiet:
+            s = result.summary
+            for r in s.itertuples(index=False):
+                thesis = "" if r.thesis_error_mm != r.thesis_error_mm else f"  (thesis {r.thesis_error_mm:.1f} / std {r.thesis_std_mm:.2f})"
+                typer.echo(
+                    f"{r.distance_mm:6g} mm  {r.method:<12} mean |error| {r.mean_abs_error_mm:6.3f} mm  "
+                    f"std {r.std_mm:5.3f} mm  repeatability {r.repeatability_mm:6.3f} mm{thesis}"
+                )
+            t = result.timings_s
+            typer.echo(
+                f"simulate {t['simulate_s']:.1f} s, assess {t['assess_s']:.1f} s, report {t['report_s']:.1f} s, "
+                f"total {t['total_s']:.1f} s; {len(result.failures)} input(s) skipped"
+            )
+        typer.echo(str(result.report_path))

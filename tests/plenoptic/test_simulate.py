@@ -1,0 +1,202 @@
+"""The simulated plenoptic camera: exact geometry, noise as the theory says, dropouts, output."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from plenoptic.projection import default_camera
+from plenoptic.simulate import (
+    SimulatedCamera,
+    SimulationError,
+    board_pose,
+    camera_calibration,
+    capture,
+    expected_sigma_mm,
+    render_truth,
+    write_acquisitions,
+)
+from targets import board_truth
+
+STRIDE = 4  # 480 x 300 rays: fast, still > 1000 points per face at 450 mm
+
+
+@pytest.fixture(scope="module")
+def truth():
+    return board_truth()
+
+
+def _to_board(points, bfc):
+    return points @ bfc[:3, :3].T + bfc[:3, 3]
+
+
+def _face_points(pb, truth, margin=1.0):
+    """Board-frame points on each top face, away from its edges (walls)."""
+    out = {}
+    for f in truth.faces.itertuples(index=False):
+        m = (
+            (pb[:, 0] > f.x_min_mm + margin) & (pb[:, 0] < f.x_max_mm - margin)
+            & (pb[:, 1] > f.y_min_mm + margin) & (pb[:, 1] < f.y_max_mm - margin)
+        )
+        out[f.face] = (pb[m], f.z_mm)
+    return out
+
+
+def test_board_pose_puts_the_plate_centre_on_the_axis(truth):
+    bfc = board_pose(truth, 600.0)
+    centre = np.array([105.0, 105.0, truth.plate_top_z_mm, 1.0])
+    # the plate-top centre sits on the optical axis at the distance asked
+    np.testing.assert_allclose(np.linalg.inv(bfc) @ centre, [0, 0, 600.0, 1], atol=1e-9)
+    # the board's +z (up) points back at the camera: camera -z
+    np.testing.assert_allclose(np.linalg.inv(bfc)[:3, :3] @ [0, 0, 1.0], [0, 0, -1.0], atol=1e-12)
+
+
+@pytest.mark.parametrize("distance_mm", [450.0, 750.0])
+def test_noise_free_capture_lies_on_the_cad_surface(truth, distance_mm):
+    cam = SimulatedCamera(default_camera(), pixel_stride=STRIDE)
+    bfc = board_pose(truth, distance_mm, tilt_x_rad=0.03, tilt_y_rad=-0.02)
+    (acq,) = capture(cam, truth, bfc, calibration=cam.model, rng=1)
+    pb = _to_board(acq.points_mm, bfc)
+    faces = _face_points(pb, truth)
+    assert all(len(p) > 200 for p, _ in faces.values())
+    worst = max(float(np.max(np.abs(p[:, 2] - z))) for p, z in faces.values())
+    # float64 hit refinement + exact model inverse: far below a micrometre
+    assert worst < 1e-6
+    assert acq.counts["n_points"] == len(acq.points_mm)
+    assert acq.counts["n_below_min_v"] == 0 and acq.counts["n_dropout"] == 0
+
+
+def test_distortion_uses_each_hits_exact_virtual_coordinates(truth):
+    # with k1 the pixel's locus is curved; converting back with the true model must still be exact
+    model = default_camera().replace(k1=2e-4, d1=1e-3)
+    cam = SimulatedCamera(model, pixel_stride=STRIDE)
+    bfc = board_pose(truth, 450.0)
+    view = render_truth(cam, truth, bfc)
+    back = model.to_metric(view.x_px, view.y_px, view.v)
+    # to_metric(to_virtual(p)) round trip of the projection model: ~1e-9 mm
+    np.testing.assert_allclose(back, view.points_mm, atol=1e-7)
+    (acq,) = capture(cam, truth, bfc, calibration=model, rng=0)
+    pb = _to_board(acq.points_mm, bfc)
+    worst = max(float(np.max(np.abs(p[:, 2] - z))) for p, z in _face_points(pb, truth).values())
+    assert worst < 1e-6  # same bound as without distortion
+
+
+@pytest.mark.parametrize("distance_mm, floor_mm", [(450.0, 0.0), (750.0, 0.0), (450.0, 0.5)])
+def test_noisy_capture_per_face_std_matches_theory(truth, distance_mm, floor_mm):
+    from plenoptic.depth import DepthAccuracy
+
+    model = default_camera()
+    cam = SimulatedCamera(model, sigma_px=0.05, noise_floor_mm=floor_mm, pixel_stride=STRIDE)
+    bfc = board_pose(truth, distance_mm)
+    (acq,) = capture(cam, truth, bfc, calibration=model, rng=7)
+    pb = _to_board(acq.points_mm, bfc)
+    acc = DepthAccuracy(model.focal_length_mm, model.mla_sensor_distance_mm, model.mla_lens_distance_mm,
+                        cam.micro_lens_diameter_px, cam.sigma_px)
+    cfb = np.linalg.inv(bfc)
+    ratios = []
+    for face, (p, z) in _face_points(pb, truth).items():
+        a = float((cfb @ [p[:, 0].mean(), p[:, 1].mean(), z, 1.0])[2])  # face distance from the lens
+        theory = math.hypot(float(acc.sigma_distance_mm(a)), floor_mm)  # seed 001 eq. (2.8) + (2.10)
+        ratios.append(np.std(p[:, 2], ddof=1) / theory)
+        # the module's own helper agrees with the optics engineer's model
+        assert expected_sigma_mm(cam, a)[0] == pytest.approx(theory, rel=1e-9)
+    ratios = np.array(ratios)
+    # the brief's bar: within 20 % of the configured theory, on every face
+    assert np.all(np.abs(ratios - 1.0) < 0.2), ratios
+    # and unbiased on average (1000+ points per face: the sample std is within ~3 %)
+    assert abs(ratios.mean() - 1.0) < 0.05
+
+
+def test_dropout_removes_the_asked_fraction_and_is_spatially_coherent(truth):
+    cam = SimulatedCamera(default_camera(), dropout=0.3, pixel_stride=STRIDE)
+    bfc = board_pose(truth, 450.0)
+    (acq,) = capture(cam, truth, bfc, calibration=cam.model, rng=0)
+    frac = acq.counts["n_dropout"] / acq.counts["n_hits"]
+    assert frac == pytest.approx(0.3, abs=0.01)  # quantile threshold: the fraction is exact up to ties
+    assert acq.counts["n_points"] == acq.counts["n_hits"] - acq.counts["n_dropout"]
+    # clustered like badly lit patches, not salt and pepper: on a 1 mm grid of the board, the
+    # dropped cells' neighbours are mostly dropped too (independent dropout would give 30 %)
+    view = render_truth(cam, truth, bfc)
+    kept = {tuple(c) for c in np.floor(_to_board(acq.points_mm, bfc)[:, :2]).astype(int)}
+    cells = np.floor(view.surface_xy_mm).astype(int)
+    dropped = {tuple(c) for c in cells} - kept
+    neighbours_dropped = np.mean([((x + 1, y) in dropped) for x, y in dropped if (x + 1, y) in dropped or (x + 1, y) in kept])
+    assert neighbours_dropped > 0.7
+
+
+def test_beyond_the_measurable_range_nothing_is_reported(truth):
+    model = default_camera()
+    cam = SimulatedCamera(model, sigma_px=0.01, pixel_stride=8)
+    far = float(model.focused_object_distance_mm) + 150.0  # v < 2 there
+    (acq,) = capture(cam, truth, board_pose(truth, far), calibration=model, rng=0)
+    assert acq.counts["n_hits"] > 1000  # the board is in view ...
+    assert acq.counts["n_points"] == 0  # ... but the camera cannot triangulate it
+    assert acq.counts["n_unmappable"] == acq.counts["n_hits"]
+
+
+def test_seeds_reproduce_and_pose_jitter_moves_the_board(truth):
+    cam = SimulatedCamera(default_camera(), sigma_px=0.05, pixel_stride=8)
+    bfc = board_pose(truth, 600.0)
+    a = capture(cam, truth, bfc, count=2, calibration=cam.model, rng=3)
+    b = capture(cam, truth, bfc, count=2, calibration=cam.model, rng=3)
+    np.testing.assert_array_equal(a[1].points_mm, b[1].points_mm)
+    assert not np.array_equal(a[0].points_mm, a[1].points_mm)  # fresh noise per shot
+    jit = cam.replace(pose_jitter_mm=1.0, pose_jitter_rad=0.005)
+    j = capture(jit, truth, bfc, count=2, calibration=cam.model, rng=3)
+    assert not np.allclose(j[0].board_from_camera, j[1].board_from_camera)
+    assert not np.allclose(j[0].board_from_camera, bfc)
+
+
+def test_calibration_modes(truth):
+    cam = SimulatedCamera(default_camera())
+    assert camera_calibration(cam, mode="true").model == cam.model
+    pert = camera_calibration(cam, mode="perturbed", perturbation={"mla_sensor_distance_mm": 0.01})
+    assert pert.model.mla_sensor_distance_mm == pytest.approx(0.101, rel=1e-12)
+    # noise-free circle-grid observations calibrate back to the true camera
+    cal = camera_calibration(cam, mode="calibrated", distance_mm=450.0, sigma_px=0.0, sigma_v=0.0, n_poses=6, rng=0)
+    assert cal.model.focal_length_mm == pytest.approx(25.0, rel=1e-6)
+    assert cal.model.mla_sensor_distance_mm == pytest.approx(0.1, rel=1e-6)
+    assert cal.quality["mean_distance_mm"] < 1e-6
+    with pytest.raises(SimulationError, match="mode"):
+        camera_calibration(cam, mode="guess")
+    with pytest.raises(SimulationError, match="perturbation"):
+        camera_calibration(cam, mode="perturbed", perturbation={"nonsense": 0.1})
+
+
+def test_invalid_parameters_name_themselves():
+    m = default_camera()
+    with pytest.raises(SimulationError, match="dropout"):
+        SimulatedCamera(m, dropout=1.0)
+    with pytest.raises(SimulationError, match="sigma_px"):
+        SimulatedCamera(m, sigma_px=-0.1)
+    with pytest.raises(SimulationError, match="pixel_stride"):
+        SimulatedCamera(m, pixel_stride=0)
+    with pytest.raises(SimulationError, match="model"):
+        SimulatedCamera(object())
+
+
+def test_writer_pcd_and_manifest_round_trip(truth, tmp_path):
+    import open3d as o3d
+
+    cam = SimulatedCamera(default_camera(), sigma_px=0.05, pixel_stride=8)
+    bfc = board_pose(truth, 450.0)
+    acqs = capture(cam, truth, bfc, count=2, calibration=camera_calibration(cam, mode="true"), rng=5)
+    manifest = write_acquisitions(tmp_path, acqs, camera=cam, board_spec=truth.spec, distance_mm=450.0,
+                                  prefix="d450mm", seeds={"seed": 5})
+    pcd = o3d.io.read_point_cloud(str(tmp_path / "d450mm_002.pcd"))
+    # float32 storage at ~450 mm: ~3e-5 mm
+    np.testing.assert_allclose(np.asarray(pcd.points), acqs[1].points_mm, atol=1e-4)
+    data = json.loads(manifest.read_text())
+    entry = {e["file"]: e for e in data["acquisitions"]}["d450mm_001.pcd"]
+    np.testing.assert_allclose(entry["board_from_camera"], bfc, atol=1e-12)
+    assert entry["distance_mm"] == 450.0 and entry["seed"] == acqs[0].seed
+    assert data["runs"]["d450mm"]["camera"]["model"]["focal_length_mm"] == 25.0
+    with pytest.raises(FileExistsError):
+        write_acquisitions(tmp_path, acqs, camera=cam, prefix="d450mm")
+    # a second run merges into the same manifest
+    write_acquisitions(tmp_path, acqs[:1], camera=cam, prefix="d750mm", distance_mm=750.0)
+    data = json.loads(manifest.read_text())
+    assert len(data["acquisitions"]) == 3 and set(data["runs"]) == {"d450mm", "d750mm"}
