@@ -2,12 +2,13 @@
 
 # --- metrology core (io, planes, align, faces, stats, pipeline) ---
 from .align import Registration, register_to_cad  # noqa: E402
+from .io import Cloud, CloudReadError, read_cloud, write_cloud  # noqa: E402
 from .pipeline import ASSESS_METHODS, Assessment, AssessmentError, assess, possible_methods  # noqa: E402
 from .planes import Plane, PlaneFitError, fit_plane, flatness  # noqa: E402
 from .stats import aggregate, face_statistics  # noqa: E402
 
 __all__ = [
-    "ASSESS_METHODS", "Assessment", "AssessmentError", "Plane", "PlaneFitError", "Registration",
+    "ASSESS_METHODS", "Assessment", "AssessmentError", "Cloud", "CloudReadError", "Plane", "PlaneFitError", "Registration",
     "aggregate", "assess", "face_statistics", "fit_plane", "flatness", "possible_methods",
-    "register_to_cad",
+    "read_cloud", "register_to_cad", "write_cloud",
 ]
