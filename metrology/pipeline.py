@@ -314,7 +314,7 @@ def assess(
     spacing_s = point_spacing_mm(b[:, :2])
     spacing = spacing_s * float(np.sqrt(s.shape[0] / n))
     margin = default_margin_mm(spacing) if margin_mm is None else float(margin_mm)
-    margin_fit = max(margin, default_margin_mm(spacing_s))
+    margin_fit = margin
     diag.update(spacing_mm=spacing, margin_mm=margin)
     registration = None
     centre = np.array([grid.plate_x_mm / 2, grid.plate_y_mm / 2, grid.plate_top_z_mm])

@@ -452,7 +452,7 @@ def _local_frame(normal: np.ndarray) -> np.ndarray:
     return np.stack([u, v, n])
 
 
-def _minimum_zone(q: np.ndarray, k: int = 16, max_rounds: int = 30) -> tuple[float, np.ndarray]:
+def _minimum_zone(q: np.ndarray, k: int = 64, max_rounds: int = 30) -> tuple[float, np.ndarray]:
     """Minimum-zone width of centred points ``q`` (N, 3), z ~ along the normal of a prior fit.
 
     LP in the local frame: min t  s.t.  c <= z_i - a x_i - b y_i <= c + t. The vertical width t
@@ -496,7 +496,7 @@ def _minimum_zone(q: np.ndarray, k: int = 16, max_rounds: int = 30) -> tuple[flo
             sol = (a, b, c0, t)
             if viol.size == 0:
                 break
-            worst = viol[np.argsort(-np.maximum(-r[viol], r[viol] - t))[: 4 * k]]
+            worst = viol[np.argsort(-np.maximum(-r[viol], r[viol] - t))[: 2 * k]]
             act.update(worst.tolist())
         a, b, c0, t = sol
         g = np.array([-a / sx, -b / sx, 1.0])
@@ -542,8 +542,9 @@ def flatness(points, method: str = "lsq", *, plane: Plane | None = None) -> floa
     lsq = float(r.max() - r.min())
     if method == "lsq":
         return lsq
-    if lsq == 0.0:
-        return 0.0
+    extent = float(np.ptp(p, axis=0).max())
+    if lsq <= 1e-12 * max(extent, float(np.abs(p).max())):
+        return lsq  # flat to working precision: the LP would only chase rounding noise
     q = (p - pl.centroid) @ _local_frame(pl.normal).T
     width, _ = _minimum_zone(q)
     return float(min(width, lsq))

@@ -1,0 +1,146 @@
+"""Cloud I/O: round trips for every format, every bad-file case raises CloudReadError."""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+import pytest
+
+from metrology.io import Cloud, CloudReadError, CloudWriteError, UnitsWarning, read_cloud, write_cloud
+
+FORMATS = [".pcd", ".ply", ".xyz", ".pts", ".npy"]
+
+
+@pytest.fixture
+def points():
+    rng = np.random.default_rng(0)
+    p = rng.normal(size=(500, 3)) * 100 + [0, 0, 450]
+    return p
+
+
+@pytest.mark.parametrize("ext", FORMATS)
+def test_round_trip_is_exact(tmp_path, points, ext):
+    path = write_cloud(tmp_path / f"c{ext}", points)
+    cloud = read_cloud(path)
+    assert isinstance(cloud, Cloud) and cloud.points_mm.dtype == np.float64
+    np.testing.assert_array_equal(cloud.points_mm, points)  # f8 binary / 17-digit text: bit exact
+    assert len(cloud.sha256) == 64 and cloud.n_nonfinite_dropped == 0
+
+
+def test_pcd_ascii_and_float32_round_trips(tmp_path, points):
+    c = read_cloud(write_cloud(tmp_path / "a.pcd", points, pcd_data="ascii"))
+    np.testing.assert_array_equal(c.points_mm, points)
+    c32 = read_cloud(write_cloud(tmp_path / "b.pcd", points, dtype="f4"))
+    np.testing.assert_array_equal(c32.points_mm, points.astype(np.float32).astype(np.float64))
+
+
+def test_colours_and_intensity_survive(tmp_path, points):
+    rng = np.random.default_rng(1)
+    colors = rng.integers(0, 256, (500, 3)) / 255.0
+    inten = rng.uniform(0, 1, 500).astype(np.float32).astype(np.float64)
+    src = Cloud(points, colors=colors, intensity=inten)
+    for ext in (".pcd", ".ply", ".pts"):
+        c = read_cloud(write_cloud(tmp_path / f"k{ext}", src))
+        np.testing.assert_allclose(c.colors, colors, atol=1e-12)  # 8-bit colours are exact
+        np.testing.assert_allclose(c.intensity, inten, rtol=1e-7)  # intensity stored as float32
+
+
+def test_open3d_written_files_read_back(tmp_path, points):
+    import open3d as o3d
+
+    pc = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(points))
+    # open3d writes float32 for PCD (1e-4 mm at 500 mm), ~6 digits for ascii PLY, float64 binary PLY
+    for name, kw, atol in [("comp.pcd", {"compressed": True}, 1e-4), ("asc.ply", {"write_ascii": True}, 1e-3),
+                           ("bin.ply", {}, 1e-9)]:
+        o3d.io.write_point_cloud(str(tmp_path / name), pc, **kw)
+        c = read_cloud(tmp_path / name)
+        np.testing.assert_allclose(c.points_mm, points, atol=atol)
+
+
+def test_nan_rows_dropped_and_counted(tmp_path, points):
+    p = points.copy()
+    p[[3, 7], 1] = np.nan
+    p[11, 2] = np.inf
+    for ext in FORMATS:
+        c = read_cloud(write_cloud(tmp_path / f"n{ext}", p))
+        assert c.n_nonfinite_dropped == 3 and len(c) == 497
+
+
+def test_metres_warning_with_evidence_and_units_conversion(tmp_path, points):
+    path = write_cloud(tmp_path / "m.npy", points / 1000.0)
+    with pytest.warns(UnitsWarning, match="spans only"):
+        read_cloud(path)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        c = read_cloud(path, units="m")
+    np.testing.assert_allclose(c.points_mm, points, rtol=1e-15)
+
+
+def _bad(tmp_path, name, payload: bytes):
+    p = tmp_path / name
+    p.write_bytes(payload)
+    return p
+
+
+def _pcd_header(n, data="ascii", fields="x y z"):
+    k = len(fields.split())
+    return (f"VERSION 0.7\nFIELDS {fields}\nSIZE {' '.join(['4'] * k)}\nTYPE {' '.join(['F'] * k)}\n"
+            f"COUNT {' '.join(['1'] * k)}\nWIDTH {n}\nHEIGHT 1\nPOINTS {n}\nDATA {data}\n").encode()
+
+
+@pytest.mark.parametrize(
+    "name,payload,reason",
+    [
+        ("e.pcd", b"", "empty"),
+        ("e.ply", b"", "empty"),
+        ("e.xyz", b"", "empty"),
+        ("h.pcd", b"VERSION 0.7\nFIELDS x y z\n", "no DATA"),
+        ("a.pcd", _pcd_header(3) + b"1 2 3\n4 5 6\n", "POINTS 3 but the ascii data has 2"),
+        ("t.pcd", _pcd_header(3, "binary") + np.zeros(8, "<f4").tobytes(), "truncated"),
+        ("x.pcd", _pcd_header(2, "binary") + np.zeros(7, "<f4").tobytes(), "header/data mismatch"),
+        ("c.pcd", _pcd_header(2, "binary_compressed") + b"\x05\x00", "truncated"),
+        ("w.pcd", _pcd_header(2, "ascii", "x y") + b"1 2\n3 4\n", "no 'z' field"),
+        ("s.pcd", _pcd_header(1) + b"1 2 abc\n", "non-numeric"),
+        ("p.ply", b"ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
+                  b"property float z\nend_header\n1 2 3\n", "3 vertices but the ascii data has 1"),
+        ("q.ply", b"ply\nformat binary_little_endian 1.0\nelement vertex 4\nproperty float x\nproperty float y\n"
+                  b"property float z\nend_header\n" + np.zeros(6, "<f4").tobytes(), "truncated"),
+        ("r.ply", b"not a ply", "magic"),
+        ("n.xyz", b"1 2 3\n4 five 6\n", "non-numeric value at line 2"),
+        ("k.xyz", b"1 2 3\n4 5\n", "line 2 has 2 values"),
+        ("m.pts", b"3\n1 2 3\n4 5 6\n", "count line says 3 points but 2"),
+        ("z.npy", b"\x93NUMPY garbage", "not a readable NPY"),
+        ("u.npy", None, "NPY must hold"),
+    ],
+)
+def test_bad_files_raise_cloud_read_error_naming_file_and_reason(tmp_path, name, payload, reason):
+    if payload is None:
+        path = tmp_path / name
+        np.save(path, np.zeros((4, 2)))
+    else:
+        path = _bad(tmp_path, name, payload)
+    with pytest.raises(CloudReadError, match=reason) as exc:
+        read_cloud(path)
+    assert str(path) in str(exc.value)
+
+
+def test_missing_file_and_unknown_format(tmp_path):
+    with pytest.raises(CloudReadError, match="file not found"):
+        read_cloud(tmp_path / "nope.pcd")
+    with pytest.raises(CloudReadError, match="unknown cloud format"):
+        read_cloud(_bad(tmp_path, "x.stl", b"solid"))
+    assert issubclass(CloudReadError, ValueError)
+
+
+def test_write_refuses_overwrite_and_is_atomic(tmp_path, points):
+    path = write_cloud(tmp_path / "o.pcd", points)
+    before = path.read_bytes()
+    with pytest.raises(CloudWriteError, match="exists"):
+        write_cloud(path, points[:10])
+    assert path.read_bytes() == before
+    write_cloud(path, points[:10], overwrite=True)
+    assert len(read_cloud(path)) == 10
+    assert [p.name for p in tmp_path.iterdir()] == ["o.pcd"]  # no temp files left behind
+    with pytest.raises(CloudWriteError, match=r"shape \(N, 3\)"):
+        write_cloud(tmp_path / "bad.npy", np.zeros((3, 2)))
