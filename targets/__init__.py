@@ -8,7 +8,7 @@ from .board import BoardSpec, BoardSpecError, BoardTruth, board_truth
 
 __all__ = ["BoardSpec", "BoardSpecError", "BoardTruth", "board_truth"]
 
-from .cad import board_solid, circle_grid_solid  # noqa: E402
+from .cad import board_solid, circle_grid_bodies, circle_grid_solid  # noqa: E402
 from .circle_grid import (  # noqa: E402
     CircleGridProposal,
     CircleGridSpec,
@@ -23,6 +23,7 @@ from .export import ExportError, export  # noqa: E402
 __all__ += [
     "board_solid",
     "circle_grid_solid",
+    "circle_grid_bodies",
     "CircleGridProposal",
     "CircleGridSpec",
     "CircleGridSpecError",

@@ -21,7 +21,7 @@ from typing import Any
 from .board import BoardSpec
 from .circle_grid import CircleGridSpec, circle_grid_truth
 
-__all__ = ["board_solid", "circle_grid_solid"]
+__all__ = ["board_solid", "circle_grid_solid", "circle_grid_bodies"]
 
 
 def board_solid(spec: BoardSpec | None = None) -> Any:
@@ -60,7 +60,7 @@ def board_solid(spec: BoardSpec | None = None) -> Any:
 
 
 def circle_grid_solid(spec: CircleGridSpec | None = None) -> Any:
-    """The circle-grid target as a CadQuery shape in the target frame.
+    """The circle-grid target as one CadQuery compound in the target frame.
 
     Parameters
     ----------
@@ -69,11 +69,36 @@ def circle_grid_solid(spec: CircleGridSpec | None = None) -> Any:
 
     Returns
     -------
-    cadquery.Solid or cadquery.Compound
-        ``dot_style="raised"``: one solid (plate with the dots fused on, dot faces at z = 0).
-        ``"separate"``: a compound of the plate solid and one solid per dot (same shape,
-        separate bodies for two-material printing). ``"inlaid"``: a compound of the plate with
-        pockets (top face at z = 0) and the dot solids filling them flush.
+    cadquery.Compound
+        Always a compound (one return type for every ``dot_style``):
+        ``"raised"``: one solid, the plate with the dots fused on (dot faces at z = 0);
+        ``"separate"``: the plate solid and one solid per dot (same shape, separate bodies for
+        two-material printing); ``"inlaid"``: the plate with pockets (top face at z = 0) and
+        the dot solids filling them flush. :func:`circle_grid_bodies` gives the bodies apart.
+    """
+    import cadquery as cq
+
+    spec = CircleGridSpec() if spec is None else spec
+    bodies = circle_grid_bodies(spec)
+    if spec.dot_style == "raised":
+        return cq.Compound.makeCompound([bodies["plate"]])
+    return cq.Compound.makeCompound([bodies["plate"], *bodies["dots"].Solids()])
+
+
+def circle_grid_bodies(spec: CircleGridSpec | None = None) -> dict[str, Any]:
+    """The bodies of a circle-grid target, for one file per material.
+
+    Parameters
+    ----------
+    spec : CircleGridSpec, optional
+
+    Returns
+    -------
+    dict
+        ``{"plate": cadquery.Solid, "dots": cadquery.Compound}``. For ``dot_style="raised"``
+        the plate already carries the dots and ``"dots"`` is an empty compound; for
+        ``"separate"`` the plate is a plain slab under the dots; for ``"inlaid"`` it has the
+        pockets the dots fill.
     """
     import cadquery as cq
 
@@ -90,10 +115,10 @@ def circle_grid_solid(spec: CircleGridSpec | None = None) -> Any:
         for x, y, d in truth.dots[["x_mm", "y_mm", "diameter_mm"]].itertuples(index=False)
     ]
     if spec.dot_style == "raised":
-        return _single_solid(plate.fuse(*dots), "circle grid")
+        return {"plate": _single_solid(plate.fuse(*dots), "circle grid"), "dots": cq.Compound.makeCompound([])}
     if spec.dot_style == "inlaid":
         plate = _single_solid(plate.cut(*dots), "circle grid plate")
-    return cq.Compound.makeCompound([plate, *dots])
+    return {"plate": plate, "dots": cq.Compound.makeCompound(dots)}
 
 
 def _single_solid(shape: Any, what: str) -> Any:

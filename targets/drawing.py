@@ -1,4 +1,4 @@
-"""1:1 printable drawings of circle-grid targets: SVG, PDF and DXF from one layout.
+"""1:1 printable drawings of circle-grid targets (and the board's top view): SVG, PDF, DXF.
 
 Calibration grids are usually printed on paper or glass, so the drawing is a measuring
 instrument: every format is written at true scale (1 drawing unit = 1 mm), states the scale on
@@ -25,6 +25,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from xml.sax.saxutils import escape, quoteattr
 
+from .board import BoardSpec
 from .circle_grid import CircleGridSpec, circle_grid_truth
 
 __all__ = [
@@ -35,6 +36,7 @@ __all__ = [
     "PAGE_SIZES_MM",
     "SCALE_BAR_MM",
     "circle_grid_drawing",
+    "board_drawing",
     "svg_string",
     "write_drawing",
 ]
@@ -159,20 +161,112 @@ def circle_grid_drawing(spec: CircleGridSpec | None = None, *, page: str = "auto
             index=False
         )
     )
+    mark_text = (
+        f"mark: dot {spec.resolved_mark_diameter_mm:g} mm" if spec.mark == "large" else "mark: missing dot"
+    )
+    notes = [
+        f"plenometry circle grid {spec.rows} x {spec.cols}, pitch {spec.pitch_mm:g} mm, "
+        f"dot {spec.dot_diameter_mm:g} mm, {mark_text} at r{spec.mark_row}c{spec.mark_col}",
+        "SCALE 1:1 - print at 100 % (actual size, no fit-to-page); the bar must measure 100 mm",
+        "target frame: origin at the grid centre, z = 0 on the dots; centres: circle_grid_truth()",
+    ]
+    return _framed_drawing(
+        title=f"circle grid {spec.rows}x{spec.cols} pitch {spec.pitch_mm:g} mm dot {spec.dot_diameter_mm:g} mm",
+        plate_bounds=truth.plate_bounds_mm,
+        circles=circles,
+        lines=[],
+        texts=[],
+        notes=notes,
+        page=page,
+        axis_labels=("+x (columns)", "+y (rows)"),
+        metadata={"scale": "1:1", "units": "mm", "spec": spec.to_toml_string()},
+    )
+
+
+def board_drawing(spec: BoardSpec | None = None, *, page: str = "auto") -> Drawing:
+    """Lay out a 1:1 top view of the stepped board: block outlines with face id, height, alias.
+
+    A reference sheet to label the printed board, check its footprint against (lay the board
+    on it) and read the face ids the reports use. Same frame as the board truth (origin at the
+    plate corner, x along columns, y along rows), same 100 mm check bar and page rules as
+    :func:`circle_grid_drawing`.
+
+    Parameters
+    ----------
+    spec : BoardSpec, optional
+        Defaults to the thesis board.
+    page : str, default "auto"
+        As for :func:`circle_grid_drawing` (the 210 mm thesis board needs A3).
+
+    Returns
+    -------
+    Drawing
+    """
+    from .board import board_truth
+
+    spec = BoardSpec() if spec is None else spec
+    truth = board_truth(spec)
     lines: list[Line] = []
+    texts: list[Text] = []
+    size = spec.block_size_mm
+    label = max(1.2, min(3.5, size / 8.0))  # text height that fits three lines in a block
+    for f in truth.faces.itertuples():
+        corners = [(f.x_min_mm, f.y_min_mm), (f.x_max_mm, f.y_min_mm), (f.x_max_mm, f.y_max_mm), (f.x_min_mm, f.y_max_mm)]
+        for k, (a, b) in enumerate(zip(corners, corners[1:] + corners[:1])):
+            lines.append(Line(a[0], a[1], b[0], b[1], 0.25, "outline", gid=f"block-{f.face}-{k}"))
+        cx, cy = f.centroid_x_mm, f.centroid_y_mm
+        texts.append(Text(cx, cy + 0.6 * label, label, f.face, anchor="middle"))
+        texts.append(Text(cx, cy - 1.0 * label, label, f"h {f.height_mm:g} mm", anchor="middle"))
+        if f.alias:
+            texts.append(Text(cx, cy - 2.6 * label, label, f.alias, anchor="middle"))
+    h = truth.faces["height_mm"]
+    notes = [
+        f"plenometry stepped board {spec.n_rows} x {spec.n_cols}, plate {spec.plate_size_x_mm:g} x "
+        f"{spec.plate_size_y_mm:g} x {spec.plate_thickness_mm:g} mm, blocks {size:g} mm, gap {spec.gap_mm:g} mm",
+        f"heights {h.min():g}-{h.max():g} mm above the plate top; volume {truth.volume_mm3:.0f} mm^3",
+        "SCALE 1:1 - print at 100 % (actual size, no fit-to-page); the bar must measure 100 mm",
+        "board frame: origin at this plate corner (lower left), z = 0 at the plate bottom",
+    ]
+    return _framed_drawing(
+        title=f"stepped board {spec.n_rows}x{spec.n_cols} top view",
+        plate_bounds=(0.0, spec.plate_size_x_mm, 0.0, spec.plate_size_y_mm),
+        circles=(),
+        lines=lines,
+        texts=texts,
+        notes=notes,
+        page=page,
+        axis_labels=("+x (columns)", "+y (rows)"),
+        metadata={"scale": "1:1", "units": "mm", "spec": spec.to_toml_string()},
+    )
+
+
+def _framed_drawing(
+    *,
+    title: str,
+    plate_bounds: tuple[float, float, float, float],
+    circles: tuple[Circle, ...],
+    lines: list[Line],
+    texts: list[Text],
+    notes: list[str],
+    page: str,
+    axis_labels: tuple[str, str],
+    metadata: dict[str, str],
+) -> Drawing:
+    """Add plate outline, axes, the 100 mm check bar and notes, then choose the page."""
+    px0, px1, py0, py1 = plate_bounds
+    lines = list(lines)
+    texts = list(texts)
     # plate outline (cut line)
     corners = [(px0, py0), (px1, py0), (px1, py1), (px0, py1)]
     for k, (a, b) in enumerate(zip(corners, corners[1:] + corners[:1])):
         lines.append(Line(a[0], a[1], b[0], b[1], 0.2, "outline", gid=f"outline-{k}"))
-    # target-frame axes outside the plate, from its lower-left corner
+    # frame axes outside the plate, from its lower-left corner
     ax_len = min(20.0, 0.5 * (px1 - px0))
     ay_len = min(20.0, 0.5 * (py1 - py0))
     lines.append(Line(px0, py0 - 3.0, px0 + ax_len, py0 - 3.0, 0.35, "text", gid="axis-x"))
     lines.append(Line(px0 - 3.0, py0, px0 - 3.0, py0 + ay_len, 0.35, "text", gid="axis-y"))
-    texts = [
-        Text(px0 + ax_len + 1.5, py0 - 4.0, 3.0, "+x (columns)"),
-        Text(px0 - 4.0, py0 + ay_len + 1.5, 3.0, "+y (rows)", anchor="middle"),
-    ]
+    texts.append(Text(px0 + ax_len + 1.5, py0 - 4.0, 3.0, axis_labels[0]))
+    texts.append(Text(px0 - 4.0, py0 + ay_len + 1.5, 3.0, axis_labels[1], anchor="middle"))
     # 100 mm check bar with 10 mm ticks, below the plate
     bar_y = py0 - 14.0
     bar_x0 = px0
@@ -183,37 +277,23 @@ def circle_grid_drawing(spec: CircleGridSpec | None = None, *, page: str = "auto
         x = bar_x0 + 10.0 * k
         lines.append(Line(x, bar_y, x, bar_y + tick, 0.25, "scalebar", gid=f"scale-tick-{k}"))
     texts.append(Text(bar_x0 + SCALE_BAR_MM + 3.0, bar_y - 1.0, 3.0, "100 mm check bar"))
-    mark_text = (
-        f"mark: dot {spec.resolved_mark_diameter_mm:g} mm" if spec.mark == "large" else "mark: missing dot"
-    )
-    notes = [
-        f"plenometry circle grid {spec.rows} x {spec.cols}, pitch {spec.pitch_mm:g} mm, "
-        f"dot {spec.dot_diameter_mm:g} mm, {mark_text} at r{spec.mark_row}c{spec.mark_col}",
-        "SCALE 1:1 - print at 100 % (actual size, no fit-to-page); the bar must measure 100 mm",
-        "target frame: origin at the grid centre, z = 0 on the dots; centres: circle_grid_truth()",
-    ]
     y = bar_y - 8.0
     for note in notes:
         texts.append(Text(px0, y, 3.0, note))
         y -= 5.0
     # content bounding box: text width estimated at 0.6 em per character
     text_right = max(t.x_mm + 0.6 * t.height_mm * len(t.text) for t in texts if t.anchor == "start")
-    content = (
-        min(px0 - 10.0, bar_x0),
-        max(px1, text_right, bar_x0 + SCALE_BAR_MM),
-        y + 5.0 - 2.0,
-        py1,
-    )
+    content = (min(px0 - 10.0, bar_x0), max(px1, text_right, bar_x0 + SCALE_BAR_MM), y + 5.0 - 2.0, py1)
     window, page_name = _page_window(content, page)
     return Drawing(
-        title=f"circle grid {spec.rows}x{spec.cols} pitch {spec.pitch_mm:g} mm dot {spec.dot_diameter_mm:g} mm",
+        title=title,
         page_name=page_name,
         window_mm=window,
-        circles=circles,
+        circles=tuple(circles),
         lines=tuple(lines),
         texts=tuple(texts),
         scale_bar=bar,
-        metadata={"scale": "1:1", "units": "mm", "spec": spec.to_toml_string()},
+        metadata=metadata,
     )
 
 

@@ -9,7 +9,8 @@ suffix                    what is written
                           or a :class:`~targets.CircleGridSpec` (built on the fly)
 ``.stl``                  binary STL triangulated with an absolute chordal ``tolerance_mm``
 ``.svg`` ``.pdf``         the 1:1 printable drawing of a circle grid (scale stated, 100 mm
-``.dxf``                  check bar) — a :class:`~targets.CircleGridSpec` or a
+``.dxf``                  check bar) from a :class:`~targets.CircleGridSpec`, the board's 1:1
+                          top view from a :class:`~targets.BoardSpec`, or any
                           :class:`~targets.drawing.Drawing`
 ========================  =====================================================================
 
@@ -125,7 +126,8 @@ def export(
     obj : cadquery.Shape, cadquery.Workplane, BoardSpec, CircleGridSpec or Drawing
         What to export. Specs are built with :func:`~targets.board_solid` /
         :func:`~targets.circle_grid_solid` for solid formats and drawn with
-        :func:`~targets.circle_grid_drawing` for drawing formats.
+        :func:`~targets.drawing.circle_grid_drawing` / :func:`~targets.drawing.board_drawing`
+        for drawing formats.
     path : path-like
         Destination; suffix one of ``.step .stp .stl .svg .pdf .dxf`` (case-insensitive).
     overwrite : bool, default False
@@ -217,14 +219,17 @@ def _as_shape(obj: Any) -> Any:
 
 
 def _as_drawing(obj: Any, page: str) -> Any:
+    from .board import BoardSpec
     from .circle_grid import CircleGridSpec
-    from .drawing import Drawing, circle_grid_drawing
+    from .drawing import Drawing, board_drawing, circle_grid_drawing
 
     if isinstance(obj, Drawing):
         return obj
     if isinstance(obj, CircleGridSpec):
         return circle_grid_drawing(obj, page=page)
+    if isinstance(obj, BoardSpec):
+        return board_drawing(obj, page=page)
     raise ExportError(
-        f"obj: drawings (.svg/.pdf/.dxf) are made from a CircleGridSpec or a Drawing, got "
-        f"{type(obj).__name__}"
+        f"obj: drawings (.svg/.pdf/.dxf) are made from a CircleGridSpec, a BoardSpec or a Drawing, "
+        f"got {type(obj).__name__}"
     )

@@ -14,8 +14,10 @@ import typer
 from reports.commands._common import parse_float_list
 
 _OUT_HELP_BOARD = (
-    "Output file, repeatable: .step/.stp (B-rep) or .stl (mesh). Parent directories are created."
+    "Output file, repeatable: .step/.stp (B-rep), .stl (mesh) or .svg/.pdf/.dxf (1:1 top view with "
+    "face ids and heights, 100 mm check bar). Parent directories are created."
 )
+_DRAWING_SUFFIXES = (".svg", ".pdf", ".dxf")
 _OUT_HELP_TARGET = (
     "Output file, repeatable: .step/.stp/.stl (solid) or .svg/.pdf/.dxf (1:1 printable drawing "
     "with a 100 mm check bar). Parent directories are created."
@@ -59,7 +61,7 @@ def register(app: typer.Typer) -> None:
             None, "--layer-height-mm", help="Check every height is a multiple of this printer layer height, mm."
         ),
     ) -> None:
-        """Export the stepped test board (seed 001 §3.1) as STEP/STL, its spec and its CAD truth."""
+        """Export the stepped test board (seed 001 §3.1): STEP/STL, a 1:1 sheet, its spec and CAD truth."""
         from dataclasses import replace
 
         from targets import BoardSpec, board_truth, export
@@ -68,7 +70,10 @@ def register(app: typer.Typer) -> None:
         if layer_height_mm is not None:
             board = replace(board, layer_height_mm=layer_height_mm)
         if write_spec is None and not out and truth_csv is None:
-            raise ValueError("board: nothing to do; give --out FILE (.step/.stl), --write-spec FILE or --truth-csv FILE")
+            raise ValueError(
+                "board: nothing to do; give --out FILE (.step/.stl/.svg/.pdf/.dxf), --write-spec FILE or "
+                "--truth-csv FILE"
+            )
         for target in [*out, *(p for p in (write_spec, truth_csv) if p is not None)]:
             _prepare(target, overwrite)  # refuse before spending time on the build
         if write_spec is not None:
@@ -78,6 +83,10 @@ def register(app: typer.Typer) -> None:
         if truth_csv is not None:
             path = _write_truth_csv(truth.faces, truth_csv, overwrite)
             typer.echo(f"wrote CAD truth    {path}  ({len(truth.faces)} faces)")
+        for target in [p for p in out if Path(p).suffix.lower() in _DRAWING_SUFFIXES]:
+            path = export(board, _prepare(target, overwrite), overwrite=overwrite)
+            typer.echo(f"wrote board sheet  {path}")
+        out = [p for p in out if Path(p).suffix.lower() not in _DRAWING_SUFFIXES]
         if out:
             import cadquery  # noqa: F401  (imported here so the build time below is the build's)
 
@@ -122,6 +131,11 @@ def register(app: typer.Typer) -> None:
         out: list[Path] = typer.Option([], "--out", "-o", help=_OUT_HELP_TARGET),
         truth_csv: Path | None = typer.Option(
             None, "--truth-csv", help="Write the dot centres (target frame) with grid indices as CSV."
+        ),
+        split_bodies: bool = typer.Option(
+            False, "--split-bodies",
+            help="Solid formats: write the plate and the dots as two files <stem>_plate / <stem>_dots "
+            "(two-material printing; needs --dot-style separate or inlaid).",
         ),
         overwrite: bool = typer.Option(False, "--overwrite", help="Replace existing output files."),
         tolerance_mm: float = typer.Option(
@@ -183,9 +197,17 @@ def register(app: typer.Typer) -> None:
                     "target: nothing to do; give --out FILE (.step/.stl/.svg/.pdf/.dxf), --write-spec "
                     "FILE, --truth-csv FILE or --propose"
                 )
+        solid_suffixes = (".step", ".stp", ".stl")
         for tag, grid in specs:
+            if split_bodies and grid.dot_style == "raised":
+                raise ValueError("--split-bodies: raised dots are fused into one body; use --dot-style separate or inlaid")
             for target in [*out, *(p for p in (write_spec, truth_csv) if p is not None)]:
-                _prepare(_tagged(target, tag), overwrite)
+                target = _tagged(target, tag)
+                if split_bodies and target.suffix.lower() in solid_suffixes:
+                    _prepare(_tagged(target, "plate"), overwrite)
+                    _prepare(_tagged(target, "dots"), overwrite)
+                else:
+                    _prepare(target, overwrite)
         for tag, grid in specs:
             truth = circle_grid_truth(grid)
             typer.echo(
@@ -199,11 +221,19 @@ def register(app: typer.Typer) -> None:
             if truth_csv is not None:
                 path = _write_truth_csv(truth.dots, _tagged(truth_csv, tag), overwrite)
                 typer.echo(f"wrote dot centres  {path}  ({len(truth.dots)} dots)")
+            bodies = None
             for target in out:
-                path = export(
-                    grid, _prepare(_tagged(target, tag), overwrite), overwrite=overwrite,
-                    tolerance_mm=tolerance_mm, page=page,
-                )
+                target = _tagged(target, tag)
+                if split_bodies and target.suffix.lower() in solid_suffixes:
+                    from targets import circle_grid_bodies
+
+                    bodies = circle_grid_bodies(grid) if bodies is None else bodies
+                    for name, body in bodies.items():
+                        path = export(body, _prepare(_tagged(target, name), overwrite), overwrite=overwrite,
+                                      tolerance_mm=tolerance_mm)
+                        typer.echo(f"wrote target {name:<5s} {path}")
+                    continue
+                path = export(grid, _prepare(target, overwrite), overwrite=overwrite, tolerance_mm=tolerance_mm, page=page)
                 typer.echo(f"wrote target       {path}")
 
 

@@ -12,6 +12,7 @@ from targets import (
     CircleGridSpec,
     board_solid,
     board_truth,
+    circle_grid_bodies,
     circle_grid_solid,
     circle_grid_truth,
     export,
@@ -130,6 +131,7 @@ def test_gapless_board_is_one_valid_solid():
 def test_circle_grid_solid_volume_and_frame(style):
     spec = CircleGridSpec(rows=4, cols=5, pitch_mm=10.0, dot_diameter_mm=4.0, dot_style=style)
     shape = circle_grid_solid(spec)
+    assert isinstance(shape, cq.Compound)  # one return type for every style
     sx, sy = spec.plate_size_mm
     dots = circle_grid_truth(spec).dots
     dot_volume = float((math.pi * dots["diameter_mm"] ** 2 / 4).sum() * spec.dot_height_mm)
@@ -187,3 +189,19 @@ def test_circle_grid_stl_export_respects_tolerance(tmp_path):
             assert sagitta <= tol * (1 + 1e-6), (tol, p_id, n_seg)  # chordal deviation within tolerance
             if tol == 0.002:
                 assert n_seg >= 40  # sqrt(r / 2 tol) · π ≈ 86 for r = 3: the tolerance was applied
+
+
+def test_circle_grid_bodies_partition_the_target():
+    spec = CircleGridSpec(rows=3, cols=4, pitch_mm=10.0, dot_diameter_mm=4.0, dot_style="inlaid")
+    bodies = circle_grid_bodies(spec)
+    dots = circle_grid_truth(spec).dots
+    dot_volume = float((math.pi * dots["diameter_mm"] ** 2 / 4).sum() * spec.dot_height_mm)
+    sx, sy = spec.plate_size_mm
+    assert len(bodies["dots"].Solids()) == 12
+    assert bodies["dots"].Volume() == pytest.approx(dot_volume, rel=1e-9)
+    # the pocketed plate is the slab minus exactly the dot volume
+    assert bodies["plate"].Volume() == pytest.approx(sx * sy * spec.plate_thickness_mm - dot_volume, rel=1e-9)
+    # dots and plate do not overlap: the common volume is zero
+    assert bodies["plate"].intersect(bodies["dots"]).Volume() == pytest.approx(0.0, abs=1e-6)
+    raised = circle_grid_bodies(CircleGridSpec(rows=3, cols=4, pitch_mm=10.0, dot_diameter_mm=4.0))
+    assert len(raised["dots"].Solids()) == 0 and len(raised["plate"].Solids()) == 1

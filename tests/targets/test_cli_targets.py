@@ -97,3 +97,17 @@ def test_help_on_every_option(run_cli):
     for cmd in ("board", "target"):
         r = run_cli(cmd, "--help")
         assert r.code == 0 and "--out" in r.out and "--write-spec" in r.out
+
+
+def test_target_split_bodies_and_board_sheet(run_cli, tmp_path):
+    r = run_cli("target", "--dot-style", "separate", "--split-bodies", "--out", tmp_path / "g.step")
+    assert r.code == 0, r
+    plate = cq.importers.importStep(str(tmp_path / "g_plate.step")).val()
+    dots = cq.importers.importStep(str(tmp_path / "g_dots.step")).val()
+    spec = CircleGridSpec()
+    assert plate.Volume() == pytest.approx(spec.plate_size_mm[0] * spec.plate_size_mm[1] * 3.0, rel=1e-9)
+    assert len(dots.Solids()) == 60
+    r = run_cli("target", "--split-bodies", "--out", tmp_path / "h.step")
+    assert r.code == 2 and "--split-bodies" in r.err and not list(tmp_path.glob("h*"))
+    r = run_cli("board", "--out", tmp_path / "board.pdf")
+    assert r.code == 0 and (tmp_path / "board.pdf").read_bytes().startswith(b"%PDF")

@@ -9,7 +9,7 @@ import zlib
 import numpy as np
 import pytest
 
-from targets import CircleGridSpec, circle_grid_truth, export
+from targets import BoardSpec, CircleGridSpec, board_truth, circle_grid_truth, export
 from targets.drawing import DrawingError, circle_grid_drawing
 
 SVG_NS = {"s": "http://www.w3.org/2000/svg"}
@@ -131,3 +131,27 @@ def test_page_choice():
         ys = [c.y_mm for c in d.circles] + [ln.y0_mm for ln in d.lines] + [t.y_mm for t in d.texts]
         assert min(xs) >= x0 + 9.99 and max(xs) <= x1 - 9.99
         assert min(ys) >= y0 + 9.99 and max(ys) <= y1 - 9.99
+
+
+def test_board_sheet_blocks_at_truth_footprints(tmp_path):
+    spec = BoardSpec(aliases={"r3c3": "D"})
+    root = ET.parse(export(spec, tmp_path / "board.svg")).getroot()
+    assert svg_mm_per_unit(root) == (1.0, 1.0)
+    assert (_mm(root.get("width")), _mm(root.get("height"))) == (297.0, 420.0)  # A3: 210 mm + notes
+    bar = root.find(".//s:line[@id='scale-bar']", SVG_NS)
+    assert float(bar.get("x2")) - float(bar.get("x1")) == pytest.approx(100.0, abs=1e-9)
+    outline = [root.find(f".//s:line[@id='outline-{k}']", SVG_NS) for k in range(4)]
+    x_left = min(float(ln.get("x1")) for ln in outline)
+    y_bottom = max(float(ln.get("y1")) for ln in outline)  # SVG y down: the plate's y = 0 edge
+    faces = board_truth(spec).faces
+    for f in faces.itertuples():
+        lines = [root.find(f".//s:line[@id='block-{f.face}-{k}']", SVG_NS) for k in range(4)]
+        xs = [float(ln.get(a)) - x_left for ln in lines for a in ("x1", "x2")]
+        ys = [y_bottom - float(ln.get(a)) for ln in lines for a in ("y1", "y2")]
+        # board frame recovered from the page: block footprints equal the truth to 1e-4 mm (4 decimals)
+        assert (min(xs), max(xs), min(ys), max(ys)) == pytest.approx(
+            (f.x_min_mm, f.x_max_mm, f.y_min_mm, f.y_max_mm), abs=1e-4
+        )
+    labels = [t.text for t in root.iter("{http://www.w3.org/2000/svg}text")]
+    assert "r3c3" in labels and "h 18 mm" in labels and "D" in labels
+    assert sum(lbl.startswith("h ") and lbl.endswith(" mm") for lbl in labels) == 49

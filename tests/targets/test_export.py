@@ -80,7 +80,7 @@ def test_suffix_dispatch_and_inputs(tmp_path):
     [
         (CircleGridSpec(), "g.png", {}, "unsupported suffix"),
         (CircleGridSpec(), "g", {}, "unsupported suffix"),
-        (BoardSpec(), "b.svg", {}, "CircleGridSpec or a Drawing"),
+        (CircleGridSpec().to_dict(), "g.svg", {}, "CircleGridSpec, a BoardSpec or a Drawing"),
         ("not a shape", "x.step", {}, "expected a CadQuery Shape"),
         (CircleGridSpec(), "g.stl", {"tolerance_mm": 0.0}, "tolerance_mm"),
         (CircleGridSpec(), "g.stl", {"angular_tolerance_rad": float("nan")}, "angular_tolerance_rad"),
