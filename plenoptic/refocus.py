@@ -14,7 +14,9 @@ The ray model of seed 000 (Hahne et al. 2016) §2–3, written from the equation
   leave from the micro-lens edges ``s_j ± Δs/2`` (eq. 30–31): inner rays (pixel borders towards
   the micro-image centre, outer lens edges) give the near border ``d_a−``, outer rays (pixel
   borders towards the micro-image edge, inner lens edges) the far border ``d_a+`` (eq. 32–35);
-  ``DoF_a = d_a+ − d_a−`` (eq. 36).
+  ``DoF_a = d_a+ − d_a−`` (eq. 36). For strongly negative ``a`` (e.g. ``a < −2.3`` for f193 with
+  MLA (I.) at 1.5 m) the inner rays' intersection lies beyond the outer rays'; the near border is
+  then the outer one: ``d_a−`` and ``d_a+`` are always the nearer and the farther intersection.
 
 For either ray pair the image-side intersection reduces to ``z = X / Δm`` with
 ``X = −a (M − 1) Δs + κ Δs`` (κ = 0 central, −1 near, +1 far) and
@@ -144,13 +146,14 @@ def image_distance_from_focus_mm(
     tol_mm: float = 1e-10,
     max_iter: int = 200,
 ) -> np.ndarray:
-    """Main-lens image distance ``b_U`` for focus distance ``d_f``, by iterating seed 000 eq. (37).
+    """Main-lens image distance ``b_U`` for focus distance ``d_f``, solving seed 000 eq. (37) by iteration.
 
-    ``b_U = (1/f_U − 1/a_U)^−1`` with ``a_U = d_f − b_U − H1H2``: starting from ``b_U := f_U`` the
-    fixed-point iteration of eq. 37 is applied, accelerated by Aitken's Δ² extrapolation
-    (Steffensen) so that it also converges at the double root ``d_f − H1H2 = 4 f_U``, where the
-    plain iteration stalls. It stops when both the step and the eq.-37 residual
-    ``|b − g(b)|`` are ``<= tol_mm``.
+    Eq. 37, ``b_U = (1/f_U − 1/a_U)^−1`` with ``a_U = d_f − b_U − H1H2``, has ``b_U`` on both sides.
+    As in the paper the iteration starts at ``b_U := f_U``; each step is a Newton step on the
+    residual ``F(b) = 1/f_U − 1/b − 1/a_U(b)`` of eq. 37 (``F`` is increasing and concave below the
+    solution, so the iterates rise monotonically towards it and never overshoot). Unlike the
+    plain substitution, this converges also at the double root ``d_f − H1H2 = 4 f_U`` (linearly
+    there). It stops when a step is ``<= tol_mm`` or the residual reaches the rounding floor.
 
     Parameters
     ----------
@@ -161,8 +164,8 @@ def image_distance_from_focus_mm(
     principal_plane_separation_mm : array_like
         ``H1H2`` (mm, signed).
     tol_mm : float, default 1e-10
-        Convergence tolerance (mm). Near the double root the solution is only determined to about
-        ``sqrt(eps) f_U`` (its conditioning); the residual test accepts it there.
+        Step tolerance (mm). At the double root the solution is determined only to about
+        ``sqrt(eps) f_U`` (its conditioning).
     max_iter : int, default 200
         Iteration limit; :class:`RefocusError` if it is reached.
 
@@ -200,29 +203,25 @@ def image_distance_from_focus_mm(
     if not todo.any():
         return out
     tt, ff = t[todo], f[todo]
-
-    def g(b: np.ndarray) -> np.ndarray:  # seed 000 eq. (37), a_U = d_f − b_U − H1H2
-        return 1.0 / (1.0 / ff - 1.0 / (tt - b))
-
-    b = ff.copy()
-    half = 0.5 * tt  # the wanted (smaller) root is <= T/2; the other branch is repelling
+    half = 0.5 * tt  # the wanted (smaller) root is <= T/2 (= 2 f_U at the double root)
+    b = ff.copy()  # seed 000: "initially set the input b_U := f_U"
+    done = np.zeros(b.shape, dtype=bool)
     for _ in range(int(max_iter)):
-        b1 = g(b)
-        b2 = g(b1)
-        den = b2 - 2.0 * b1 + b
+        a_u = tt - b  # a_U = d_f − b_U − H1H2
+        resid = 1.0 / ff - 1.0 / b - 1.0 / a_u  # eq. (37) as 1/f = 1/a + 1/b
+        slope = 1.0 / b**2 - 1.0 / a_u**2
+        # at (or, by rounding, past) the solution: F >= 0 or a flat residual at b = T/2
+        at_root = (resid >= 0) | (slope <= 0)
         with np.errstate(divide="ignore", invalid="ignore"):
-            acc = b - (b1 - b) ** 2 / den
-        ok = np.isfinite(acc) & (den != 0) & (acc >= ff) & (acc <= half)
-        new = np.where(ok, acc, np.minimum(b2, half))
-        step = np.abs(new - b)
-        resid = np.abs(g(new) - new)
-        b = new
-        if np.all((step <= tol_mm) | (resid <= tol_mm)):
+            step = np.where(at_root, 0.0, -resid / np.where(at_root, 1.0, slope))
+        b = np.minimum(b + step, half)
+        done |= at_root | (np.abs(step) <= tol_mm)
+        if done.all():
             out[todo] = b
             return out
     raise RefocusError(
         f"focus_distance_mm: eq. (37) did not converge to {tol_mm:g} mm within {max_iter} iterations "
-        f"for d_f = {_show(d[todo])} mm"
+        f"for d_f = {_show(d[todo][~done])} mm"
     )
 
 
@@ -340,7 +339,9 @@ def refocus_distances_mm(a: Any, *, check: bool = True, **camera: Any) -> tuple[
             f"main lens (a'_U <= 0 from the front principal plane); this camera refocuses only for "
             f"a < {_show(lim_b)}"
         )
-    return out[0], out[1], out[2]
+    # For strongly negative a the paper's inner-ray intersection moves beyond the outer one (the
+    # pixel-border term outweighs the lens-edge term); the borders are the nearer and the farther.
+    return np.minimum(out[0], out[2]), out[1], np.maximum(out[0], out[2])
 
 
 def max_refocus_parameter(*, check: bool = True, **camera: Any) -> np.ndarray:
