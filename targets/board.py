@@ -176,7 +176,8 @@ class BoardSpec:
                 raise BoardSpecError("column_profile_mm: needs at least one value (one per row)")
         heights = self.height_matrix_mm()
         if not np.all(np.isfinite(heights)):
-            raise BoardSpecError("heights: every block height must be finite")
+            source = "heights_mm" if self.heights_mm is not None else "row_profile_mm + column_profile_mm"
+            raise BoardSpecError(f"{source}: every block height must be finite")
         bad = np.argwhere(heights <= 0)
         if bad.size:
             r, c = bad[0]

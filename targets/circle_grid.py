@@ -486,7 +486,10 @@ def _check_camera(near_mm, far_mm, focal_length_mm, pixel_size_mm, sensor_size_p
             f"distance range: need focal_length_mm ({focal_length_mm:g}) < near_mm <= far_mm, got "
             f"near_mm={near_mm!r}, far_mm={far_mm!r}"
         )
-    w, h = (float(v) for v in sensor_size_px)
+    try:
+        w, h = (float(v) for v in sensor_size_px)
+    except (TypeError, ValueError):
+        raise ValueError(f"sensor_size_px: expected (width, height) in pixels, got {sensor_size_px!r}") from None
     if not (w >= 1 and h >= 1):
         raise ValueError(f"sensor_size_px: expected (width, height) >= 1 px, got {sensor_size_px!r}")
     if not (0 < effective_resolution <= 1):

@@ -23,7 +23,7 @@ from __future__ import annotations
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
-from xml.sax.saxutils import escape, quoteattr
+from xml.sax.saxutils import escape
 
 from .board import BoardSpec
 from .circle_grid import CircleGridSpec, circle_grid_truth
@@ -152,7 +152,6 @@ def circle_grid_drawing(spec: CircleGridSpec | None = None, *, page: str = "auto
     """
     spec = CircleGridSpec() if spec is None else spec
     truth = circle_grid_truth(spec)
-    px0, px1, py0, py1 = truth.plate_bounds_mm
     circles = tuple(
         Circle(
             float(x), float(y), float(d), layer="mark" if m else "dots", gid=f"dot-r{int(r)}c{int(c)}"
@@ -223,7 +222,7 @@ def board_drawing(spec: BoardSpec | None = None, *, page: str = "auto") -> Drawi
     notes = [
         f"plenometry stepped board {spec.n_rows} x {spec.n_cols}, plate {spec.plate_size_x_mm:g} x "
         f"{spec.plate_size_y_mm:g} x {spec.plate_thickness_mm:g} mm, blocks {size:g} mm, gap {spec.gap_mm:g} mm",
-        f"heights {h.min():g}-{h.max():g} mm above the plate top; volume {truth.volume_mm3:.0f} mm^3",
+        f"heights {h.min():g}-{h.max():g} mm above the plate top; volume {truth.volume_mm3:.0f} mm³",
         "SCALE 1:1 - print at 100 % (actual size, no fit-to-page); the bar must measure 100 mm",
         "board frame: origin at this plate corner (lower left), z = 0 at the plate bottom",
     ]

@@ -86,6 +86,10 @@ def atomic_output(path: str | os.PathLike[str], *, overwrite: bool = False) -> I
             raise ExportError(f"{path}: the writer produced no data")
         # re-check: something may have created the file while we were writing
         _check_destination(path, overwrite)
+        # mkstemp creates 0600 files; give the result the mode a plain open() would
+        mask = os.umask(0)
+        os.umask(mask)
+        os.chmod(tmp, 0o666 & ~mask)
         os.replace(tmp, path)
     except BaseException:
         with contextlib.suppress(FileNotFoundError):

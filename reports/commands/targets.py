@@ -18,6 +18,8 @@ _OUT_HELP_BOARD = (
     "face ids and heights, 100 mm check bar). Parent directories are created."
 )
 _DRAWING_SUFFIXES = (".svg", ".pdf", ".dxf")
+# grid fields the proposal chooses (a spec file's values for these are not carried over)
+_SIZE_KEYS = ("rows", "cols", "pitch_mm", "dot_diameter_mm", "mark_diameter_mm", "margin_mm")
 _OUT_HELP_TARGET = (
     "Output file, repeatable: .step/.stp/.stl (solid) or .svg/.pdf/.dxf (1:1 printable drawing "
     "with a 100 mm check bar). Parent directories are created."
@@ -188,7 +190,7 @@ def register(app: typer.Typer) -> None:
             specs = _propose(
                 distance_mm, focal_length_mm, pixel_size_mm, sensor_px, effective_resolution,
                 min_dot_px, fill_fraction, {k: v for k, v in {**base, **overrides}.items()
-                                            if k not in ("rows", "cols", "pitch_mm", "dot_diameter_mm")},
+                                            if k not in _SIZE_KEYS},
             )
         else:
             specs = [("", CircleGridSpec.from_dict({**base, **overrides}))]

@@ -107,6 +107,8 @@ def test_gapless_edge_to_edge_board_is_valid_and_closed():
         ({"row_profile_mm": (3.0, 0.0, 3.0), "column_profile_mm": (0.0, 0.0)}, "row_profile_mm"),
         ({"heights_mm": ((1.0, 2.0), (3.0,))}, "heights_mm"),
         ({"heights_mm": ((1.0, -2.0),)}, "heights_mm"),
+        ({"heights_mm": ((1.0, float("nan")),)}, "heights_mm"),
+        ({"row_profile_mm": (3.0,) * 6 + (float("inf"),)}, "row_profile_mm"),
         ({"heights_mm": ()}, "heights_mm"),
         ({"row_profile_mm": ()}, "row_profile_mm"),
         ({"layer_height_mm": 2.0}, "layer_height_mm"),  # thesis heights 3, 5 … are not multiples of 2

@@ -179,6 +179,7 @@ def test_thesis_2mm_dots_fail_beyond_a_metre():
         ({"near_mm": 700.0}, "distance range"),  # near > far
         ({"focal_length_mm": 0.0}, "focal_length_mm"),
         ({"sensor_size_px": (0, 100)}, "sensor_size_px"),
+        ({"sensor_size_px": 1920}, "sensor_size_px"),
         ({"effective_resolution": 1.5}, "effective_resolution"),
         ({"fill_fraction": 0.0}, "fill_fraction"),
         ({"pitch_ratio": 1.0}, "pitch_ratio"),

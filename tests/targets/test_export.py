@@ -26,6 +26,15 @@ def test_refuses_to_overwrite_unless_asked(tmp_path):
     assert listing(tmp_path) == ["grid.svg"]  # no temp files left
 
 
+def test_written_files_get_the_usual_permissions(tmp_path):
+    import os
+
+    mask = os.umask(0)
+    os.umask(mask)
+    path = write_text_atomic(tmp_path / "a.toml", "x = 1\n")
+    assert path.stat().st_mode & 0o777 == 0o666 & ~mask  # not mkstemp's private 0600
+
+
 def test_failed_writer_leaves_no_partial_file(tmp_path, monkeypatch):
     def broken(drawing, path, fmt=None):
         with open(path, "w") as fh:
