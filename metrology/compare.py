@@ -28,6 +28,9 @@ acquisition per run, different boards) raise :class:`CompareError` naming the pr
 
 from __future__ import annotations
 
+import dataclasses
+import functools
+import inspect
 import itertools
 import math
 import os
@@ -253,7 +256,8 @@ def load_runs(sources: Sequence[Any] | Any, labels: Sequence[str] | None = None,
         Each a ``faces.csv`` / ``faces.parquet`` path, a run directory holding one, a DataFrame,
         an ``Assessment`` or a list of Assessments (one acquisition each).
     labels : sequence of str, optional
-        One label per source (default: the run directory's name, else ``run1``, ``run2``, ...).
+        One label per source (default: the run directory's name, a file's stem unless it is
+        ``faces``, else ``run1``, ``run2``, ...; colliding defaults are numbered ``" #k"``).
     split_by : "auto", sequence of str or None
         Columns splitting one source into several runs. ``"auto"`` splits on whichever of
         ``run, distance_mm, method`` take more than one value in a source, so a demo table
@@ -280,7 +284,7 @@ def load_runs(sources: Sequence[Any] | Any, labels: Sequence[str] | None = None,
             base = labels[i]
         elif isinstance(src, (str, os.PathLike)):
             p = Path(src)
-            base = (p.name if p.is_dir() else p.parent.name) or f"run{i + 1}"
+            base = (p.name if p.is_dir() else (p.parent.name if p.stem == "faces" else p.stem)) or f"run{i + 1}"
         else:
             base = f"run{i + 1}"
         if split_by == "auto":
@@ -299,7 +303,13 @@ def load_runs(sources: Sequence[Any] | Any, labels: Sequence[str] | None = None,
             runs.append(load_run(sub, " · ".join([base, *bits]), source_name=desc))
     labels_seen = [r.label for r in runs]
     dup = sorted({x for x in labels_seen if labels_seen.count(x) > 1})
-    if dup:
+    if dup and labels is None:  # default labels collide (e.g. two dirs named alike): number them
+        count: dict[str, int] = {}
+        for i, r in enumerate(runs):
+            if r.label in dup:
+                count[r.label] = count.get(r.label, 0) + 1
+                runs[i] = dataclasses.replace(r, label=f"{r.label} #{count[r.label]}")
+    elif dup:
         raise CompareError(f"labels: run labels must be unique, got duplicates {dup}; pass distinct labels")
     return runs
 
@@ -735,7 +745,8 @@ def compare_runs(
 
     notes = []
     if paired is None and not paired_pairs:
-        notes.append("no pair of runs holds the same acquisitions of one source: all comparisons are independent")
+        notes.append("no two runs are the same acquisitions processed twice (one source, two methods): every "
+                     "comparison uses the independent design; pass paired=True (--paired) if they are")
     if prediction.empty:
         notes.append("predicted vs measured precision not computed: "
                      + ("no predictor given" if predictor is None else "no run has a known distance_mm"))
@@ -882,7 +893,12 @@ DEPENDENCE_COLUMNS = ("group_a", "group_b", "distance_a_mm", "distance_b_mm", "m
 
 def _sigma_fn(predictor: Any):
     if hasattr(predictor, "sigma_distance_mm"):
-        return predictor.sigma_distance_mm
+        fn = predictor.sigma_distance_mm
+        try:  # DepthAccuracy raises beyond its range unless asked for NaN; NaN rows are flagged here
+            accepts = "out_of_range" in inspect.signature(fn).parameters
+        except (TypeError, ValueError):
+            accepts = False
+        return functools.partial(fn, out_of_range="nan") if accepts else fn
     if callable(predictor):
         return predictor
     raise CompareError(
