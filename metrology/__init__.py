@@ -12,3 +12,12 @@ __all__ = [
     "aggregate", "assess", "face_statistics", "fit_plane", "flatness", "possible_methods",
     "read_cloud", "register_to_cad", "write_cloud",
 ]
+
+# --- comparison of runs and acceptance figures (compare engineer) ---
+from .acceptance import AcceptanceError, AcceptanceResult, acceptance_figures, form_figures  # noqa: E402
+from .compare import BoardMismatchError, CompareError, ComparisonResult, compare_runs, load_runs  # noqa: E402
+
+__all__ += [
+    "AcceptanceError", "AcceptanceResult", "BoardMismatchError", "CompareError", "ComparisonResult",
+    "acceptance_figures", "compare_runs", "form_figures", "load_runs",
+]
