@@ -125,15 +125,25 @@ def _unit(v) -> np.ndarray:
 
 
 def rotation_to_z(normal) -> np.ndarray:
-    """Minimal proper rotation (3, 3) with ``R @ normal = +z`` (det = +1, no reflection)."""
+    """Proper rotation (3, 3) with ``R @ normal = +z`` (det = +1, no reflection).
+
+    For a normal in the upper hemisphere (n_z >= 0) it is the minimal rotation; for the lower
+    hemisphere a half turn about x comes first (the minimal rotation of a nearly antiparallel
+    vector has an ill-defined axis), then the minimal rotation of the result.
+    """
     n = _unit(normal)
-    if n[2] < -1.0 + 1e-15:
-        return rot_x(np.pi)  # antiparallel: half turn about x (align_vectors picks arbitrarily)
-    rot, _ = Rotation.align_vectors([[0.0, 0.0, 1.0]], [n])
-    r = rot.as_matrix()
-    # polish: one Gram-Schmidt step keeps det = 1 and R n = z to machine precision
-    u, _, vt = np.linalg.svd(r)
-    return u @ vt
+    pre = np.eye(3)
+    if n[2] < 0:
+        pre = rot_x(np.pi)
+        pre[np.abs(pre) < 1e-12] = 0.0  # exact half turn: diag(1, -1, -1)
+        n = pre @ n
+    axis = np.cross(n, [0.0, 0.0, 1.0])
+    s = float(np.linalg.norm(axis))
+    if s < 1e-300:
+        return pre
+    angle = float(np.arctan2(s, n[2]))
+    r = Rotation.from_rotvec(axis / s * angle).as_matrix()
+    return r @ pre
 
 
 def elementary_rotation(normal, gamma_rad: float = 0.0) -> tuple[np.ndarray, float, float]:
@@ -352,22 +362,23 @@ def coarse_pose(points, truth, *, max_points: int = 60_000, cell_mm: float | Non
     s = p[idx]
     c = s.mean(axis=0)
     r0 = rotation_to_z(normal)
-    q = (s - c) @ r0.T
+    q = apply_transform(rigid_transform(r0, -r0 @ c), s)
     area = np.ptp(q[:, 0]) * np.ptp(q[:, 1])
     spacing = float(np.sqrt(max(area, 1e-12) / q.shape[0]))
-    it = subsample(q.shape[0], 30_000, rng)
+    it = subsample(q.shape[0], 20_000, rng)
     theta = _edge_angle_mod90(q[it, :2], q[it, 2], 0.5)
-    q = q @ rot_z(-theta).T
-    cell = float(cell_mm) if cell_mm is not None else max(2.0, 2.0 * spacing)
+    q = apply_transform(rigid_transform(rot_z(-theta), [0, 0, 0]), q)
+    cell = float(cell_mm) if cell_mm is not None else max(3.0, 2.0 * spacing)
     extent = float(np.sqrt(np.ptp(q[:, 0]) ** 2 + np.ptp(q[:, 1]) ** 2))
     nm = int(np.ceil(extent / cell)) + 2
-    cm = _cad_map(grid, cell, pad_mm=extent, nm=nm)
+    # placements whose patch overlaps the plate by at least ~40 % of the patch size
+    cm = _cad_map(grid, cell, pad_mm=0.6 * extent + 10.0, nm=nm)
     best = None
     for flip in (1, -1):
         hf = np.eye(3) if flip == 1 else rot_x(np.pi)
         for k in range(4):
             h = rot_z(k * np.pi / 2) @ hf
-            qk = q @ h.T
+            qk = apply_transform(rigid_transform(h, [0, 0, 0]), q)
             lo = qk[:, :2].min(axis=0)
             m, w = _raster(qk[:, :2], qk[:, 2], lo, cell, (nm, nm))
             score, t, off = _match(cm, m, w)
