@@ -8,6 +8,10 @@ counts its profiles from (its "bottom-right" block, Fig. 3.1). Heights are above
 This module never imports CadQuery: the truth it returns (faces table, plate plane, closed
 triangle mesh) is exact and built directly from the spec, so metrology and the simulator can use
 it without the CAD kernel. :mod:`targets.cad` builds the solid from the same spec.
+
+Specs are stored as TOML (table ``[board]``): :meth:`BoardSpec.to_toml` writes every key with a
+comment (absent optional keys as commented-out examples), :meth:`BoardSpec.from_toml` reads the
+table back and rejects unknown keys by name; other tables in the same file are ignored.
 """
 
 from __future__ import annotations
@@ -388,7 +392,7 @@ def toml_table_string(
     commented-out example (``docs[key] = (comment, example)``). Nested dicts become sub-tables
     ``[table.key]`` written last. Matrices are written one row per line.
     """
-    lines = [header.rstrip("\n")] if header else []
+    lines = [header.rstrip("\n"), ""] if header else []
     lines.append(f"[{table}]")
     subtables: list[str] = []
     for key, doc in docs.items():

@@ -125,6 +125,15 @@ def test_defaults_are_the_close_range_proposal():
     assert (p.spec.rows, p.spec.cols, p.spec.pitch_mm, p.spec.dot_diameter_mm) == (6, 10, 15.0, 6.0)
 
 
+def test_camera_constants_are_the_suite_default_camera():
+    # the defaults' documentation refers to plenoptic.projection.default_camera()
+    projection = pytest.importorskip("plenoptic.projection")
+    cam = projection.default_camera()
+    assert cam.focal_length_mm == CAMERA["focal_length_mm"]
+    assert cam.pixel_size_mm == CAMERA["pixel_size_mm"]
+    assert tuple(cam.sensor_size_px) == CAMERA["sensor_size_px"]
+
+
 def test_proposal_meets_its_rules():
     p = propose_circle_grid(400.0, 1000.0, **CAMERA, min_dot_px=12.0, fill_fraction=0.7)
     s, t = p.spec, p.table

@@ -77,9 +77,19 @@ def test_target_end_to_end(run_cli, tmp_path):
 
 
 def test_target_propose(run_cli, tmp_path):
+    from plenoptic.projection import default_camera
+
+    from targets import propose_circle_grid
+
+    cam = default_camera()
     r = run_cli("target", "--propose", "--distance-mm", "300,600")
     assert r.code == 0, r
-    assert "6 x 10 dots of 6 mm, pitch 15 mm" in r.out  # the documented default (test_circle_grid)
+    s = propose_circle_grid(
+        300.0, 600.0, focal_length_mm=cam.focal_length_mm, pixel_size_mm=cam.pixel_size_mm,
+        sensor_size_px=cam.sensor_size_px,
+    ).spec
+    # the CLI falls back to the suite's default camera when no camera flags are given
+    assert f"{s.rows} x {s.cols} dots of {s.dot_diameter_mm:g} mm, pitch {s.pitch_mm:g} mm" in r.out
     r = run_cli("target", "--propose", "--distance-mm", "250,2000", "--out", tmp_path / "g.svg")
     assert r.code == 0, r
     written = sorted(p.name for p in tmp_path.iterdir())
