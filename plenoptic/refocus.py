@@ -344,6 +344,35 @@ def refocus_distances_mm(a: Any, *, check: bool = True, **camera: Any) -> tuple[
     return np.minimum(out[0], out[2]), out[1], np.maximum(out[0], out[2])
 
 
+def _refocus_scalar(a: float, cam: "StandardPlenopticCamera") -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Scalar twin of :func:`refocus_distances_mm` (same formulas, plain floats)."""
+    if not math.isfinite(a):
+        raise RefocusError(f"a: expected finite refocusing parameters, got {a!r}")
+    m1 = cam.micro_image_px - 1.0
+    ds, du, fs = cam.lens_pitch_mm, cam.pixel_pitch_mm, cam.lens_focal_length_mm
+    da, b, f = cam.exit_pupil_distance_mm, cam.image_distance_mm, cam.main_focal_length_mm
+    lens = b + cam.principal_plane_separation_mm
+    shift = a * m1 * ds
+    out = []
+    for kappa, q in ((-1.0, -1.0), (0.0, 0.0), (1.0, 1.0)):
+        x = kappa * ds - shift
+        dm = (m1 + q) * du / fs - shift / da
+        num = b * dm - x
+        den = num - f * dm
+        if x >= 0:
+            out.append(lens + f * num / den if den * dm > 0 else math.inf)
+        elif dm < 0 and num <= 0:
+            raise RefocusError(
+                f"a: refocusing parameter {a:.10g} puts the refocused plane or a depth-of-field border inside "
+                f"the main lens (a'_U <= 0 from the front principal plane); this camera refocuses only for "
+                f"a < {cam.max_refocus_parameter:.10g}"
+            )
+        else:
+            out.append(lens + f * num / den)
+    near, far = min(out[0], out[2]), max(out[0], out[2])
+    return np.asarray(near), np.asarray(out[1]), np.asarray(far)
+
+
 def max_refocus_parameter(*, check: bool = True, **camera: Any) -> np.ndarray:
     """Supremum of the valid refocusing parameters: at this ``a`` the near border reaches the lens.
 
@@ -478,7 +507,13 @@ class StandardPlenopticCamera:
 
     # ------------------------------------------------------------------ predictions
     def refocus_arrays(self, a: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """``(near_mm, distance_mm, far_mm)`` arrays for ``a`` (the fast path; see :meth:`refocus`)."""
+        """``(near_mm, distance_mm, far_mm)`` arrays for ``a`` (the fast path; see :meth:`refocus`).
+
+        A Python scalar ``a`` (int, float, Fraction) takes a scalar path with the same arithmetic
+        (tens of times faster per call than the array kernel); it returns 0-d arrays.
+        """
+        if isinstance(a, (int, float, Fraction)) and not isinstance(a, bool):
+            return _refocus_scalar(float(a), self)
         return refocus_distances_mm(a, check=False, **self.parameters())
 
     def refocus(self, a: Any):

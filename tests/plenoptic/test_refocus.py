@@ -366,3 +366,16 @@ def test_a_zero_refocuses_at_the_focus_distance(d_f, lens, mla):
     assume(d_f - base["principal_plane_separation_mm"] > 4.2 * base["main_focal_length_mm"])
     cam = StandardPlenopticCamera(**base, focus_distance_mm=d_f)
     assert float(cam.refocus_arrays(0.0)[1]) == pytest.approx(d_f, rel=1e-9)
+
+
+@settings(max_examples=80, deadline=None)
+@given(name=NAMES, u=st.floats(0.0, 1.0))
+def test_scalar_path_equals_array_kernel(name, u):
+    cam = preset(name)
+    a = -6.0 + u * (min(cam.max_refocus_parameter, 40.0) * 0.999 + 6.0)
+    scalar = cam.refocus_arrays(a)
+    vector = cam.refocus_arrays(np.array([a]))
+    for s_, v_ in zip(scalar, vector):
+        assert float(s_) == float(v_[0])  # the same arithmetic, bit for bit
+    with pytest.raises(RefocusError, match="inside the main lens"):
+        cam.refocus_arrays(cam.max_refocus_parameter * 1.001)

@@ -1,0 +1,126 @@
+"""Refocusing-distance predictions per second (seed 000 model, :mod:`plenoptic.refocus`).
+
+A "prediction" is one (camera, a) pair giving d_a−, d_a and d_a+. Figures are printed as rates
+and as ratios to a baseline measured in the same run — one numpy pass over arrays of the same
+shape (the thin-lens expression ``f b / (b − f)``) — so they survive a noisy, shared machine.
+If ``plenoptisign`` (the paper authors' reference package, not a dependency) is importable, its
+per-prediction time is measured too and the ratio printed.
+
+Writes ``benchmarks/results/bench_refocus.csv``. Runs in well under a minute on one core.
+"""
+
+from __future__ import annotations
+
+import csv
+import os
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE.parent))
+
+from plenoptic.refocus import CAMERA_PARAMETERS, max_refocus_parameter, refocus_distances_mm  # noqa: E402
+from plenoptic.refocus_presets import PRESETS, preset  # noqa: E402
+
+N_CAMERAS = 1000
+N_A = 1000
+REPEATS = 5
+
+
+def best_time(fn, repeats: int = REPEATS) -> float:
+    best = float("inf")
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        fn()
+        best = min(best, time.perf_counter() - t0)
+    return best
+
+
+def cameras(n: int, rng: np.random.Generator) -> dict[str, np.ndarray]:
+    """n cameras: the 16 paper presets with each length perturbed by up to ±3 % (shape (n, 1))."""
+    names = sorted(PRESETS)
+    pick = rng.integers(0, len(names), n)
+    out = {k: np.array([PRESETS[names[i]][k] for i in pick], dtype=np.float64) for k in CAMERA_PARAMETERS}
+    for k in ("pixel_pitch_mm", "lens_focal_length_mm", "exit_pupil_distance_mm", "principal_plane_separation_mm"):
+        out[k] = out[k] * rng.uniform(0.97, 1.03, n)
+    out["image_distance_mm"] = np.maximum(out["image_distance_mm"], out["main_focal_length_mm"])
+    out["pixel_pitch_mm"] = np.minimum(out["pixel_pitch_mm"], 0.125 * 1.0 / 13.0)  # micro images fit
+    return {k: v[:, None] for k, v in out.items()}
+
+
+def main() -> int:
+    rng = np.random.default_rng(20160921)
+    params = cameras(N_CAMERAS, rng)
+    a_max = float(np.min(max_refocus_parameter(**params)))
+    a = np.linspace(-1.0, 0.95 * min(a_max, 5.0), N_A)[None, :]
+    n_pred = N_CAMERAS * N_A
+    f = np.broadcast_to(params["main_focal_length_mm"], (N_CAMERAS, N_A))
+    b = np.broadcast_to(params["image_distance_mm"] + a, (N_CAMERAS, N_A)).copy()
+
+    t_base = best_time(lambda: f * b / (b - f))
+    t_kernel = best_time(lambda: refocus_distances_mm(a, **params))
+    t_kernel_nocheck = best_time(lambda: refocus_distances_mm(a, check=False, **params))
+
+    cam = preset("f193-mla2-3m")
+    a_one = np.linspace(-1.0, 0.95 * cam.max_refocus_parameter, n_pred)
+    t_frame = best_time(lambda: cam.refocus(a_one), repeats=3)
+    n_calls = 2000
+    t_scalar = best_time(lambda: [cam.refocus_arrays(1.0) for _ in range(n_calls)], repeats=3) / n_calls
+
+    rows = [
+        ("numpy baseline pass (f b / (b - f))", n_pred, t_base, n_pred / t_base, 1.0),
+        ("refocus_distances_mm, 1000 cameras x 1000 a", n_pred, t_kernel, n_pred / t_kernel, t_kernel / t_base),
+        ("  same, check=False", n_pred, t_kernel_nocheck, n_pred / t_kernel_nocheck, t_kernel_nocheck / t_base),
+        ("StandardPlenopticCamera.refocus -> DataFrame, 1e6 a", n_pred, t_frame, n_pred / t_frame, t_frame / t_base),
+        ("one scalar prediction per call (latency)", 1, t_scalar, 1 / t_scalar, t_scalar * n_pred / t_base),
+    ]
+
+    try:
+        import plenoptisign  # noqa: F401  (optional, not a dependency)
+
+        obj = plenoptisign.MainClass(
+            {"pp": 0.009, "fs": 2.75, "pm": 0.125, "dA": 125.0523, "fU": 193.2935, "HH": -65.5563, "df": 3000.0, "a": 1.0, "M": 13}
+        )
+        n_ref = 200
+
+        def run_ref():
+            for _ in range(n_ref):
+                obj.refo()
+
+        t_ref = best_time(run_ref, repeats=3) / n_ref
+        rows.append(("plenoptisign MainClass.refo (per prediction)", 1, t_ref, 1 / t_ref, t_ref * n_pred / t_base))
+    except Exception as exc:  # noqa: BLE001 - optional anchor; report why it was skipped
+        t_ref = None
+        skipped = f"{type(exc).__name__}: {exc}"
+
+    print(f"{'what':52s} {'n':>9s} {'time_s':>10s} {'pred/s':>12s} {'x baseline':>11s}")
+    for what, n, t, rate, ratio in rows:
+        print(f"{what:52s} {n:9d} {t:10.4g} {rate:12.4g} {ratio:11.3g}")
+    rate = n_pred / t_kernel
+    print(f"\nbatch rate: {rate:,.0f} predictions/s on one core (target >= 1,000,000): "
+          f"{'met' if rate >= 1e6 else 'NOT met'}; {t_kernel / t_base:.1f}x one numpy pass")
+    print(f"scalar latency: {t_scalar * 1e6:.1f} us per call (paper: 2-5 ms in MATLAB; reference Python ~80 us)")
+    if t_ref is not None:
+        print(f"plenoptisign: {t_ref * 1e6:.1f} us per prediction; batch kernel is {t_ref * rate:,.0f}x faster per prediction, "
+              f"scalar call {t_ref / t_scalar:.1f}x")
+    else:
+        print(f"plenoptisign not timed ({skipped})")
+
+    out_dir = HERE / "results"
+    out_dir.mkdir(exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=out_dir, suffix=".csv.tmp")
+    with os.fdopen(fd, "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["what", "n_predictions", "time_s", "predictions_per_s", "ratio_to_numpy_pass"])
+        for what, n, t, r, ratio in rows:
+            w.writerow([what.strip(), n, f"{t:.6g}", f"{r:.6g}", f"{ratio:.6g}"])
+    os.replace(tmp, out_dir / "bench_refocus.csv")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
