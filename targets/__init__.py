@@ -14,10 +14,12 @@ from .circle_grid import (  # noqa: E402
     CircleGridSpec,
     CircleGridSpecError,
     CircleGridTruth,
+    RangeTooWideError,
     circle_grid_truth,
     propose_circle_grid,
     propose_circle_grid_set,
 )
+from .drawing import Drawing, DrawingError, board_drawing, circle_grid_drawing  # noqa: E402
 from .export import ExportError, export  # noqa: E402
 
 __all__ += [
@@ -28,9 +30,14 @@ __all__ += [
     "CircleGridSpec",
     "CircleGridSpecError",
     "CircleGridTruth",
+    "RangeTooWideError",
     "circle_grid_truth",
     "propose_circle_grid",
     "propose_circle_grid_set",
+    "Drawing",
+    "DrawingError",
+    "board_drawing",
+    "circle_grid_drawing",
     "ExportError",
     "export",
 ]

@@ -44,6 +44,7 @@ __all__ = [
     "CircleGridTruth",
     "circle_grid_truth",
     "CircleGridProposal",
+    "RangeTooWideError",
     "propose_circle_grid",
     "propose_circle_grid_set",
     "DOT_STYLES",
@@ -59,6 +60,10 @@ _LAYER_REL_TOL = 1e-9
 
 class CircleGridSpecError(ValueError):
     """A circle-grid specification is invalid; the message names the field."""
+
+
+class RangeTooWideError(ValueError):
+    """One target cannot serve the requested distance range (see :func:`propose_circle_grid_set`)."""
 
 
 @dataclass(frozen=True)
@@ -569,7 +574,7 @@ def propose_circle_grid(
     cols = int(math.floor((fill_fraction * fov_w - dot) / pitch)) + 1
     rows = int(math.floor((fill_fraction * fov_h - dot) / pitch)) + 1
     if min(rows, cols) < min_dots:
-        raise ValueError(
+        raise RangeTooWideError(
             f"distance range {near_mm:g}-{far_mm:g} mm: {dot:g} mm dots (needed for {min_dot_px:g} px "
             f"at {far_mm:g} mm) on a {pitch:g} mm pitch fit only {cols} x {rows} in "
             f"{fill_fraction:.0%} of the {fov_w:.0f} x {fov_h:.0f} mm field at {near_mm:g} mm; need "
@@ -630,17 +635,16 @@ def propose_circle_grid_set(
     """
     try:
         return [propose_circle_grid(near_mm, far_mm, **kwargs)]
-    except ValueError as exc:
-        if not str(exc).startswith("distance range"):
-            raise
+    except RangeTooWideError:
+        pass  # split below; any other ValueError (bad inputs) propagates
     out: list[CircleGridProposal] = []
     start = float(near_mm)
     while start < far_mm:
         lo, hi = start, float(far_mm)
         try:
             propose_circle_grid(start, lo, **kwargs)
-        except ValueError:
-            raise ValueError(
+        except RangeTooWideError:
+            raise RangeTooWideError(
                 f"distance range: not even a single distance {start:g} mm can be served with these "
                 f"camera settings (min_dot_px/fill_fraction too demanding)"
             ) from None
@@ -650,10 +654,10 @@ def propose_circle_grid_set(
             try:
                 propose_circle_grid(start, mid, **kwargs)
                 lo = mid
-            except ValueError:
+            except RangeTooWideError:
                 hi = mid
         if lo - start < 1.0 and far_mm - start > 1.0:
-            raise ValueError(
+            raise RangeTooWideError(
                 f"distance range: one target cannot serve even {start:g}-{start + 1:g} mm with these "
                 f"camera settings (min_dot_px/fill_fraction too demanding)"
             )

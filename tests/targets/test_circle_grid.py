@@ -10,6 +10,7 @@ import pytest
 from targets import (
     CircleGridSpec,
     CircleGridSpecError,
+    RangeTooWideError,
     circle_grid_truth,
     propose_circle_grid,
     propose_circle_grid_set,
@@ -199,6 +200,17 @@ def test_proposal_validates_inputs(kwargs, match):
     near, far = args.pop("near_mm"), args.pop("far_mm")
     with pytest.raises(ValueError, match=match):
         propose_circle_grid(near, far, **args)
+
+
+def test_proposal_set_propagates_bad_inputs():
+    # a reversed range is an input error, not a range to split into nothing
+    with pytest.raises(ValueError, match="near_mm <= far_mm"):
+        propose_circle_grid_set(900.0, 400.0, **CAMERA)
+    with pytest.raises(ValueError, match="fill_fraction"):
+        propose_circle_grid_set(300.0, 3000.0, **CAMERA, fill_fraction=2.0)
+    # impossible demands are reported, not looped over
+    with pytest.raises(RangeTooWideError):
+        propose_circle_grid_set(300.0, 600.0, **CAMERA, min_dot_px=400.0)
 
 
 def test_proposal_passes_spec_options_through():
