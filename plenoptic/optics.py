@@ -42,6 +42,9 @@ __all__ = [
     "BlurDistanceCandidates",
     "distance_candidates_from_blur_mm",
     "DualStandardDistance",
+    "projected_blur_diameter_mm",
+    "distance_candidates_from_projected_blur_mm",
+    "combine_dual_standard",
     "distance_from_dual_blur_mm",
 ]
 
@@ -330,9 +333,17 @@ def depth_of_field(focal_length_mm: Any, f_number: Any, coc_mm: Any, distance_mm
 
 
 def depth_of_field_mm(focal_length_mm: Any, f_number: Any, coc_mm: Any, distance_mm: Any) -> np.ndarray:
-    """Total depth of field ``u_far − u_near`` (seed 003 eq. 3), mm; ``inf`` beyond the hyperfocal."""
+    """Total depth of field ``u_far − u_near`` (seed 003 eq. 3), mm; ``inf`` beyond the hyperfocal.
+
+    ``inf`` wherever the far limit is infinite (also for ``c = 0`` at ``u = inf``, where both limits are).
+    """
     near, far = depth_of_field(focal_length_mm, f_number, coc_mm, distance_mm)
-    return _out(far - near)
+    return _total(near, far)
+
+
+def _total(near: np.ndarray, far: np.ndarray) -> np.ndarray:
+    with np.errstate(invalid="ignore"):
+        return _out(np.where(np.isinf(far), np.inf, far - near))
 
 
 def fore_back_depth_of_field_mm(
@@ -397,7 +408,7 @@ def depth_of_field_table(focal_length_mm: float, f_numbers: Any, coc_mm: float, 
             "distance_mm": uu.ravel(),
             "near_mm": near,
             "far_mm": far,
-            "depth_mm": far - near,
+            "depth_mm": _total(near, far),
         }
     )
 
@@ -604,34 +615,55 @@ class DualStandardDistance:
     candidates_mm: np.ndarray
 
 
-def distance_from_dual_blur_mm(
-    coc1_mm: Any,
-    coc2_mm: Any,
-    focal_length_mm: Any,
-    f_number: Any,
-    focus1_mm: Any,
-    focus2_mm: Any,
-    *,
-    rtol: float = 0.01,
-) -> DualStandardDistance:
-    """Distance from two blur measurements at two focus settings (dual-standard model, seed 002 §3.2).
+def projected_blur_diameter_mm(aperture_mm: Any, focus_distance_mm: Any, distance_mm: Any) -> np.ndarray:
+    """Blur of a projected pattern on a screen at ``S2`` when the projector focuses at ``S1`` (seed 002 eq. 2).
 
-    Each standard (focus at ``s1``, ``s2``) turns its blur into two candidates, one in front of and
-    one behind its focus plane (:func:`distance_candidates_from_blur_mm`). The true distance is a
-    candidate of both; the spurious ones differ because ``s1 != s2``. The closest cross pair
-    ``(d'_1i, d'_2j)`` is taken and its mean returned.
+    ``C = A |S2 − S1| / S1`` with ``A`` the projector's aperture (panel) size: the object-space
+    form used for the structured light of seed 002 (linear in the screen distance).
+    """
+    a = _positive("aperture_mm", aperture_mm)
+    s1 = _positive("focus_distance_mm", focus_distance_mm)
+    s2 = _positive("distance_mm", distance_mm)
+    return _out(a * np.abs(s2 - s1) / s1)
+
+
+def distance_candidates_from_projected_blur_mm(blur_mm: Any, aperture_mm: Any, focus_distance_mm: Any) -> BlurDistanceCandidates:
+    """Invert :func:`projected_blur_diameter_mm`: ``S2 = S1 (1 ∓ C/A)`` (seed 002 §3.2, d'_i1 / d'_i2).
+
+    Both candidates always exist for ``C < A`` (``far_exists`` is all True); a blur ``C >= A``
+    would put the near candidate at or behind the projector and raises :class:`OpticsError`.
+    """
+    c = _nonneg("blur_mm", blur_mm)
+    a = _positive("aperture_mm", aperture_mm)
+    s1 = _positive("focus_distance_mm", focus_distance_mm)
+    bad = c >= a
+    if bad.any():
+        raise OpticsError(
+            f"blur_mm: expected below the aperture {_show(np.broadcast_to(a, bad.shape)[bad])} mm (a blur >= A has no "
+            f"near candidate), got {_show(np.broadcast_to(c, bad.shape)[bad])} mm"
+        )
+    near = s1 * (1.0 - c / a)
+    far = s1 * (1.0 + c / a)
+    return BlurDistanceCandidates(_out(near), _out(far), np.ones(np.shape(far), dtype=bool))
+
+
+def combine_dual_standard(
+    standard1: BlurDistanceCandidates, standard2: BlurDistanceCandidates, *, rtol: float = 0.01
+) -> DualStandardDistance:
+    """The one distance both standards agree on (seed 002 §3.2, Fig. 5), or an ambiguity flag.
+
+    Each standard offers a near and a far candidate; the true distance is a candidate of both,
+    the spurious ones differ because the standards focus at different distances. The closest
+    cross pair ``(d'_1i, d'_2j)`` is taken and its mean returned ("the distance is obtained after
+    comparing the closest points").
 
     Parameters
     ----------
-    coc1_mm, coc2_mm : array_like
-        Blur diameters measured with focus at ``focus1_mm`` and ``focus2_mm`` (mm).
-    focal_length_mm, f_number : array_like
-        Lens (the same for both standards).
-    focus1_mm, focus2_mm : array_like
-        The two focus distances (mm, > f, different).
+    standard1, standard2 : BlurDistanceCandidates
+        Candidates from the two standards (broadcast together).
     rtol : float, default 0.01
-        A pair agrees when ``|d1 − d2| <= rtol · mean(d1, d2)``. The measurement is flagged
-        ambiguous when no pair agrees, or when a second pair (at a different distance) also agrees.
+        A pair agrees when ``|d1 − d2| <= rtol · mean(d1, d2)``. The result is flagged ambiguous
+        when no pair agrees, or when a second pair at a different distance also agrees.
 
     Returns
     -------
@@ -639,12 +671,7 @@ def distance_from_dual_blur_mm(
     """
     if not (np.isfinite(rtol) and rtol > 0):
         raise OpticsError(f"rtol: expected a finite value > 0, got {rtol!r}")
-    s1 = _positive("focus1_mm", focus1_mm)
-    s2 = _positive("focus2_mm", focus2_mm)
-    if np.any(s1 == s2):
-        raise OpticsError("focus2_mm: expected a focus distance different from focus1_mm (two standards)")
-    c1 = distance_candidates_from_blur_mm(coc1_mm, focal_length_mm, f_number, s1)
-    c2 = distance_candidates_from_blur_mm(coc2_mm, focal_length_mm, f_number, s2)
+    c1, c2 = standard1, standard2
     shape = np.broadcast_shapes(c1.near_mm.shape, c2.near_mm.shape)
     cand = np.empty(shape + (2, 2))
     cand[..., 0, 0], cand[..., 0, 1] = np.broadcast_to(c1.near_mm, shape), np.broadcast_to(c1.far_mm, shape)
@@ -677,3 +704,44 @@ def distance_from_dual_blur_mm(
     ambiguous = ~(best <= rtol) | ((second <= rtol) & ~same)
     distance = np.where(ambiguous, np.nan, best_mean)
     return DualStandardDistance(_out(distance), np.asarray(ambiguous, dtype=bool), _out(best_diff), cand)
+
+
+def distance_from_dual_blur_mm(
+    coc1_mm: Any,
+    coc2_mm: Any,
+    focal_length_mm: Any,
+    f_number: Any,
+    focus1_mm: Any,
+    focus2_mm: Any,
+    *,
+    rtol: float = 0.01,
+) -> DualStandardDistance:
+    """Distance from two blur measurements of a camera at two focus settings (seed 002 §3.2).
+
+    Each standard (focus at ``s1``, ``s2``) turns its blur into two candidates with
+    :func:`distance_candidates_from_blur_mm`; :func:`combine_dual_standard` picks the consistent
+    one. For projected structured light (seed 002's own geometry) build the candidates with
+    :func:`distance_candidates_from_projected_blur_mm` and call :func:`combine_dual_standard`.
+
+    Parameters
+    ----------
+    coc1_mm, coc2_mm : array_like
+        Blur diameters measured with focus at ``focus1_mm`` and ``focus2_mm`` (mm).
+    focal_length_mm, f_number : array_like
+        Lens (the same for both standards).
+    focus1_mm, focus2_mm : array_like
+        The two focus distances (mm, > f, different).
+    rtol : float, default 0.01
+        Agreement tolerance, see :func:`combine_dual_standard`.
+
+    Returns
+    -------
+    DualStandardDistance
+    """
+    s1 = _positive("focus1_mm", focus1_mm)
+    s2 = _positive("focus2_mm", focus2_mm)
+    if np.any(s1 == s2):
+        raise OpticsError("focus2_mm: expected a focus distance different from focus1_mm (two standards)")
+    c1 = distance_candidates_from_blur_mm(coc1_mm, focal_length_mm, f_number, s1)
+    c2 = distance_candidates_from_blur_mm(coc2_mm, focal_length_mm, f_number, s2)
+    return combine_dual_standard(c1, c2, rtol=rtol)

@@ -264,3 +264,38 @@ def test_dof_properties(f, fn, c, k):
     assert (f3 - n3) >= (far - near) or math.isinf(far)
     n4, f4 = o.depth_of_field(f * 1.5, fn, c, u)
     assert (f4 - n4) <= (far - near) or math.isinf(far)
+
+
+def test_dual_standard_with_projected_structured_light():
+    """Seed 002 §3.2: projector standards focused at 1000 and 1600 mm, objects 700 … 1900 mm."""
+    a_panel = 12.0  # mm, LCoS panel size (any positive value: the model is scale-free in C/A)
+    u = np.arange(700.0, 1901.0, 50.0)
+    c1 = o.projected_blur_diameter_mm(a_panel, 1000.0, u)
+    c2 = o.projected_blur_diameter_mm(a_panel, 1600.0, u)
+    assert np.allclose(c1, a_panel * np.abs(u - 1000) / 1000)  # eq. 2, linear in the screen distance
+    cand1 = o.distance_candidates_from_projected_blur_mm(c1, a_panel, 1000.0)
+    cand2 = o.distance_candidates_from_projected_blur_mm(c2, a_panel, 1600.0)
+    res = o.combine_dual_standard(cand1, cand2)
+    # the spurious candidates 2·1000 − u and 2·1600 − u never coincide for distinct standards,
+    # so every distance is unique
+    assert not res.ambiguous.any()
+    assert np.allclose(res.distance_mm, u, rtol=1e-12)
+    # a single standard cannot tell 800 from 1200 (same blur): the dual model can
+    single = o.distance_candidates_from_projected_blur_mm(o.projected_blur_diameter_mm(a_panel, 1000.0, 800.0), a_panel, 1000.0)
+    assert float(single.near_mm) == pytest.approx(800.0) and float(single.far_mm) == pytest.approx(1200.0)
+    with pytest.raises(o.OpticsError, match="blur_mm"):
+        o.distance_candidates_from_projected_blur_mm(a_panel, a_panel, 1000.0)
+
+
+def test_dual_standard_flags_two_consistent_answers():
+    # construct candidates where two different cross pairs agree: genuinely ambiguous
+    c1 = o.BlurDistanceCandidates(np.array(800.0), np.array(1200.0), np.array(True))
+    c2 = o.BlurDistanceCandidates(np.array(800.0), np.array(1200.0), np.array(True))
+    res = o.combine_dual_standard(c1, c2)
+    assert bool(res.ambiguous) and math.isnan(float(res.distance_mm))
+
+
+def test_depth_of_field_total_is_never_nan():
+    assert math.isinf(o.depth_of_field_mm(50.0, 2.0, 0.0, math.inf))  # both limits infinite
+    t = o.depth_of_field_table(50.0, [2.0], 0.0, [math.inf])
+    assert math.isinf(t.depth_mm.iloc[0])
