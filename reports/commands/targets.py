@@ -34,6 +34,16 @@ def _prepare(path: Path, overwrite: bool) -> Path:
     return path
 
 
+def _refuse_input_as_output(spec: Path | None, outputs: list[Path]) -> None:
+    """Never overwrite an input: an output path that is the --spec file is an error."""
+    if spec is None:
+        return
+    src = Path(spec).resolve()
+    for out in outputs:
+        if Path(out).resolve() == src:
+            raise ValueError(f"{out}: is the input --spec file; refusing to write over an input")
+
+
 def _write_truth_csv(frame, path: Path, overwrite: bool) -> Path:
     from targets.export import write_text_atomic
 
@@ -76,6 +86,7 @@ def register(app: typer.Typer) -> None:
                 "board: nothing to do; give --out FILE (.step/.stl/.svg/.pdf/.dxf), --write-spec FILE or "
                 "--truth-csv FILE"
             )
+        _refuse_input_as_output(spec, [*out, *(p for p in (write_spec, truth_csv) if p is not None)])
         for target in [*out, *(p for p in (write_spec, truth_csv) if p is not None)]:
             _prepare(target, overwrite)  # refuse before spending time on the build
         if write_spec is not None:
@@ -200,6 +211,7 @@ def register(app: typer.Typer) -> None:
                     "FILE, --truth-csv FILE or --propose"
                 )
         solid_suffixes = (".step", ".stp", ".stl")
+        _refuse_input_as_output(spec, [*out, *(p for p in (write_spec, truth_csv) if p is not None)])
         for tag, grid in specs:
             if split_bodies and grid.dot_style == "raised":
                 raise ValueError("--split-bodies: raised dots are fused into one body; use --dot-style separate or inlaid")

@@ -44,6 +44,17 @@ def test_board_refuses_overwrite_then_overwrites(run_cli, tmp_path):
     assert n_triangles > 49 * 10 and len(data) == 84 + 50 * n_triangles  # a complete binary STL
 
 
+def test_never_writes_over_the_input_spec(run_cli, tmp_path):
+    spec = tmp_path / "board.toml"
+    BoardSpec().to_toml(spec)
+    before = spec.read_text()
+    r = run_cli("board", "--spec", spec, "--write-spec", spec, "--overwrite")
+    assert r.code == 2 and "input" in r.err and spec.read_text() == before
+    grid = CircleGridSpec().to_toml(tmp_path / "grid.toml")
+    r = run_cli("target", "--spec", grid, "--rows", "5", "--write-spec", grid, "--overwrite")
+    assert r.code == 2 and "input" in r.err
+
+
 def test_board_errors_are_one_line(run_cli, tmp_path):
     bad = tmp_path / "bad.toml"
     bad.write_text("[board]\ngap_mm = -1\n")
