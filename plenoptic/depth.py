@@ -437,6 +437,24 @@ class DepthAccuracy:
         b0 = float(b_l0_from_focus_mm(focal_length_mm, focus_distance_mm, mla_sensor_distance_mm))
         return cls(float(focal_length_mm), float(mla_sensor_distance_mm), b0, float(micro_lens_diameter_px), float(sigma_px), **kwargs)
 
+    @classmethod
+    def from_projection_model(cls, model: Any, micro_lens_diameter_px: float, sigma_px: float, **kwargs: Any) -> "DepthAccuracy":
+        """Build from a :class:`plenoptic.projection.ProjectionModel` (or anything with its fields).
+
+        Uses ``focal_length_mm``, ``mla_sensor_distance_mm``, ``image_distance_mm`` (``B_L``, so
+        ``b_L0 = B_L − 2 B``) and ``min_virtual_depth``; optional model terms (tilt, distortion)
+        do not enter the on-axis accuracy prediction.
+        """
+        try:
+            f = float(model.focal_length_mm)
+            b = float(model.mla_sensor_distance_mm)
+            big_bl = float(model.image_distance_mm)
+            v_min = float(getattr(model, "min_virtual_depth", 2.0))
+        except AttributeError as exc:
+            raise DepthError(f"model: expected a ProjectionModel-like object ({exc})") from None
+        kwargs.setdefault("min_virtual_depth", v_min)
+        return cls(f, b, big_bl - 2.0 * b, float(micro_lens_diameter_px), float(sigma_px), **kwargs)
+
     # ------------------------------------------------------------------ geometry
     def virtual_depth(self, distance_mm: Any) -> np.ndarray:
         """Virtual depth of an on-axis point at object distance ``distance_mm`` (mm)."""

@@ -185,3 +185,22 @@ def test_baseline_is_the_longest_lattice_distance_not_above_v_d(v, D, types):
     assert d <= v * D * (1 + 1e-12)
     nxt = table[np.searchsorted(table, d / D * (1 + 1e-9))]
     assert nxt * D > v * D * (1 - 1e-12)  # the next longer lattice distance is out of reach
+
+
+def test_from_projection_model_and_the_simulator_agree():
+    projection = pytest.importorskip("plenoptic.projection")
+    m = projection.default_camera()
+    acc = dp.DepthAccuracy.from_projection_model(m, 23.0, 0.1)
+    assert acc.b_l0_mm == pytest.approx(m.image_distance_mm - 2 * m.mla_sensor_distance_mm, rel=1e-15)
+    assert acc.min_virtual_depth == m.min_virtual_depth
+    a = np.array([400.0, 450.0, 600.0, 750.0, 950.0])
+    v = acc.virtual_depth(a)
+    assert np.allclose(v, m.virtual_depth_from_object_distance(a), rtol=1e-12)
+    simulate = pytest.importorskip("plenoptic.simulate")
+    if not hasattr(simulate, "expected_sigma_mm"):
+        pytest.skip("simulator has no expected_sigma_mm")
+    cam = simulate.SimulatedCamera(model=m, micro_lens_diameter_px=23.0, sigma_px=0.1)
+    # the simulator's theoretical σ (eq. 2.10 on σ_v) and this model are the same prediction
+    assert np.allclose(simulate.expected_sigma_mm(cam, a), acc.sigma_distance_mm(a), rtol=1e-9)
+    with pytest.raises(dp.DepthError, match="ProjectionModel"):
+        dp.DepthAccuracy.from_projection_model(object(), 23.0, 0.1)
