@@ -44,6 +44,17 @@ def _refuse_input_as_output(spec: Path | None, outputs: list[Path]) -> None:
             raise ValueError(f"{out}: is the input --spec file; refusing to write over an input")
 
 
+def _check_suffixes(outputs: list[Path]) -> None:
+    """Reject an unsupported --out suffix before anything is written."""
+    from targets.export import DRAWING_SUFFIXES, SOLID_SUFFIXES
+
+    for out in outputs:
+        if Path(out).suffix.lower() not in SOLID_SUFFIXES + DRAWING_SUFFIXES:
+            raise ValueError(
+                f"--out: unsupported suffix of {out}; expected one of {', '.join(SOLID_SUFFIXES + DRAWING_SUFFIXES)}"
+            )
+
+
 def _write_truth_csv(frame, path: Path, overwrite: bool) -> Path:
     from targets.export import write_text_atomic
 
@@ -86,6 +97,7 @@ def register(app: typer.Typer) -> None:
                 "board: nothing to do; give --out FILE (.step/.stl/.svg/.pdf/.dxf), --write-spec FILE or "
                 "--truth-csv FILE"
             )
+        _check_suffixes(out)
         _refuse_input_as_output(spec, [*out, *(p for p in (write_spec, truth_csv) if p is not None)])
         for target in [*out, *(p for p in (write_spec, truth_csv) if p is not None)]:
             _prepare(target, overwrite)  # refuse before spending time on the build
@@ -211,6 +223,7 @@ def register(app: typer.Typer) -> None:
                     "FILE, --truth-csv FILE or --propose"
                 )
         solid_suffixes = (".step", ".stp", ".stl")
+        _check_suffixes(out)
         _refuse_input_as_output(spec, [*out, *(p for p in (write_spec, truth_csv) if p is not None)])
         for tag, grid in specs:
             if split_bodies and grid.dot_style == "raised":

@@ -62,6 +62,8 @@ def test_board_errors_are_one_line(run_cli, tmp_path):
     assert r.code == 2 and r.err.startswith("error: gap_mm") and not (tmp_path / "b.step").exists()
     r = run_cli("board")
     assert r.code == 2 and "nothing to do" in r.err
+    r = run_cli("board", "--out", tmp_path / "b.step", "--out", tmp_path / "b.obj")
+    assert r.code == 2 and "unsupported suffix" in r.err and not list(tmp_path.glob("b.*"))
     r = run_cli("board", "--layer-height-mm", "2", "--out", tmp_path / "b.step")
     assert r.code == 2 and "layer_height_mm" in r.err
 
