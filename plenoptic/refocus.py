@@ -34,11 +34,11 @@ Where the model reaches its edges:
 * **beyond infinity** (trap 2). When the rays leave the main lens parallel (``a = 0`` at infinity
   focus) or diverging (far borders, negative ``a`` at infinity focus), the distance is ``+inf``,
   never a negative number.
-* **inside the lens**. For large ``a`` the plane moves through the main lens: the ray pair crosses
-  between the main lens and its focal point on the far side of ``a = 0`` (``X < 0``,
-  ``0 <= b'_U <= f_U``), i.e. ``a'_U <= 0`` measured from the front principal plane. That is no
-  refocused plane; it raises :class:`RefocusError` naming the offending ``a`` and the limit
-  (:attr:`StandardPlenopticCamera.max_refocus_parameter`).
+* **inside the lens**. For large ``a`` the plane moves through the main lens: on the ``a > 0``
+  side of the pair (``X < 0``) its rays cross inside the camera, between the MLA and the main
+  lens (``0 <= b'_U < b_U``), so the plane would lie at or behind the front principal plane
+  (``a'_U <= 0``). That is no refocused plane; it raises :class:`RefocusError` naming the
+  offending ``a`` and the limit (:attr:`StandardPlenopticCamera.max_refocus_parameter`).
 
 Distances ``d_a``, ``d_a±`` and the focus distance ``d_f`` are measured from the MLA (as in the
 paper); all lengths in mm.

@@ -379,3 +379,31 @@ def test_scalar_path_equals_array_kernel(name, u):
         assert float(s_) == float(v_[0])  # the same arithmetic, bit for bit
     with pytest.raises(RefocusError, match="inside the main lens"):
         cam.refocus_arrays(cam.max_refocus_parameter * 1.001)
+
+
+@pytest.mark.parametrize("name", preset_names())
+def test_max_refocus_parameter_is_the_exact_validity_limit(name):
+    cam = preset(name)
+    limit = cam.max_refocus_parameter
+    assert np.isfinite(cam.refocus_arrays(np.array([limit * (1 - 1e-9)]))).all()
+    with pytest.raises(RefocusError, match="inside the main lens"):
+        cam.refocus_arrays(np.array([limit * (1 + 1e-9)]))
+
+
+def test_exit_pupil_behind_the_lens_never_reaches_it():
+    # d_A' > b_U: the exit pupil lies in front of the image-side principal plane; as a → ∞ the
+    # plane approaches (but never reaches) the lens, so every a is valid
+    cam = preset("f90-mla2-inf", exit_pupil_distance_mm=120.0)
+    assert math.isinf(cam.max_refocus_parameter)
+    near, dist, far = cam.refocus_arrays(np.array([10.0, 1e3, 1e6]))
+    lens = cam.image_distance_mm + cam.principal_plane_separation_mm
+    assert (near > lens).all() and np.all(np.diff(dist) < 0) and (dist > lens).all()
+
+
+def test_smallest_micro_image_m_2():
+    m2 = preset("f193-mla2-inf", micro_image_px=2)
+    m3 = preset("f193-mla2-inf", micro_image_px=3)
+    d2, d3 = m2.refocus([0.5, 1.0]), m3.refocus([0.5, 1.0])
+    assert np.isfinite(d2[["near_mm", "distance_mm"]].to_numpy()).all()
+    assert np.allclose(d2.distance_mm, d3.distance_mm, rtol=1e-12)  # M does not move d_a (only rounding)
+    assert (d2.dof_mm.to_numpy() >= d3.dof_mm.to_numpy()).all()
