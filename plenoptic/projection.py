@@ -433,6 +433,19 @@ class ProjectionModel:
             pts = pts[None, :]
         if pts.ndim != 2 or pts.shape[1] != 3:
             raise ProjectionError(f"points_mm: expected shape (N, 3), got {pts.shape}")
+        xp, yp, v, status = self._virtual_raw(pts, tol_mm=tol_mm, max_iter=max_iter)
+        with np.errstate(invalid="ignore"):
+            low = (status == 0) & ~(v >= self.min_virtual_depth - _V_TOL)
+        status[low] = PointStatus.BELOW_MIN_VIRTUAL_DEPTH
+        bad = status != 0
+        xp[bad] = np.nan
+        yp[bad] = np.nan
+        v[bad] = np.nan
+        return xp, yp, v, status
+
+    def _virtual_raw(self, pts: np.ndarray, *, tol_mm: float = 1e-14, max_iter: int = 50) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Inverse chain without the minimum-v flag (values stay finite where status != 0 is
+        only BELOW_MIN_VIRTUAL_DEPTH); used by the calibration on predicted points."""
         n = pts.shape[0]
         status = np.zeros(n, dtype=np.uint8)
         finite = np.isfinite(pts).all(axis=1)
@@ -504,13 +517,6 @@ class ProjectionModel:
         xp = x / p + cx
         yp = y / p + cy
         v = (z - bl0) / B
-        with np.errstate(invalid="ignore"):
-            low = (status == 0) & ~(v >= self.min_virtual_depth - _V_TOL)
-        status[low] = PointStatus.BELOW_MIN_VIRTUAL_DEPTH
-        bad = status != 0
-        xp[bad] = np.nan
-        yp[bad] = np.nan
-        v[bad] = np.nan
         return xp, yp, v, status
 
     def to_virtual(self, points_mm: Any, **kwargs: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
