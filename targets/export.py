@@ -8,6 +8,8 @@ suffix                    what is written
 ``.step`` / ``.stp``      B-rep (AP214, mm) of a CadQuery shape, a :class:`~targets.BoardSpec`
                           or a :class:`~targets.CircleGridSpec` (built on the fly)
 ``.stl``                  binary STL triangulated with an absolute chordal ``tolerance_mm``
+``.3mf``                  3MF (mm) for slicers; a two-material circle grid becomes one object
+                          with two parts (plate, dots) so each part can get its own material
 ``.svg`` ``.pdf``         the 1:1 printable drawing of a circle grid (scale stated, 100 mm
 ``.dxf``                  check bar) from a :class:`~targets.CircleGridSpec`, the board's 1:1
                           top view from a :class:`~targets.BoardSpec`, or any
@@ -37,7 +39,7 @@ __all__ = [
     "write_text_atomic",
 ]
 
-SOLID_SUFFIXES = (".step", ".stp", ".stl")
+SOLID_SUFFIXES = (".step", ".stp", ".stl", ".3mf")
 DRAWING_SUFFIXES = (".svg", ".pdf", ".dxf")
 
 # Default STL chordal deviation: 10 µm is well below what the cameras resolve (seed 001 §4
@@ -133,13 +135,13 @@ def export(
         :func:`~targets.drawing.circle_grid_drawing` / :func:`~targets.drawing.board_drawing`
         for drawing formats.
     path : path-like
-        Destination; suffix one of ``.step .stp .stl .svg .pdf .dxf`` (case-insensitive).
+        Destination; suffix one of ``.step .stp .stl .3mf .svg .pdf .dxf`` (case-insensitive).
     overwrite : bool, default False
         Replace an existing file; otherwise :class:`FileExistsError`.
     tolerance_mm : float, default 0.01
-        STL only: maximum distance between the exact surface and its triangles (absolute, mm).
+        STL/3MF: maximum distance between the exact surface and its triangles (absolute, mm).
     angular_tolerance_rad : float, default 0.1
-        STL only: maximum angle between neighbouring facets along a curve.
+        STL/3MF: maximum angle between neighbouring facets along a curve.
     page : str, default "auto"
         Drawings of a spec only: page size, see :func:`~targets.circle_grid_drawing`.
 
@@ -173,9 +175,16 @@ def export(
     for name, value in (("tolerance_mm", tolerance_mm), ("angular_tolerance_rad", angular_tolerance_rad)):
         if not (isinstance(value, (int, float)) and value > 0 and value < float("inf")):
             raise ExportError(f"{name}: must be a finite number > 0, got {value!r}")
-    shape = _as_shape(obj)
+    shape = _as_shape(obj, parts=suffix == ".3mf")
     with atomic_output(path, overwrite=overwrite) as tmp:
-        if suffix == ".stl":
+        if suffix == ".3mf":
+            from cadquery.occ_impl.exporters.threemf import ThreeMFWriter
+
+            writer = ThreeMFWriter(shape, float(tolerance_mm), float(angular_tolerance_rad), unit="millimeter")
+            if not writer.tessellations:
+                raise ExportError(f"{path}: nothing to write (the shape did not tessellate)")
+            writer.write3mf(str(tmp))
+        elif suffix == ".stl":
             ok = shape.exportStl(
                 str(tmp),
                 tolerance=float(tolerance_mm),
@@ -194,8 +203,12 @@ def export(
     return path
 
 
-def _as_shape(obj: Any) -> Any:
-    """CadQuery Shape of ``obj`` (a Shape, a Workplane, or a spec built on the fly)."""
+def _as_shape(obj: Any, parts: bool = False) -> Any:
+    """CadQuery Shape of ``obj`` (a Shape, a Workplane, or a spec built on the fly).
+
+    With ``parts`` a two-body circle grid is a compound of two children, the plate and the
+    compound of dots (3MF writes one mesh per top-level child).
+    """
     from .board import BoardSpec
     from .circle_grid import CircleGridSpec
 
@@ -204,8 +217,13 @@ def _as_shape(obj: Any) -> Any:
 
         return board_solid(obj)
     if isinstance(obj, CircleGridSpec):
-        from .cad import circle_grid_solid
+        from .cad import circle_grid_bodies, circle_grid_solid
 
+        if parts and obj.dot_style != "raised":
+            import cadquery as cq
+
+            bodies = circle_grid_bodies(obj)
+            return cq.Compound.makeCompound([bodies["plate"], bodies["dots"]])
         return circle_grid_solid(obj)
     import cadquery as cq
 

@@ -14,15 +14,16 @@ import typer
 from reports.commands._common import parse_float_list
 
 _OUT_HELP_BOARD = (
-    "Output file, repeatable: .step/.stp (B-rep), .stl (mesh) or .svg/.pdf/.dxf (1:1 top view with "
-    "face ids and heights, 100 mm check bar). Parent directories are created."
+    "Output file, repeatable: .step/.stp (B-rep), .stl/.3mf (mesh) or .svg/.pdf/.dxf (1:1 top view "
+    "with face ids and heights, 100 mm check bar). Parent directories are created."
 )
 _DRAWING_SUFFIXES = (".svg", ".pdf", ".dxf")
 # grid fields the proposal chooses (a spec file's values for these are not carried over)
 _SIZE_KEYS = ("rows", "cols", "pitch_mm", "dot_diameter_mm", "mark_diameter_mm", "margin_mm")
 _OUT_HELP_TARGET = (
-    "Output file, repeatable: .step/.stp/.stl (solid) or .svg/.pdf/.dxf (1:1 printable drawing "
-    "with a 100 mm check bar). Parent directories are created."
+    "Output file, repeatable: .step/.stp/.stl/.3mf (solid; a two-material grid's .3mf holds a plate "
+    "part and a dots part) or .svg/.pdf/.dxf (1:1 printable drawing with a 100 mm check bar). Parent "
+    "directories are created."
 )
 
 
@@ -78,7 +79,7 @@ def register(app: typer.Typer) -> None:
         ),
         overwrite: bool = typer.Option(False, "--overwrite", help="Replace existing output files."),
         tolerance_mm: float = typer.Option(
-            0.01, "--tolerance-mm", help="STL: largest distance between the exact surface and its triangles, mm."
+            0.01, "--tolerance-mm", help="STL/3MF: largest distance between the exact surface and its triangles, mm."
         ),
         layer_height_mm: float | None = typer.Option(
             None, "--layer-height-mm", help="Check every height is a multiple of this printer layer height, mm."
@@ -159,12 +160,12 @@ def register(app: typer.Typer) -> None:
         ),
         split_bodies: bool = typer.Option(
             False, "--split-bodies",
-            help="Solid formats: write the plate and the dots as two files <stem>_plate / <stem>_dots "
+            help="STEP/STL: write the plate and the dots as two files <stem>_plate / <stem>_dots "
             "(two-material printing; needs --dot-style separate or inlaid).",
         ),
         overwrite: bool = typer.Option(False, "--overwrite", help="Replace existing output files."),
         tolerance_mm: float = typer.Option(
-            0.01, "--tolerance-mm", help="STL: largest distance between the exact surface and its triangles, mm."
+            0.01, "--tolerance-mm", help="STL/3MF: largest distance between the exact surface and its triangles, mm."
         ),
         page: str = typer.Option(
             "auto", "--page", help="Drawings: 'auto' (smallest A sheet that fits), 'fit', A4, A3, letter, A4-landscape, ..."

@@ -107,3 +107,39 @@ def test_missing_directory_and_directory_destination(tmp_path):
     (tmp_path / "d.svg").mkdir()
     with pytest.raises(IsADirectoryError):
         export(CircleGridSpec(), tmp_path / "d.svg", overwrite=True)
+
+
+def _3mf_meshes(path):
+    import xml.etree.ElementTree as ET
+    import zipfile
+
+    import numpy as np
+
+    ns = {"m": "http://schemas.microsoft.com/3dmanufacturing/core/2015/02"}
+    root = ET.fromstring(zipfile.ZipFile(path).read("3D/3dmodel.model"))
+    assert root.get("unit") == "millimeter"
+    out = []
+    for obj in root.findall(".//m:object", ns):
+        mesh = obj.find("m:mesh", ns)
+        if mesh is None:
+            continue  # the component that groups the parts
+        v = np.array([[float(e.get(k)) for k in "xyz"] for e in mesh.find("m:vertices", ns)])
+        t = np.array([[int(e.get(k)) for k in ("v1", "v2", "v3")] for e in mesh.find("m:triangles", ns)])
+        a, b, c = v[t[:, 0]], v[t[:, 1]], v[t[:, 2]]
+        out.append(float(np.einsum("ij,ij->i", a, np.cross(b, c)).sum() / 6))
+    return out
+
+
+def test_3mf_two_material_grid_has_plate_and_dots_parts(tmp_path):
+    import math
+
+    spec = CircleGridSpec(rows=3, cols=4, pitch_mm=10.0, dot_diameter_mm=4.0, dot_style="inlaid")
+    volumes = _3mf_meshes(export(spec, tmp_path / "g.3mf"))
+    sx, sy = spec.plate_size_mm
+    dots = 11 * math.pi * 4.0 + math.pi * 9.0  # 11 dots of r 2 and the r 3 mark, 1 mm deep
+    assert len(volumes) == 2
+    # inscribed polygons (0.1 rad angular limit) lose < 0.2 % of a circle's area
+    assert volumes[0] == pytest.approx(sx * sy * 3.0 - dots, rel=2e-3)
+    assert volumes[1] == pytest.approx(dots, rel=2e-3)
+    board = _3mf_meshes(export(BoardSpec(), tmp_path / "b.3mf"))
+    assert board == [pytest.approx(494508.0, rel=1e-9)]  # planar faces: exact
