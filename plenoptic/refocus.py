@@ -253,6 +253,16 @@ def _prepare(params: Mapping[str, Any]) -> dict[str, np.ndarray]:
     m, da = p["micro_image_px"], p["exit_pupil_distance_mm"]
     if (du >= ds).any():
         raise RefocusError("pixel_pitch_mm: expected smaller than lens_pitch_mm (each micro lens covers several pixels)")
+    # the micro image's angular size M Δu / f_s is that of the main lens' exit pupil seen from the
+    # MLA; it must exceed a micro lens' angular size Δs / d_A' (a pupil wider than one micro lens),
+    # else the outer rays of one micro image already converge and the DoF model breaks down
+    thin = m * du / fs <= ds / da
+    if thin.any():
+        raise RefocusError(
+            "micro_image_px: M·Δu/f_s must exceed Δs/d_A' (the exit pupil must look wider than one micro "
+            f"lens), got M·Δu/f_s = {_show(np.broadcast_to(m * du / fs, thin.shape)[thin])} <= Δs/d_A' = "
+            f"{_show(np.broadcast_to(ds / da, thin.shape)[thin])}"
+        )
     pitch = ds * (1.0 + fs / da)  # micro-image pitch on the sensor, seed 000 eq. (19)
     over = m * du > pitch * (1.0 + 1e-9)
     if over.any():
@@ -374,19 +384,26 @@ def _refocus_scalar(a: float, cam: "StandardPlenopticCamera") -> tuple[np.ndarra
 
 
 def max_refocus_parameter(*, check: bool = True, **camera: Any) -> np.ndarray:
-    """Supremum of the valid refocusing parameters: at this ``a`` the near border reaches the lens.
+    """Supremum of the valid refocusing parameters: from this ``a`` on, a plane reaches the lens.
 
-    From ``b'_U = 0`` for the near-border ray pair: with ``K = (M − 2) Δu / f_s + Δs / d_A'``,
-    ``a_max = (b_U d_A' K / (b_U − d_A') − Δs) / ((M − 1) Δs)``; ``inf`` when ``b_U <= d_A'``
-    (the exit pupil is not in front of the image-side principal plane). Accepts the keyword
-    parameters of :func:`refocus_distances_mm` (arrays broadcast).
+    For each ray pair (near, central, far) the plane reaches the main lens' image-side principal
+    plane when ``b'_U = 0``; with ``K = q Δu / f_s − κ Δs / d_A'`` (see the module notes) that is
+    ``X = −b_U d_A' K / (b_U − d_A')``, i.e.
+    ``a = (κ Δs + b_U d_A' K / (b_U − d_A')) / ((M − 1) Δs)``; the smallest over the three pairs is
+    returned (normally the near border's). ``inf`` when ``b_U <= d_A'`` (the exit pupil is not
+    behind the image-side principal plane: the planes approach the lens but never reach it).
+    Accepts the keyword parameters of :func:`refocus_distances_mm` (arrays broadcast).
     """
     p = _prepare(camera) if check else {n: np.asarray(camera[n], dtype=np.float64) for n in CAMERA_PARAMETERS}
     b, da, ds = p["image_distance_mm"], p["exit_pupil_distance_mm"], p["lens_pitch_mm"]
-    m = p["micro_image_px"]
-    k = (m - 2.0) * p["pixel_pitch_mm"] / p["lens_focal_length_mm"] + ds / da
+    m1 = p["micro_image_px"] - 1.0
+    ratio = p["pixel_pitch_mm"] / p["lens_focal_length_mm"]
+    lim = None
     with np.errstate(divide="ignore", invalid="ignore"):
-        lim = (b * da * k / (b - da) - ds) / ((m - 1.0) * ds)
+        for kappa, q in ((-1.0, -1.0), (0.0, 0.0), (1.0, 1.0)):
+            k = (m1 + q) * ratio - kappa * ds / da
+            a_pair = (kappa * ds + b * da * k / (b - da)) / (m1 * ds)
+            lim = a_pair if lim is None else np.minimum(lim, a_pair)
     return np.asarray(np.where(b > da, lim, np.inf), dtype=np.float64)
 
 

@@ -407,3 +407,42 @@ def test_smallest_micro_image_m_2():
     assert np.isfinite(d2[["near_mm", "distance_mm"]].to_numpy()).all()
     assert np.allclose(d2.distance_mm, d3.distance_mm, rtol=1e-12)  # M does not move d_a (only rounding)
     assert (d2.dof_mm.to_numpy() >= d3.dof_mm.to_numpy()).all()
+
+
+@settings(max_examples=150, deadline=None)
+@given(
+    ds=st.floats(0.02, 0.5),
+    m=st.integers(2, 30),
+    fs=st.floats(0.1, 5.0),
+    da=st.floats(5.0, 400.0),
+    fill=st.floats(0.05, 1.0),
+    fu=st.floats(5.0, 500.0),
+    h=st.floats(-200.0, 200.0),
+    defocus=st.floats(0.0, 0.5),
+    u=st.floats(0.0, 1.0),
+)
+def test_any_valid_camera_keeps_the_invariants(ds, m, fs, da, fill, fu, h, defocus, u):
+    """Random cameras: borders ordered, finite distances in front of the lens, +inf otherwise,
+    never NaN, and max_refocus_parameter is exactly where the error starts."""
+    du = fill * ds * (1 + fs / da) / m  # micro images fit under their lenses
+    assume(m * du / fs > ds / da * 1.001)  # exit pupil wider than a micro lens (else RefocusError)
+    cam = StandardPlenopticCamera(
+        pixel_pitch_mm=du, lens_pitch_mm=ds, lens_focal_length_mm=fs, micro_image_px=m, main_focal_length_mm=fu,
+        exit_pupil_distance_mm=da, principal_plane_separation_mm=h, image_distance_mm=fu * (1 + defocus),
+    )  # fmt: skip
+    lim = cam.max_refocus_parameter
+    a = -10 + u * (min(lim, 50.0) * 0.999 + 10)
+    near, dist, far = (float(x) for x in cam.refocus_arrays(a))
+    lens = cam.image_distance_mm + h
+    assert near <= dist <= far
+    for x in (near, dist, far):
+        assert not math.isnan(x) and (x == INF or x > lens)
+    if math.isfinite(lim):
+        cam.refocus_arrays(lim * (1 - 1e-9))
+        with pytest.raises(RefocusError, match="inside the main lens"):
+            cam.refocus_arrays(lim * (1 + 1e-9))
+
+
+def test_exit_pupil_narrower_than_a_micro_lens_is_rejected():
+    with pytest.raises(RefocusError, match="exit pupil must look wider"):
+        preset("f193-mla2-inf", pixel_pitch_mm=0.00001, micro_image_px=2)
