@@ -42,6 +42,7 @@ from plenoptic.optics import image_distance_from_conjugate_distance_mm
 __all__ = [
     "DepthError",
     "virtual_depth_from_parallax",
+    "virtual_image_distance_mm",
     "parallax_from_virtual_depth_px",
     "image_distance_from_virtual_depth_mm",
     "virtual_depth_from_image_distance",
@@ -106,6 +107,12 @@ def virtual_depth_from_parallax(parallax_px: Any, baseline_px: Any) -> np.ndarra
     p = _positive("parallax_px", parallax_px)
     d = _positive("baseline_px", baseline_px)
     return np.asarray(d / p, dtype=np.float64)
+
+
+def virtual_image_distance_mm(parallax_px: Any, baseline_px: Any, mla_sensor_distance_mm: Any) -> np.ndarray:
+    """Distance ``b = d B / p_x`` of the virtual main-lens image behind the MLA (seed 001 eq. 2.6), mm."""
+    b = _positive("mla_sensor_distance_mm", mla_sensor_distance_mm)
+    return np.asarray(virtual_depth_from_parallax(parallax_px, baseline_px) * b, dtype=np.float64)
 
 
 def parallax_from_virtual_depth_px(v: Any, baseline_px: Any) -> np.ndarray:

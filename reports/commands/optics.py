@@ -220,8 +220,9 @@ def register(app: typer.Typer) -> None:
         """Refocusing distance and depth of field of a standard plenoptic camera (seed 000).
 
         Give --preset NAME, or every camera parameter with --image-distance-mm or
-        --focus-distance-mm; parameters given with a preset override it. Distances d_a−, d_a,
-        d_a+ are measured from the MLA, mm; beyond infinity they are inf.
+        --focus-distance-mm; parameters given with a preset override it. The distances (near
+        border, refocused plane, far border) are measured from the MLA in mm; beyond infinity
+        they are inf.
         """
         from plenoptic.refocus import CAMERA_PARAMETERS, RefocusError, StandardPlenopticCamera
         from plenoptic.refocus_presets import PRESETS, preset as make_preset, preset_names

@@ -21,6 +21,7 @@ def test_virtual_depth_from_parallax_round_trip():
     p = dp.parallax_from_virtual_depth_px(v, d)
     assert np.allclose(p, d / v, rtol=1e-15)
     assert np.allclose(dp.virtual_depth_from_parallax(p, d), v, rtol=1e-14)  # eq. 2.7
+    assert np.allclose(dp.virtual_image_distance_mm(p, d, 0.25), v * 0.25, rtol=1e-14)  # eq. 2.6: b = v B
     with pytest.raises(dp.DepthError, match="parallax_px"):
         dp.virtual_depth_from_parallax(0.0, 10.0)
 
