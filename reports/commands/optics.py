@@ -168,10 +168,11 @@ def register(app: typer.Typer) -> None:
         ),
         fmt: str = typer.Option("text", "--format", help="Output format: text, csv or json (RFC 8259, inf as \"inf\")."),
     ) -> None:
-        """Depth of field of a thin lens: near/far limits for every (f-number, distance) combination.
+        """Depth of field of a thin lens for every (f-number, distance) pair.
 
-        Seed 003 eq. 1–2: u_near = f²u / (f² + (u − f)Fc), u_far = f²u / (f² − (u − f)Fc), far = inf
-        at and beyond the hyperfocal distance. One row per combination (f-number outer loop).
+        Seed 003 eq. 1-2: u_near = f²u / (f² + (u - f)Fc) and
+        u_far = f²u / (f² - (u - f)Fc); far = inf at and beyond the
+        hyperfocal distance. One row per combination (f-number outer loop).
         """
         from plenoptic.optics import depth_of_field_table
 
@@ -217,12 +218,12 @@ def register(app: typer.Typer) -> None:
             False, "--list-presets", help="Print the preset names with their parameters and exit (--a is then ignored)."
         ),
     ) -> None:
-        """Refocusing distance and depth of field of a standard plenoptic camera (seed 000).
+        """Refocusing distance and DoF of a standard plenoptic camera (seed 000).
 
-        Give --preset NAME, or every camera parameter with --image-distance-mm or
-        --focus-distance-mm; parameters given with a preset override it. The distances (near
-        border, refocused plane, far border) are measured from the MLA in mm; beyond infinity
-        they are inf.
+        Give --preset NAME, or every camera parameter and one of
+        --image-distance-mm / --focus-distance-mm; parameters given with a
+        preset override it. Near border, refocused plane and far border are
+        measured from the MLA in mm; beyond infinity they are inf.
         """
         from plenoptic.refocus import CAMERA_PARAMETERS, RefocusError, StandardPlenopticCamera
         from plenoptic.refocus_presets import PRESETS, preset as make_preset, preset_names
