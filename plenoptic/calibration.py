@@ -705,6 +705,7 @@ def calibrate(
     sigma_v: float | Callable[[np.ndarray], np.ndarray] = 0.01,
     alpha: float = 0.0027,
     rcond: float = 1e-7,
+    min_distance_spread: float = 0.1,
     max_nfev: int | None = 200,
 ) -> CalibrationResult:
     """Calibrate the projection model from circle-grid observations (seed 001 §2.5).
@@ -732,6 +733,11 @@ def calibrate(
         Significance level of the Wald test a term must pass under "auto" (3σ two-sided).
     rcond : float, default 1e-7
         Relative singular-value threshold below which the setup is called degenerate.
+    min_distance_spread : float, default 0.1
+        The target poses' mean distances must span at least this fraction of their median:
+        at a single distance the depth map is seen only to first order (magnification and
+        depth scale), which leaves one combination of ``focal_length_mm``,
+        ``focus_distance_mm`` and ``mla_sensor_distance_mm`` undetermined.
     max_nfev : int, default 200
         Function-evaluation limit of each least-squares run.
 
@@ -792,6 +798,24 @@ def calibrate(
             )
         return cond
 
+    _check_setup(data, nominal, min_distance_spread, "dd" in max_terms)
+    # exact degeneracies show at the start already: test the largest requested model there
+    # (dd multiplies d1/d2: with both at 0 its column is structurally zero at the start, so it
+    # is tested after the fit instead)
+    start_terms = () if mode == "auto" else max_terms
+    if nominal.d1 == 0 and nominal.d2 == 0:
+        start_terms = tuple(t for t in start_terms if t != "dd")
+    start = _start_jacobian(data, W, nominal, start_terms, R0, t0, rmode)
+    bad, cond0 = _unidentifiable(start[0], start[1], rcond)
+    if bad:
+        raise DegenerateCalibrationError(
+            f"calibrate: the observations cannot determine {', '.join(bad)} (rank-deficient Jacobian at the nominal "
+            f"camera, condition number {cond0:.3g}). Typical causes: fronto-parallel targets at one distance, no "
+            "variation of the virtual depth, or a term the data do not excite - add poses at other distances and tilts "
+            "or drop the term",
+            bad,
+        )
+
     log_rows: list[dict] = []
     if mode == "auto":
         fit = run(nominal, (), R0, t0)
@@ -844,6 +868,51 @@ def calibrate(
         fit = run(nominal, selected, R0, t0)
         cond = check(fit, f"terms {', '.join(selected) or 'none'}")
     return _result(data, fit, nominal, mode, selected, log_rows, dof_of(fit), cond, alpha)
+
+
+def _check_setup(data: _Data, nominal: ProjectionModel, min_spread: float, with_dd: bool) -> None:
+    """Setups that cannot determine the core model, whatever the noise."""
+    core = ("focal_length_mm", "focus_distance_mm", "mla_sensor_distance_mm")
+    obs = data.obs
+    v = obs["v"].to_numpy()
+    lo, hi = np.percentile(v, [5, 95])
+    if hi - lo < 0.05 * np.median(v):
+        names = core + (("dd",) if with_dd else ())
+        raise DegenerateCalibrationError(
+            f"calibrate: no variation of the virtual depth (90% of the dots within v = {lo:.3f}-{hi:.3f}); this cannot "
+            f"determine {', '.join(names)}" + (" (dd only rescales d1/d2 at a single v)" if with_dd else "")
+            + "; image the target at several distances and tilts",
+            names,
+        )
+    Z = nominal.to_metric(obs["x_px"].to_numpy(), obs["y_px"].to_numpy(), obs["v"].to_numpy())[:, 2]
+    counts = np.diff(np.r_[data.starts, len(Z)])
+    zbar = np.add.reduceat(Z, data.starts) / counts
+    if len(zbar) < 2:
+        raise DegenerateCalibrationError(
+            f"calibrate: a single target pose (at ~{zbar[0]:.0f} mm) cannot determine {', '.join(core)} - one distance "
+            "shows the depth map only to first order; image the target at >= 2 (better >= 6) distances and tilts",
+            core,
+        )
+    spread = float((zbar.max() - zbar.min()) / np.median(zbar))
+    if spread < float(min_spread):
+        raise DegenerateCalibrationError(
+            f"calibrate: all {len(zbar)} poses lie at about one distance ({zbar.min():.0f}-{zbar.max():.0f} mm, spread "
+            f"{100 * spread:.1f}% < {100 * float(min_spread):.0f}%), which cannot determine {', '.join(core)}; "
+            "add poses nearer and farther",
+            core,
+        )
+
+
+def _start_jacobian(data: _Data, W: np.ndarray, base: ProjectionModel, terms: Sequence[str], R0: np.ndarray,
+                    t0: np.ndarray, rmode: str) -> tuple[np.ndarray, tuple[str, ...]]:
+    names = _term_names(terms)
+    theta0 = np.array([cs.parameter_value(base, n) for n in names])
+    obs = data.obs
+    pp = cs.PoseProblem(x_px=obs["x_px"].to_numpy(), y_px=obs["y_px"].to_numpy(), v=obs["v"].to_numpy(), h=data.h,
+                        centroid=data.centroid, pose_index=data.pose_index, starts=data.starts, s_inv=W, R=R0.copy(),
+                        t=t0.copy(), mode=rmode)
+    prob = cs.VarProProblem(pp, base, names, theta0, cs.parameter_scales(base, names))
+    return prob.jac(np.zeros(len(names))), names
 
 
 def _prereq_ok(term: str, chosen: Sequence[str]) -> bool:

@@ -197,6 +197,16 @@ def metric_jacobian(model: ProjectionModel, x_px: np.ndarray, y_px: np.ndarray, 
     return J
 
 
+def safe_solve(M: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Batched solve of small normal equations with a relative (and a tiny absolute) ridge;
+    poses without any usable dot (all-zero or non-finite blocks) get a zero update."""
+    M = np.where(np.isfinite(M), M, 0.0)
+    b = np.where(np.isfinite(b), b, 0.0)
+    n = M.shape[-1]
+    ridge = 1e-12 * np.trace(M, axis1=1, axis2=2) + 1e-300
+    return np.linalg.solve(M + ridge[:, None, None] * np.eye(n), b)
+
+
 @dataclass
 class PoseProblem:
     """Observations sorted by pose, the weighting and the current poses (mutable state).
@@ -302,8 +312,7 @@ class PoseProblem:
             Aw = A * wgt[:, :, None]
             Mp = self.pose_gram(Aw, A)
             g = self.pose_gram(Aw, np.where(valid[:, None], e, 0.0)[:, :, None])[:, :, 0]
-            Mp = Mp + 1e-12 * np.trace(Mp, axis1=1, axis2=2)[:, None, None] * np.eye(6)
-            delta = -np.linalg.solve(Mp, g[:, :, None])[:, :, 0]
+            delta = -safe_solve(Mp, g[:, :, None])[:, :, 0]
             self.R = rotation_from_vector(delta[:, :3]) @ self.R
             self.t = self.t + delta[:, 3:]
             step = np.abs(delta[:, :3]).max() + np.abs(delta[:, 3:]).max() / (1.0 + np.abs(self.t).max())
@@ -318,8 +327,7 @@ class PoseProblem:
         A = self.pose_jacobian(M) * valid[:, None, None]
         Mp = self.pose_gram(A, A)
         C = self.pose_gram(A, J)
-        Mp = Mp + 1e-12 * np.trace(Mp, axis1=1, axis2=2)[:, None, None] * np.eye(6)
-        X = np.linalg.solve(Mp, C)  # (P, 6, k)
+        X = safe_solve(Mp, C)  # (P, 6, k)
         out = np.empty_like(J)
         for p, sl in enumerate(self.slices()):
             out[sl] = J[sl] - A[sl] @ X[p]
