@@ -64,8 +64,9 @@ NUMERIC_COLUMNS = (
     "flatness_minzone_mm", "truth_mm", "error_mm", "relative_mm", "relative_truth_mm",
     "relative_error_mm", "distance_mm", "face_distance_mm",
 )
-#: Columns that split one source table into several runs, in this order.
-SPLIT_COLUMNS = ("run", "distance_mm", "method")
+#: Columns that split one source table into several runs, in this order (a column that does not
+#: split the table further, like a ``run`` name that only repeats the distance, is not used).
+SPLIT_COLUMNS = ("distance_mm", "method", "run")
 #: Overall quantities: mean error over faces, mean |error|, mean within-face spread.
 OVERALL_QUANTITIES = ("error_mm", "abs_error_mm", "std_mm")
 #: Columns of ``ComparisonResult.pairwise`` / ``.overall`` / ``.tests`` (comparison.csv).
@@ -110,6 +111,9 @@ class Run:
         The processing method when the source names one ("" when unknown, "mixed").
     distance_mm : float or None
         Camera-to-board distance when the source has a single ``distance_mm`` value.
+    factors : tuple of (str, str)
+        What distinguishes this run: ``("input", label)`` plus one pair per split column
+        (``("distance_mm", "450 mm")``, ``("method", "cad")``); used to pick comparable pairs.
     """
 
     label: str
@@ -119,6 +123,7 @@ class Run:
     source: str = "<DataFrame>"
     method: str = ""
     distance_mm: float | None = None
+    factors: tuple[tuple[str, str], ...] = ()
 
     @property
     def acquisitions(self) -> tuple[str, ...]:
@@ -260,9 +265,9 @@ def load_runs(sources: Sequence[Any] | Any, labels: Sequence[str] | None = None,
         ``faces``, else ``run1``, ``run2``, ...; colliding defaults are numbered ``" #k"``).
     split_by : "auto", sequence of str or None
         Columns splitting one source into several runs. ``"auto"`` splits on whichever of
-        ``run, distance_mm, method`` take more than one value in a source, so a demo table
-        with two distances and two methods becomes four runs labelled ``"<label> · 450 mm ·
-        cad"``. ``None`` never splits.
+        ``distance_mm, method, run`` split the source further (a ``run`` column that only repeats
+        the distance adds nothing), so a demo table with two distances and two methods becomes
+        four runs labelled ``"<label> · 450 mm · cad"``. ``None`` never splits.
 
     Returns
     -------
@@ -280,6 +285,8 @@ def load_runs(sources: Sequence[Any] | Any, labels: Sequence[str] | None = None,
     runs: list[Run] = []
     for i, src in enumerate(sources):
         table, desc = _as_table(src)
+        if desc.startswith("<"):  # in-memory inputs: give each its own identity (no false pairing)
+            desc = f"{desc[:-1]} #{i + 1}>"
         if labels is not None:
             base = labels[i]
         elif isinstance(src, (str, os.PathLike)):
@@ -288,19 +295,25 @@ def load_runs(sources: Sequence[Any] | Any, labels: Sequence[str] | None = None,
         else:
             base = f"run{i + 1}"
         if split_by == "auto":
-            keys = [c for c in SPLIT_COLUMNS if c in table.columns and table[c].nunique(dropna=True) > 1]
+            keys, n_groups = [], 1
+            for c in SPLIT_COLUMNS:
+                if c in table.columns and table[c].nunique(dropna=True) > 1:
+                    n = table.groupby(keys + [c], dropna=False).ngroups
+                    if n > n_groups:
+                        keys, n_groups = keys + [c], n
         else:
             keys = [] if split_by is None else ([split_by] if isinstance(split_by, str) else list(split_by))
             absent = [k for k in keys if k not in table.columns]
             if absent:
                 raise CompareError(f"split_by: column(s) {absent} not in the table of {desc}")
         if not keys:
-            runs.append(load_run(table, base, source_name=desc))
+            runs.append(dataclasses.replace(load_run(table, base, source_name=desc), factors=(("input", base),)))
             continue
         for values, sub in table.groupby(keys, sort=True, dropna=False):
             values = values if isinstance(values, tuple) else (values,)
             bits = [f"{float(v):g} mm" if k == "distance_mm" else str(v) for k, v in zip(keys, values)]
-            runs.append(load_run(sub, " · ".join([base, *bits]), source_name=desc))
+            run = load_run(sub, " · ".join([base, *bits]), source_name=desc)
+            runs.append(dataclasses.replace(run, factors=(("input", base), *zip(keys, bits))))
     labels_seen = [r.label for r in runs]
     dup = sorted({x for x in labels_seen if labels_seen.count(x) > 1})
     if dup and labels is None:  # default labels collide (e.g. two dirs named alike): number them
@@ -599,8 +612,43 @@ def _is_paired(a: Run, b: Run, paired: bool | None) -> bool:
         )
     if paired is not None:
         return bool(paired)
-    # auto: the same captures of one source, processed by two methods
-    return same and a.source == b.source and a.method != b.method and a.distance_mm == b.distance_mm
+    # auto: the same captures of one source, processed by two methods ("<DataFrame>" has no identity)
+    return (same and a.source == b.source and a.source != "<DataFrame>" and a.method != b.method
+            and a.distance_mm == b.distance_mm)
+
+
+def _select_pairs(runs: list[Run], pairs: Any) -> tuple[list[tuple[Run, Run]], str]:
+    """The pairs of runs to test and a note saying how they were chosen."""
+    everything = list(itertools.combinations(runs, 2))
+    if isinstance(pairs, str):
+        if pairs not in ("auto", "all", "one_factor"):
+            raise CompareError(f"pairs: expected 'auto', 'all', 'one_factor' or a list of label pairs, got {pairs!r}")
+        if pairs == "auto":
+            pairs = "one_factor" if any(len(r.factors) > 2 for r in runs) else "all"
+        if pairs == "all":
+            return everything, ""
+
+        def n_diff(a: Run, b: Run) -> int:
+            fa, fb = dict(a.factors), dict(b.factors)
+            return sum(fa.get(k, "") != fb.get(k, "") for k in set(fa) | set(fb))
+
+        chosen = [(a, b) for a, b in everything if n_diff(a, b) == 1]
+        return chosen, (f"{len(chosen)} of {len(everything)} pairs compared: those differing in one factor "
+                        "(input, distance or method); pass pairs='all' for every pair")
+    by_label = {r.label: r for r in runs}
+    chosen = []
+    for item in pairs:
+        try:
+            la, lb = item
+        except (TypeError, ValueError):
+            raise CompareError(f"pairs: expected (label_a, label_b) items, got {item!r}") from None
+        unknown = [x for x in (la, lb) if x not in by_label]
+        if unknown or la == lb:
+            raise CompareError(f"pairs: {item!r} must name two different runs among {list(by_label)}")
+        chosen.append((by_label[la], by_label[lb]))
+    if not chosen:
+        raise CompareError("pairs: expected at least one pair of run labels, got none")
+    return chosen, f"{len(chosen)} of {len(everything)} pairs compared, as requested"
 
 
 def _table(rows: list[dict], pair: tuple[Run, Run], scope: str, alias: dict, alpha: float,
@@ -636,6 +684,7 @@ def compare_runs(
     distances_mm: Mapping[str, float] | None = None,
     mpe_mm: float | Mapping[str, float] | None = None,
     split_by: Sequence[str] | str | None = "auto",
+    pairs: str | Sequence[tuple[str, str]] = "auto",
 ) -> ComparisonResult:
     """Compare two or more runs of one board, face by face and overall.
 
@@ -665,6 +714,13 @@ def compare_runs(
     mpe_mm : float or mapping, optional
         Maximum permissible errors for :func:`metrology.acceptance.acceptance_figures`.
     split_by : see :func:`load_runs`.
+    pairs : "auto", "all", "one_factor" or sequence of (label, label)
+        Which pairs of runs get two-group tests. ``"all"``: every pair. ``"one_factor"``: pairs
+        that differ in exactly one factor (input, distance or method; see :attr:`Run.factors`),
+        so a distance × method table compares each method across distances and the methods at
+        each distance, never a confounded "other distance *and* other method" pair.
+        ``"auto"``: ``"one_factor"`` when some run was split by two or more columns, else
+        ``"all"``. Omnibus tests always use every run.
 
     Returns
     -------
@@ -703,7 +759,8 @@ def compare_runs(
     kw = dict(n_resamples=int(n_resamples), confidence=confidence, rng=gen)
 
     face_tables, overall_tables, ba_rows, ba_pts, paired_pairs = [], [], [], [], []
-    for a, b in itertools.combinations(runs, 2):
+    pair_list, pair_note = _select_pairs(runs, pairs)
+    for a, b in pair_list:
         is_paired = _is_paired(a, b, paired)
         if is_paired:
             paired_pairs.append((a.label, b.label))
@@ -743,7 +800,7 @@ def compare_runs(
     prediction, dependence = predicted_vs_measured(runs, predictor, distances_mm, skipped=skipped)
     from metrology.acceptance import acceptance_figures  # acceptance imports this module
 
-    notes = []
+    notes = [pair_note] if pair_note else []
     if paired is None and not paired_pairs:
         notes.append("no two runs are the same acquisitions processed twice (one source, two methods): every "
                      "comparison uses the independent design; pass paired=True (--paired) if they are")

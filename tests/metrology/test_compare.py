@@ -379,15 +379,36 @@ def test_demo_table_splits_into_distance_and_method_runs():
     parts = []
     for i, d in enumerate((450.0, 750.0)):
         for j, m in enumerate(("cad", "three_point")):
-            parts.append(synth_faces(6, rng=160 + 2 * i + j, distance_mm=d, method=m))
+            # like metrology.batch: a run name that only repeats the distance
+            parts.append(synth_faces(6, rng=160 + 2 * i + j, distance_mm=d, method=m).assign(run=f"d{d:g}mm"))
     runs = load_runs([pd.concat(parts, ignore_index=True)], ["demo"])
     assert [r.label for r in runs] == ["demo · 450 mm · cad", "demo · 450 mm · three_point",
                                        "demo · 750 mm · cad", "demo · 750 mm · three_point"]
     assert [r.distance_mm for r in runs] == [450.0, 450.0, 750.0, 750.0]
     res = compare_runs(runs, n_resamples=99)
-    assert len(res.pairwise[res.pairwise.design == "independent"]) == 6 * 49  # all 6 pairs
+    pairs = set(zip(res.pairwise["group_a"], res.pairwise["group_b"]))
+    # one factor at a time: each method across distances, the methods at each distance
+    assert pairs == {("demo · 450 mm · cad", "demo · 450 mm · three_point"),
+                     ("demo · 750 mm · cad", "demo · 750 mm · three_point"),
+                     ("demo · 450 mm · cad", "demo · 750 mm · cad"),
+                     ("demo · 450 mm · three_point", "demo · 750 mm · three_point")}
+    assert any("4 of 6 pairs" in n for n in res.notes)
     assert len(res.paired_pairs) == 2  # the two methods at each distance share their acquisitions
-    assert len(res.omnibus) == 49 and set(res.omnibus["k_groups"]) == {4}
+    assert len(res.omnibus) == 49 and set(res.omnibus["k_groups"]) == {4}  # omnibus: every run
+    every = compare_runs(runs, n_resamples=99, pairs="all")
+    assert len(every.pairwise[every.pairwise.design == "independent"]) == 6 * 49
+    one = compare_runs(runs, n_resamples=99, pairs=[("demo · 750 mm · cad", "demo · 450 mm · cad")])
+    assert set(one.pairwise["group_a"]) == {"demo · 750 mm · cad"}
+    with pytest.raises(CompareError, match="pairs"):
+        compare_runs(runs, n_resamples=99, pairs=[("demo · 750 mm · cad", "nope")])
+    with pytest.raises(CompareError, match="pairs"):
+        compare_runs(runs, n_resamples=99, pairs="some")
+
+
+def test_separate_dataframes_are_never_paired_automatically():
+    a = synth_faces(5, rng=1, method="cad")
+    b = synth_faces(5, rng=2, method="tls")  # same acquisition ids, different captures
+    assert compare_runs([a, b], ["A", "B"], n_resamples=99).paired_pairs == []
 
 
 def test_assessment_objects_are_accepted():
