@@ -74,7 +74,9 @@ def test_table_4_every_prediction_cell(focus, a, col, paper):
         # With the exit-pupil distance Table 2 prints for 3 m (125.0523 mm) the model lands 3e-5 …
         # 1.6e-4 below the paper's own 3 m predictions, growing with a, while every other row
         # agrees to the printed decimals: the paper's 3 m predictions evidently used a slightly
-        # different d_A'. Allowed: 2e-4 relative (the issue's stated exception).
+        # different d_A' — d_A' = 125.069 mm (instead of 125.0523) reproduces all twelve to 1e-7,
+        # see test_table_4_3m_rows_match_a_slightly_different_exit_pupil. Allowed: 2e-4 relative
+        # (the issue's stated exception).
         assert got == pytest.approx(paper, rel=2e-4)
         assert got < paper  # and the deviation has the documented sign
         return
@@ -91,6 +93,13 @@ def test_table_4_max_deviation_summary():
         worst_abs = max(worst_abs, abs(got - paper))
         worst_rel = max(worst_rel, abs(got - paper) / paper)
     assert worst_abs < 1e-4 and worst_rel < 3e-7  # measured: 9.1e-5 mm and 2.4e-7
+
+
+def test_table_4_3m_rows_match_a_slightly_different_exit_pupil():
+    cam = preset("f193-mla2-3m", exit_pupil_distance_mm=125.069)  # fitted; Table 2 prints 125.0523
+    got = cam.refocus([1, 2, 3, 4])[["near_mm", "distance_mm", "far_mm"]].to_numpy()
+    paper = np.array([row[1:] for row in TABLE_4["3m"][1:]])
+    assert np.abs(got / paper - 1).max() < 3e-7  # vs 3e-5 … 1.6e-4 with the printed value
 
 
 @pytest.mark.parametrize(("name", "m", "denominator", "table"), [("f197-mla2-inf", 9, 9, TABLE_3A), ("f197-mla2-4m", 11, 11, TABLE_3B)])
