@@ -99,7 +99,7 @@ def test_table_4_3m_rows_match_a_slightly_different_exit_pupil():
     cam = preset("f193-mla2-3m", exit_pupil_distance_mm=125.069)  # fitted; Table 2 prints 125.0523
     got = cam.refocus([1, 2, 3, 4])[["near_mm", "distance_mm", "far_mm"]].to_numpy()
     paper = np.array([row[1:] for row in TABLE_4["3m"][1:]])
-    assert np.abs(got / paper - 1).max() < 3e-7  # vs 3e-5 … 1.6e-4 with the printed value
+    assert np.abs(got / paper - 1).max() < 1e-6  # the general 1e-6 tolerance (vs up to 1.6e-4 with 125.0523)
 
 
 @pytest.mark.parametrize(("name", "m", "denominator", "table"), [("f197-mla2-inf", 9, 9, TABLE_3A), ("f197-mla2-4m", 11, 11, TABLE_3B)])
