@@ -112,14 +112,57 @@ def main() -> int:
 
     out_dir = HERE / "results"
     out_dir.mkdir(exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=out_dir, suffix=".csv.tmp")
+    _write_csv(
+        out_dir / "bench_refocus.csv",
+        ["what", "n_predictions", "time_s", "predictions_per_s", "ratio_to_numpy_pass"],
+        [[what.strip(), n, f"{t:.6g}", f"{r:.6g}", f"{ratio:.6g}"] for what, n, t, r, ratio in rows],
+    )
+    eq37_curve(out_dir, t_base / n_pred)
+    return 0
+
+
+def _write_csv(path: Path, header: list[str], rows: list[list]) -> None:
+    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".csv.tmp")
     with os.fdopen(fd, "w", newline="") as fh:
         w = csv.writer(fh)
-        w.writerow(["what", "n_predictions", "time_s", "predictions_per_s", "ratio_to_numpy_pass"])
-        for what, n, t, r, ratio in rows:
-            w.writerow([what.strip(), n, f"{t:.6g}", f"{r:.6g}", f"{ratio:.6g}"])
-    os.replace(tmp, out_dir / "bench_refocus.csv")
-    return 0
+        w.writerow(header)
+        w.writerows(rows)
+    os.replace(tmp, path)
+
+
+def _plain_substitution_iterations(d_f: float, f: float, h: float, tol: float, limit: int = 10**6) -> int:
+    """Iterations the paper's plain substitution of eq. 37 needs (b := f; b := g(b) until settled)."""
+    b = f
+    for k in range(1, limit + 1):
+        nb = 1.0 / (1.0 / f - 1.0 / (d_f - h - b))
+        if abs(nb - b) <= tol:
+            return k
+        b = nb
+    return limit
+
+
+def eq37_curve(out_dir: Path, t_elem: float) -> None:
+    """Speed vs accuracy of the eq.-37 solve: tolerance → error against the closed form and time."""
+    from plenoptic.refocus import image_distance_from_focus_mm
+
+    f, h = 193.2935, -65.5563
+    rng = np.random.default_rng(37)
+    d_f = 4 * f + h + np.concatenate([rng.uniform(1.0, 1e5, 99_000), rng.uniform(0.0, 1.0, 1_000)])
+    t = d_f - h
+    exact = 2 * f / (1 + np.sqrt(1 - 4 * f / t))
+    print("\neq. 37 (focus distance -> b_U), 100k focus distances, 1 % of them within 1 mm of T = 4 f")
+    print(f"{'tol_mm':>8s} {'max |err| mm':>13s} {'time_s':>9s} {'x numpy pass':>13s}")
+    rows = []
+    for tol in (1e-2, 1e-4, 1e-6, 1e-8, 1e-10):
+        t_solve = best_time(lambda: image_distance_from_focus_mm(d_f, f, h, tol_mm=tol), repeats=3)
+        err = float(np.max(np.abs(image_distance_from_focus_mm(d_f, f, h, tol_mm=tol) - exact)))
+        ratio = t_solve / (t_elem * d_f.size)
+        rows.append([tol, f"{err:.3g}", f"{t_solve:.4g}", f"{ratio:.4g}"])
+        print(f"{tol:8.0e} {err:13.3g} {t_solve:9.4g} {ratio:13.4g}")
+    for gap in (1e3, 10.0, 0.1):
+        n_it = _plain_substitution_iterations(4 * f + h + gap, f, h, 1e-10)
+        print(f"paper's plain substitution, d_f - H1H2 = 4 f + {gap:g} mm: {n_it} iterations to 1e-10 mm")
+    _write_csv(out_dir / "bench_refocus_eq37.csv", ["tol_mm", "max_abs_error_mm", "time_s", "ratio_to_numpy_pass"], rows)
 
 
 if __name__ == "__main__":
