@@ -40,6 +40,11 @@ Where the model reaches its edges:
   (``a'_U <= 0``). That is no refocused plane; it raises :class:`RefocusError` naming the
   offending ``a`` and the limit (:attr:`StandardPlenopticCamera.max_refocus_parameter`).
 
+Cameras are checked once: positive lengths, an integer ``M >= 2``, ``b_U >= f_U``, ``Δu < Δs``,
+micro images that fit their pitch (``M Δu <= Δs (1 + f_s / d_A')``) and an exit pupil that looks
+wider than one micro lens (``M Δu / f_s > Δs / d_A'``, else the outer rays of a single micro image
+already converge and the DoF borders lose their meaning).
+
 Distances ``d_a``, ``d_a±`` and the focus distance ``d_f`` are measured from the MLA (as in the
 paper); all lengths in mm.
 """
@@ -57,6 +62,7 @@ import numpy as np
 __all__ = [
     "RefocusError",
     "CAMERA_PARAMETERS",
+    "REFOCUS_COLUMNS",
     "image_distance_from_focus_mm",
     "focus_distance_from_image_distance_mm",
     "refocus_distances_mm",
@@ -77,7 +83,8 @@ CAMERA_PARAMETERS = (
     "image_distance_mm",
 )
 
-_COLUMNS = ("a", "near_mm", "distance_mm", "far_mm", "dof_mm")
+#: columns of :meth:`StandardPlenopticCamera.refocus`
+REFOCUS_COLUMNS = ("a", "near_mm", "distance_mm", "far_mm", "dof_mm")
 
 
 class RefocusError(ValueError):
@@ -560,7 +567,7 @@ class StandardPlenopticCamera:
         near, dist, far = self.refocus_arrays(aa)
         with np.errstate(invalid="ignore"):
             dof = np.where(np.isinf(far), np.inf, far - near)
-        return pd.DataFrame({"a": aa, "near_mm": near, "distance_mm": dist, "far_mm": far, "dof_mm": dof})
+        return pd.DataFrame(dict(zip(REFOCUS_COLUMNS, (aa, near, dist, far, dof))))
 
 
 def refocus_many(cameras: Sequence[StandardPlenopticCamera], a: Any):
