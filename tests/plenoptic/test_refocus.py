@@ -435,6 +435,7 @@ def test_any_valid_camera_keeps_the_invariants(ds, m, fs, da, fill, fu, h, defoc
     never NaN, and max_refocus_parameter is exactly where the error starts."""
     du = fill * ds * (1 + fs / da) / m  # micro images fit under their lenses
     assume(m * du / fs > ds / da * 1.001)  # exit pupil wider than a micro lens (else RefocusError)
+    assume(du < ds * 0.999)  # several pixels per micro lens (else RefocusError)
     cam = StandardPlenopticCamera(
         pixel_pitch_mm=du, lens_pitch_mm=ds, lens_focal_length_mm=fs, micro_image_px=m, main_focal_length_mm=fu,
         exit_pupil_distance_mm=da, principal_plane_separation_mm=h, image_distance_mm=fu * (1 + defocus),
@@ -446,7 +447,7 @@ def test_any_valid_camera_keeps_the_invariants(ds, m, fs, da, fill, fu, h, defoc
     assert near <= dist <= far
     for x in (near, dist, far):
         assert not math.isnan(x) and (x == INF or x > lens)
-    if math.isfinite(lim):
+    if lim < 1e4:  # (near b_U = d_A' the limit runs off to ~1e14, where 1e-9 is below rounding)
         cam.refocus_arrays(lim * (1 - 1e-9))
         with pytest.raises(RefocusError, match="inside the main lens"):
             cam.refocus_arrays(lim * (1 + 1e-9))
