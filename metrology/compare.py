@@ -125,26 +125,40 @@ class Run:
     distance_mm: float | None = None
     factors: tuple[tuple[str, str], ...] = ()
 
+    _cache: dict = field(default_factory=dict, init=False, repr=False, compare=False)
+
+    def _codes(self) -> tuple[np.ndarray, np.ndarray, pd.Index, pd.Index]:
+        if "codes" not in self._cache:
+            ia, acq = pd.factorize(self.faces["acquisition"])
+            jf, faces = pd.factorize(self.faces["face"])
+            self._cache["codes"] = (ia, jf, pd.Index(acq, name="acquisition"), pd.Index(faces, name="face"))
+        return self._cache["codes"]
+
     @property
     def acquisitions(self) -> tuple[str, ...]:
         """Acquisition ids with at least one usable face, first-seen order."""
-        return tuple(pd.unique(self.faces["acquisition"]))
+        return tuple(self._codes()[2])
 
     @property
     def n_acquisitions(self) -> int:
-        return len(self.acquisitions)
+        return len(self._codes()[2])
 
     def matrix(self, column: str) -> pd.DataFrame:
         """``column`` as an acquisition × face table (NaN marks a face missing in an acquisition).
 
-        ``"abs_error_mm"`` is derived from ``error_mm``.
+        Rows and columns in first-seen order; ``"abs_error_mm"`` is derived from ``error_mm``.
         """
-        df = self.faces
-        if column == "abs_error_mm" and "error_mm" in df.columns:
-            df = df.assign(abs_error_mm=df["error_mm"].abs())
-        if column not in df.columns:
-            raise CompareError(f"run {self.label!r}: column {column!r} is missing from its faces table")
-        return df.pivot(index="acquisition", columns="face", values=column)
+        key = ("matrix", column)
+        if key not in self._cache:
+            src = "error_mm" if column == "abs_error_mm" else column
+            if src not in self.faces.columns:
+                raise CompareError(f"run {self.label!r}: column {column!r} is missing from its faces table")
+            ia, jf, acq, faces = self._codes()
+            m = np.full((len(acq), len(faces)), np.nan)
+            v = self.faces[src].to_numpy(np.float64)
+            m[ia, jf] = np.abs(v) if column == "abs_error_mm" else v  # (acquisition, face) pairs are unique
+            self._cache[key] = pd.DataFrame(m, index=acq, columns=faces)
+        return self._cache[key].copy()
 
 
 def _read_table(path: Path) -> pd.DataFrame:
