@@ -1,0 +1,280 @@
+"""Tests of plenoptic.calibration: metric calibration from circle-grid targets (seed 001 §2.5)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from plenoptic.calibration import (
+    CalibrationError,
+    DegenerateCalibrationError,
+    ObservationError,
+    calibrate,
+    evaluate_observations,
+    read_observations,
+    simulate_observations,
+    target_poses,
+    write_observations,
+)
+from plenoptic.projection import default_camera
+
+CORE = ("focal_length_mm", "focus_distance_mm", "mla_sensor_distance_mm")
+TRUE_TERMS = dict(
+    tilt_theta_rad=0.004,
+    tilt_sigma_rad=-0.003,
+    shift_x_mm=0.05,
+    shift_y_mm=-0.03,
+    k1=1e-4,
+    k2=-2e-7,
+    d1=2e-4,
+    d2=-3e-7,
+    dd=0.05,
+)
+SIGMA_PX, SIGMA_V = 0.05, 0.005
+
+
+def grid_points(cols: int = 11, rows: int = 7, pitch: float = 15.0) -> np.ndarray:
+    gx, gy = np.meshgrid((np.arange(cols) - (cols - 1) / 2) * pitch, (np.arange(rows) - (rows - 1) / 2) * pitch)
+    return np.column_stack([gx.ravel(), gy.ravel(), np.zeros(gx.size)])
+
+
+GRID = grid_points()
+
+
+def scene(true, n_poses=8, seed=0, sigma_px=SIGMA_PX, sigma_v=SIGMA_V, **pose_kw):
+    poses = target_poses(n_poses, model=true, rng=100 + seed, **pose_kw)
+    return simulate_observations(true, GRID, poses, sigma_px=sigma_px, sigma_v=sigma_v, rng=seed)
+
+
+# ------------------------------------------------------------------ simulation helpers
+def test_target_poses_are_rigid_facing_and_spread():
+    cam = default_camera()
+    T = target_poses(10, model=cam, rng=3)
+    assert T.shape == (10, 4, 4)
+    R = T[:, :3, :3]
+    np.testing.assert_allclose(R @ R.transpose(0, 2, 1), np.broadcast_to(np.eye(3), R.shape), atol=1e-12)
+    np.testing.assert_allclose(np.linalg.det(R), 1.0, atol=1e-12)
+    assert np.all(R[:, 2, 2] < -np.cos(0.46))  # dot face toward the camera, tilt <= 0.45 rad
+    z = T[:, 2, 3]
+    far = cam.focused_object_distance_mm
+    assert z.min() == pytest.approx(0.4 * far) and z.max() == pytest.approx(0.95 * far)
+    zr = target_poses(5, distance_mm=600.0, rng=0)[:, 2, 3]
+    assert zr.min() == pytest.approx(450.0) and zr.max() == pytest.approx(750.0)
+
+
+def test_simulated_noise_follows_the_depth_accuracy_law():
+    cam = default_camera()
+    obs = scene(cam, n_poses=10, sigma_px=0.2, sigma_v=0.01)
+    dx = obs["x_px"] - obs["x_true_px"]
+    # sample std of ~700 Gaussian values: 5% is > 3 standard errors
+    assert dx.std() == pytest.approx(0.2, rel=0.08)
+    zv = (obs["v"] - obs["v_true"]) / (0.01 * (obs["v_true"] / 2) ** 2)
+    assert zv.std() == pytest.approx(1.0, rel=0.08)
+    assert set(obs.columns) >= {"pose", "point", "x_px", "y_px", "v", "grid_x_mm", "grid_y_mm"}
+
+
+def test_simulation_drops_dots_outside_sensor_or_below_vmin():
+    cam = default_camera()
+    big = grid_points(41, 41, 10.0)  # 400 mm square: overflows the view at 450 mm
+    T = target_poses(1, distance_range_mm=(450, 450), max_tilt_rad=0.0, lateral_fraction=0.0)
+    obs = simulate_observations(cam, big, T, sigma_px=0.1, sigma_v=0.01, rng=0)
+    assert 0 < len(obs) < len(big)
+    assert cam.in_sensor(obs["x_px"], obs["y_px"]).all()
+    far = simulate_observations(cam, GRID, target_poses(1, distance_range_mm=(1500, 1500), max_tilt_rad=0.0), rng=0)
+    assert len(far) == 0  # beyond the v = 2 distance nothing is measurable
+    # at 998 mm v = 2.009: with sigma_v = 0.01 about a fifth of the dots read v < 2 and are dropped
+    near = simulate_observations(cam, GRID, target_poses(1, distance_range_mm=(998, 998), max_tilt_rad=0.0), sigma_v=0.01, rng=0)
+    assert (near["v"] >= 2.0).all() and 0 < len(near) < len(GRID)  # noisy v straddles v_min
+
+
+# ------------------------------------------------------------------ recovery and statistics
+def test_noise_free_recovers_truth_with_every_term():
+    true = default_camera().replace(**TRUE_TERMS)
+    obs = scene(true, sigma_px=0.0, sigma_v=0.0)
+    r = calibrate(obs, default_camera(), terms="all", sigma_px=SIGMA_PX, sigma_v=SIGMA_V)
+    assert r.terms == ("tilt", "shift", "k1", "k2", "d1", "d2", "dd")
+    for name, value in zip(r.parameters["parameter"], r.parameters["value"]):
+        truth = getattr(true, name)
+        # exact data: only the solver tolerance (1e-10 relative steps) remains
+        assert value == pytest.approx(truth, rel=1e-6, abs=1e-9 * max(abs(truth), 1e-3)), name
+    assert r.max_distance_mm < 1e-6  # residual distances vanish (mm)
+    # poses too: the estimated camera_from_target are the simulated ones
+    np.testing.assert_allclose(r.camera_from_target, target_poses(8, model=true, rng=100), atol=1e-6)
+
+
+def test_coverage_and_chi2_over_20_seeds():
+    """Across 20 noisy scenes the truth lies within 3 reported standard errors (all 12 model
+    parameters; poses marginalised) and the residuals match the injected noise (chi^2)."""
+    true = default_camera().replace(**TRUE_TERMS)
+    z, chi2 = [], []
+    for seed in range(20):
+        r = calibrate(scene(true, seed=seed), default_camera(), terms="all", sigma_px=SIGMA_PX, sigma_v=SIGMA_V)
+        truth = np.array([getattr(true, n) for n in r.parameters["parameter"]])
+        z.append((r.parameters["value"].to_numpy() - truth) / r.parameters["std_error"].to_numpy())
+        chi2.append(r.reduced_chi2)
+    z = np.abs(np.array(z))
+    # 240 z-scores: P(|z| > 3) = 0.27%, so >= 98% inside 3 SE; inside 1 SE 68.3% +- 3% (4 sigma band)
+    assert (z < 3).mean() >= 0.98
+    assert 0.56 < (z < 1).mean() < 0.80
+    # reduced chi^2 of ~1800 residuals: sd 0.034 each, 0.008 for the mean of 20 -> 4 sigma band
+    assert np.mean(chi2) == pytest.approx(1.0, abs=0.035)
+    assert np.all(np.abs(np.array(chi2) - 1) < 0.15)
+
+
+def test_chi2_detects_underestimated_noise():
+    true = default_camera().replace(k1=1e-4)
+    obs = scene(true, sigma_px=2 * SIGMA_PX, sigma_v=2 * SIGMA_V)
+    r = calibrate(obs, default_camera(), terms=["k1"], sigma_px=SIGMA_PX, sigma_v=SIGMA_V)
+    assert r.reduced_chi2 == pytest.approx(4.0, rel=0.15)  # twice the noise -> chi^2 x 4
+
+
+def test_result_tables_and_raytrix_figures():
+    true = default_camera().replace(k1=1e-4)
+    obs = scene(true)
+    r = calibrate(obs, default_camera(), terms=["k1"], sigma_px=SIGMA_PX, sigma_v=SIGMA_V)
+    assert list(r.parameters["parameter"]) == [*CORE, "k1"]
+    assert r.correlation.shape == (4, 4)
+    np.testing.assert_allclose(np.diag(r.correlation.to_numpy()), 1.0, atol=1e-12)
+    d = r.residuals["distance_mm"].to_numpy()
+    assert len(d) == len(obs) == r.n_points
+    assert r.mean_distance_mm == pytest.approx(d.mean()) and r.max_distance_mm == pytest.approx(d.max())
+    assert r.max_below_10_mean
+    assert r.std_distance_mm == pytest.approx(d.std(ddof=1))
+    np.testing.assert_allclose(np.hypot(np.hypot(r.residuals["dx_mm"], r.residuals["dy_mm"]), r.residuals["dz_mm"]), d)
+    assert r.decision.set_index("term").loc["k1", "kept"] and not r.decision.set_index("term").loc["tilt", "kept"]
+    info = r.calibration_info("obs.csv")
+    assert info["n_points"] == len(obs) and info["terms"] == ["k1"]
+
+
+def test_outlier_breaks_raytrix_rule_and_robust_loss_resists():
+    true = default_camera()
+    obs = scene(true).copy()
+    obs.loc[5, "x_px"] += 200.0  # one grossly misdetected dot (~55 mm off in object space)
+    lin = calibrate(obs, true, terms="none", sigma_px=SIGMA_PX, sigma_v=SIGMA_V)
+    assert not lin.max_below_10_mean  # max distance > 10 x mean: Raytrix calls it a bad calibration
+    rob = calibrate(obs, true, terms="none", loss="soft_l1", f_scale=3.0, sigma_px=SIGMA_PX, sigma_v=SIGMA_V)
+    clean = calibrate(scene(true), true, terms="none", sigma_px=SIGMA_PX, sigma_v=SIGMA_V)
+    e_lin = abs(lin.model.focal_length_mm - clean.model.focal_length_mm)
+    e_rob = abs(rob.model.focal_length_mm - clean.model.focal_length_mm)
+    assert e_rob < 0.5 * e_lin  # the robust loss discounts the outlier
+
+
+def test_held_out_evaluation_with_true_model():
+    true = default_camera().replace(k1=1e-4)
+    held = scene(true, seed=7, sigma_px=0.0, sigma_v=0.0)
+    q = evaluate_observations(true, held)
+    assert q["max_distance_mm"] < 1e-6  # exact data, exact model: only the pose fit remains
+    wrong = evaluate_observations(default_camera(), held)
+    assert wrong["rms_distance_mm"] > 0.03  # leaving k1 out shows up on held-out poses (~0.07 mm)
+
+
+# ------------------------------------------------------------------ automatic terms
+def test_auto_does_not_choose_tilt_without_tilt():
+    true = default_camera().replace(k1=1e-4)
+    r = calibrate(scene(true, n_poses=10), default_camera(), terms="auto", sigma_px=SIGMA_PX, sigma_v=SIGMA_V)
+    table = r.decision.set_index("term")
+    assert "tilt" not in r.terms
+    assert "k1" in r.terms
+    assert not table.loc["tilt", "kept"] and table.loc["tilt", "reason"]
+    assert {"term", "delta_rss", "delta_bic", "wald_p", "kept", "reason"} <= set(r.decision.columns)
+
+
+def test_auto_chooses_tilt_with_tilt():
+    true = default_camera().replace(tilt_theta_rad=0.005, tilt_sigma_rad=0.002)
+    r = calibrate(scene(true, n_poses=10), default_camera(), terms="auto", sigma_px=SIGMA_PX, sigma_v=SIGMA_V)
+    assert "tilt" in r.terms
+    row = r.decision.set_index("term").loc["tilt"]
+    assert row["kept"] and row["delta_bic"] < 0 and row["wald_p"] < 0.0027
+    assert r.model.tilt_theta_rad == pytest.approx(0.005, abs=5 * r.parameters.set_index("parameter").loc["tilt_theta_rad", "std_error"])
+
+
+def test_terms_none_and_list_keep_others_at_nominal():
+    nominal = default_camera().replace(k2=1e-9)
+    r = calibrate(scene(default_camera()), nominal, terms="k1", sigma_px=SIGMA_PX, sigma_v=SIGMA_V)
+    assert r.terms == ("k1",) and r.model.k2 == 1e-9
+    with pytest.raises(CalibrationError, match="k3"):
+        calibrate(scene(default_camera()), nominal, terms="k1,k3")
+
+
+# ------------------------------------------------------------------ degenerate setups
+def test_single_pose_is_degenerate():
+    cam = default_camera()
+    with pytest.raises(DegenerateCalibrationError, match="single target pose") as exc:
+        calibrate(scene(cam, n_poses=1), cam, terms="none")
+    assert exc.value.parameters == CORE
+
+
+def test_all_poses_at_one_distance_is_degenerate():
+    cam = default_camera()
+    obs = scene(cam, n_poses=8, distance_range_mm=(600.0, 600.0))
+    with pytest.raises(DegenerateCalibrationError, match="one distance") as exc:
+        calibrate(obs, cam, terms="none")
+    assert set(CORE) <= set(exc.value.parameters)
+
+
+def test_no_depth_variation_is_degenerate():
+    cam = default_camera()
+    obs = scene(cam, n_poses=6, distance_range_mm=(600.0, 600.0), max_tilt_rad=0.0, sigma_v=1e-4)
+    with pytest.raises(DegenerateCalibrationError, match="no variation of the virtual depth") as exc:
+        calibrate(obs, cam, terms=["d1", "dd"])
+    assert "dd" in exc.value.parameters and set(CORE) <= set(exc.value.parameters)
+
+
+def test_fronto_parallel_targets_leave_a_rank_deficient_jacobian():
+    """Fronto-parallel boards at several distances show only 1/m(v), linear in v: two of the
+    three core parameters; the Jacobian is rank deficient and the error names them."""
+    cam = default_camera()
+    # sigma_v = 0: every dot of a pose has the same v exactly, so the degeneracy is exact
+    obs = scene(cam, n_poses=8, max_tilt_rad=0.0, lateral_fraction=0.0, sigma_v=0.0)
+    with pytest.raises(DegenerateCalibrationError, match="rank-deficient") as exc:
+        calibrate(obs, cam, terms="none")
+    assert set(exc.value.parameters) == set(CORE)
+
+
+def test_too_few_points():
+    cam = default_camera()
+    obs = scene(cam, n_poses=4)
+    few = obs[~((obs["pose"] == 2) & (obs["point"] > 2))]  # pose 2 keeps 3 dots
+    with pytest.raises(CalibrationError, match="pose 2 has 3"):
+        calibrate(few, cam, terms="none")
+    corners = obs[obs["point"].isin([0, 10, 66, 76])]  # the four grid corners of each pose
+    assert len(corners) == 16
+    calibrate(corners, cam, terms="none")  # 48 residuals for 3 + 4 x 6 unknowns: solvable
+    tiny2 = corners[corners["pose"] < 2]  # 2 poses x 4 dots: 24 residuals for 12 + 12 unknowns
+    with pytest.raises(CalibrationError, match="too few points"):
+        calibrate(tiny2, cam, terms="all", min_distance_spread=0.0)
+
+
+# ------------------------------------------------------------------ observation files
+def test_observation_csv_round_trip_and_errors(tmp_path):
+    cam = default_camera()
+    obs = scene(cam, n_poses=3)
+    path = write_observations(obs.assign(comment="x"), tmp_path / "obs.csv")
+    back = read_observations(path)
+    assert list(back.columns) == ["pose", "point", "x_px", "y_px", "v", "grid_x_mm", "grid_y_mm"]
+    np.testing.assert_allclose(back["v"], obs["v"], rtol=1e-9)  # written with 10 significant digits
+    with pytest.raises(FileExistsError):
+        write_observations(obs, path)
+    bad = tmp_path / "bad.csv"
+    obs.drop(columns=["v"]).to_csv(bad, index=False)
+    with pytest.raises(ObservationError, match="missing column.*v"):
+        read_observations(bad)
+    obs.assign(v="deep").to_csv(bad, index=False)
+    with pytest.raises(ObservationError, match="'v' must be numeric"):
+        read_observations(bad)
+    pd.concat([obs, obs.iloc[:1]]).to_csv(bad, index=False)
+    with pytest.raises(ObservationError, match="duplicate"):
+        read_observations(bad)
+    bad.write_text("")
+    with pytest.raises(ObservationError, match="empty"):
+        read_observations(bad)
+
+
+def test_nonfinite_observations_are_dropped_and_counted():
+    cam = default_camera()
+    obs = scene(cam).copy()
+    obs.loc[[0, 7], "v"] = np.nan
+    obs.loc[3, "v"] = 1.0  # below v_min: not mappable
+    r = calibrate(obs, cam, terms="none", sigma_px=SIGMA_PX, sigma_v=SIGMA_V)
+    assert r.n_dropped == 3 and r.n_points == len(obs) - 3
