@@ -54,3 +54,29 @@ __all__ += [
     "StandardPlenopticCamera",
     "refocus_preset",
 ]
+
+from plenoptic.calibration import (  # noqa: E402  (projection engineer)
+    CalibrationError,
+    CalibrationResult,
+    DegenerateCalibrationError,
+    ObservationError,
+    calibrate,
+    evaluate_observations,
+    read_observations,
+    simulate_observations,
+    target_poses,
+    write_observations,
+)
+
+__all__ += [
+    "CalibrationError",
+    "CalibrationResult",
+    "DegenerateCalibrationError",
+    "ObservationError",
+    "calibrate",
+    "evaluate_observations",
+    "read_observations",
+    "simulate_observations",
+    "target_poses",
+    "write_observations",
+]
