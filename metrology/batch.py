@@ -9,6 +9,8 @@ per acquisition × face × method. A file that cannot be read (or assessed) is r
 Execution: in this process (``workers=1``), on local processes (default: one per core), or on an
 existing Dask distributed cluster (``scheduler="tcp://host:8786"``) for users whose hundreds of
 exports outgrow one machine. The library never prints: pass ``progress(done, total, path, ok)``.
+Local workers are *spawned* (open3d's thread pools make ``fork`` unsafe), so a script that calls
+:func:`assess_files` with ``workers > 1`` needs the usual ``if __name__ == "__main__":`` guard.
 
 When a ``manifest.json`` written by :func:`plenoptic.simulate.write_acquisitions` sits next to a
 file, its ``distance_mm`` and ``run`` are added to that file's rows.
@@ -237,7 +239,8 @@ def _run_dask(tasks: list[tuple], scheduler: Any, progress: ProgressFn | None) -
         truth_f = client.scatter(tasks[0][2], broadcast=True) if tasks else None
         futs = [client.submit(_assess_one, t[0], t[1], truth_f, *t[3:], pure=False) for t in tasks]
         results = []
-        for i, fut in enumerate(as_completed(futs)):
+        # loop= : the client is not the process default (set_as_default=False)
+        for i, fut in enumerate(as_completed(futs, loop=client.loop)):
             r = fut.result()
             results.append(r)
             if progress is not None:

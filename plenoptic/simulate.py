@@ -383,10 +383,15 @@ def camera_calibration(
         true_model, grid.centres_mm, poses, sigma_px=float(sigma_px), sigma_v=float(sigma_v), rng=seed
     )
     # start from the lens's nominal data, not from the truth: a few per cent off, as a datasheet is
-    nominal = true_model.replace(
+    # and with an ideal lens: every optional term (tilt, shift, distortions) starts at zero
+    ideal = {name: 0.0 for name in ("tilt_theta_rad", "tilt_sigma_rad", "shift_x_mm", "shift_y_mm",
+                                    "k1", "k2", "d1", "d2", "dd") if hasattr(true_model, name)}
+    nominal = dataclasses.replace(
+        true_model,
         focal_length_mm=true_model.focal_length_mm * 1.02,
         mla_sensor_distance_mm=true_model.mla_sensor_distance_mm * 1.05,
         focus_distance_mm=true_model.focus_distance_mm * 1.03,
+        **ideal,
     )
     # weights need a positive noise level even for a noise-free calibration
     result = calibrate(obs, nominal, terms=terms, sigma_px=max(float(sigma_px), 1e-3), sigma_v=max(float(sigma_v), 1e-5))

@@ -1,0 +1,96 @@
+"""Batch assessment: files and globs in, faces table out; bad files reported, schedulers agree."""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from metrology.batch import BatchError, assess_files, expand_inputs, resolve_methods
+from plenoptic.projection import default_camera
+from plenoptic.simulate import SimulatedCamera, board_pose, capture, write_acquisitions
+from targets import board_truth
+
+N_GOOD = 3
+FAST = {"minimum_zone": False}  # the LP flatness is the slowest statistic and not under test here
+
+
+@pytest.fixture(scope="module")
+def truth():
+    return board_truth()
+
+
+@pytest.fixture(scope="module")
+def exports(truth, tmp_path_factory):
+    """Three noise-free simulated exports at 450 mm plus one corrupt PCD among them."""
+    d = tmp_path_factory.mktemp("exports")
+    cam = SimulatedCamera(default_camera(), pixel_stride=8)
+    bfc = board_pose(truth, 450.0, tilt_x_rad=0.02, tilt_y_rad=-0.015)
+    acqs = capture(cam, truth, bfc, count=N_GOOD, calibration=cam.model, rng=0)
+    write_acquisitions(d, acqs, camera=cam, board_spec=truth.spec, distance_mm=450.0, prefix="d450mm")
+    (d / "d450mm_002b.pcd").write_bytes(b"# .PCD v0.7\nVERSION 0.7\nFIELDS x y z\nthis is not a point cloud\n\x00\xff")
+    return d
+
+
+@pytest.fixture(scope="module")
+def serial(exports, truth):
+    """One serial batch over the folder, a glob that matches nothing, and a progress log."""
+    seen = []
+    res = assess_files([exports, str(exports / "missing_*.pcd")], truth, methods="cad", workers=1, assess_options=FAST,
+                       progress=lambda done, total, path, ok: seen.append((done, total, ok)))
+    return res, seen
+
+
+def test_noise_free_exports_are_measured_to_ten_micrometres(serial, truth):
+    res, _ = serial
+    assert sorted(res.faces["acquisition"].unique()) == ["d450mm_001", "d450mm_002", "d450mm_003"]
+    assert len(res.faces) == N_GOOD * len(truth.faces)
+    assert (res.faces["status"] == "ok").all()
+    # the issue's bar: the suite is far more accurate than what it measures
+    assert res.faces["error_mm"].abs().max() <= 0.01
+    # the manifest next to the files supplies the distance
+    assert (res.faces["distance_mm"] == 450.0).all()
+    assert set(res.faces.columns) >= {"acquisition", "method", "face", "n", "mean_mm", "std_mm", "truth_mm", "error_mm"}
+    assert len(res.acquisitions) == N_GOOD and (res.acquisitions["sha256"].str.len() == 64).all()
+
+
+def test_a_corrupt_file_is_reported_and_skipped(serial):
+    res, seen = serial
+    assert res.n_ok == N_GOOD
+    fail = res.failures.set_index("stage")
+    assert fail.loc["read", "input"].endswith("d450mm_002b.pcd")
+    assert "missing_" in fail.loc["input", "input"]
+    # one progress call per file, in order, the bad one flagged
+    assert [s[0] for s in seen] == [1, 2, 3, 4] and all(s[1] == 4 for s in seen)
+    assert sum(not s[2] for s in seen) == 1
+
+
+def test_local_processes_and_dask_give_the_serial_answer(exports, truth):
+    from distributed import LocalCluster
+
+    files = sorted(exports.glob("d450mm_00?.pcd"))[:2]
+    kw = {"methods": "height_lsq", "assess_options": FAST}
+    serial = assess_files(files, truth, workers=1, **kw).faces
+    procs = assess_files(files, truth, workers=2, **kw).faces
+    with LocalCluster(n_workers=1, threads_per_worker=2, processes=False, dashboard_address=None) as cluster:
+        dask = assess_files(files, truth, scheduler=cluster.scheduler_address, **kw).faces
+    key = ["acquisition", "method", "face"]
+    a = serial.sort_values(key).reset_index(drop=True)
+    for other in (procs, dask):
+        b = other.sort_values(key).reset_index(drop=True)
+        pd.testing.assert_frame_equal(a, b)  # same inputs, same seeds: identical results
+
+
+def test_methods_and_inputs_are_validated(exports, truth, tmp_path):
+    assert resolve_methods("all") == ("cad", "tls", "three_point", "height_lsq")
+    assert resolve_methods("height_lsq, cad") == ("height_lsq", "cad")
+    with pytest.raises(BatchError, match="methods"):
+        resolve_methods("magic")
+    with pytest.raises(BatchError, match="inputs"):
+        assess_files([str(tmp_path / "*.pcd")], truth)
+    with pytest.raises(BatchError, match="reference_face"):
+        assess_files([exports], truth, reference_face="r9c9")
+    with pytest.raises(BatchError, match="workers"):
+        assess_files([exports], truth, workers=0)
+    files, missing = expand_inputs([exports, exports / "d450mm_001.pcd", str(exports / "*.pcd")])
+    assert len(files) == N_GOOD + 1 and not missing  # duplicates collapse, the corrupt file is an input
