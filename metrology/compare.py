@@ -638,7 +638,9 @@ def _select_pairs(runs: list[Run], pairs: Any) -> tuple[list[tuple[Run, Run]], s
         if pairs not in ("auto", "all", "one_factor"):
             raise CompareError(f"pairs: expected 'auto', 'all', 'one_factor' or a list of label pairs, got {pairs!r}")
         if pairs == "auto":
-            pairs = "one_factor" if any(len(r.factors) > 2 for r in runs) else "all"
+            keys = {k for r in runs for k, _ in r.factors}
+            varying = [k for k in keys if len({dict(r.factors).get(k, "") for r in runs}) > 1]
+            pairs = "one_factor" if len(varying) >= 2 else "all"
         if pairs == "all":
             return everything, ""
 
@@ -733,8 +735,7 @@ def compare_runs(
         that differ in exactly one factor (input, distance or method; see :attr:`Run.factors`),
         so a distance × method table compares each method across distances and the methods at
         each distance, never a confounded "other distance *and* other method" pair.
-        ``"auto"``: ``"one_factor"`` when some run was split by two or more columns, else
-        ``"all"``. Omnibus tests always use every run.
+        ``"auto"``: ``"one_factor"`` when the runs vary in two or more factors, else ``"all"``. Omnibus tests always use every run.
 
     Returns
     -------

@@ -74,7 +74,9 @@ def _fmt(col: str, v: Any) -> str:
         if col.endswith(("_p", "_holm", "p_value")):  # p-values: significant digits
             return f"{x:.2g}" if x < 1e-3 else f"{x:.3f}"
         if col.endswith("_mm"):
-            return f"{x:.3f}" if abs(x) >= 1e-3 or x == 0 else f"{x:.2e}"
+            return f"{x:.4f}" if abs(x) < 100 else f"{x:.1f}"
+        if x.is_integer() and abs(x) < 1e9:
+            return str(int(x))
         return f"{x:.3g}"
     return str(v)
 
@@ -83,29 +85,30 @@ def _view(df: pd.DataFrame, columns: list[str] | None = None, *, rename: dict | 
           caption: str = "") -> dict:
     """A table for the template: header names and formatted cells (escaped by Jinja2)."""
     cols = [c for c in (columns or list(df.columns)) if c in df.columns]
-    rows = [[_fmt(c, r[c]) for c in cols] for _, r in df[cols].iterrows()]
+    rows = [[_fmt(c, r[c]) for c in cols] for r in df[cols].to_dict("records")]  # keeps int columns int
     names = [(rename or {}).get(c, c) for c in cols]
     return {"columns": names, "rows": rows, "caption": caption}
 
 
 # -------------------------------------------------------------------------------- charts
 def _forest_chart(t: pd.DataFrame, title: str, alpha: float) -> str:
-    """Per-face difference of means with its bootstrap CI; Holm-significant faces in red."""
+    """Per-face difference of means with its bootstrap CI, faces along x; Holm-significant in red."""
     plt = _plt()
     t = t.head(_MAX_FOREST_FACES)
-    y = np.arange(len(t))[::-1]
-    fig, ax = plt.subplots(figsize=(6.4, max(2.5, 0.17 * len(t) + 1.0)))
+    x = np.arange(len(t))
+    fig, ax = plt.subplots(figsize=(7.2, 2.9))
     sig = t["significant"].to_numpy(bool)
-    lo = (t["diff_mm"] - t["ci_low_mm"]).to_numpy()
-    hi = (t["ci_high_mm"] - t["diff_mm"]).to_numpy()
+    d = t["diff_mm"].to_numpy()
+    lo, hi = d - t["ci_low_mm"].to_numpy(), t["ci_high_mm"].to_numpy() - d
     for mask, colour, label in ((~sig, "#4a6fa5", "not significant"), (sig, "#c0392b", f"Holm p < {alpha:g}")):
         if mask.any():
-            ax.errorbar(t["diff_mm"].to_numpy()[mask], y[mask], xerr=[lo[mask], hi[mask]], fmt="o", ms=3,
-                        color=colour, ecolor=colour, elinewidth=1, capsize=2, label=label)
-    ax.axvline(0.0, color="#666", lw=0.8)
-    ax.set_yticks(y)
-    ax.set_yticklabels(t["item"].tolist(), fontsize=6)
-    ax.set_xlabel("difference of mean error (B − A), mm")
+            ax.errorbar(x[mask], d[mask], yerr=[lo[mask], hi[mask]], fmt="o", ms=3, color=colour, ecolor=colour,
+                        elinewidth=1, capsize=1.5, label=label)
+    ax.axhline(0.0, color="#666", lw=0.8)
+    ax.set_xticks(x)
+    ax.set_xticklabels(t["item"].tolist(), fontsize=5.5, rotation=90)
+    ax.set_xlim(-0.8, len(t) - 0.2)
+    ax.set_ylabel("B − A, mm")
     ax.set_title(title, fontsize=9)
     ax.legend(fontsize=7, loc="best")
     return _png_base64(fig)
@@ -128,15 +131,17 @@ def _bland_altman_chart(points: pd.DataFrame, row: pd.Series, title: str) -> str
 def _prediction_chart(pr: pd.DataFrame, predictor_curve: pd.DataFrame | None) -> str:
     plt = _plt()
     fig, ax = plt.subplots(figsize=(6.0, 3.6))
-    for g, sub in pr.groupby("group", sort=False):
-        ax.scatter(sub["distance_mm"], sub["measured_std_mm"], s=8, label=f"{g}: measured")
-        ax.scatter(sub["distance_mm"], sub["predicted_sigma_mm"], s=8, marker="x", label=f"{g}: predicted")
+    colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    for k, (g, sub) in enumerate(pr.groupby("group", sort=False)):
+        c = colours[k % len(colours)]
+        ax.scatter(sub["distance_mm"], sub["measured_std_mm"], s=8, color=c, label=f"{g}")
+        ax.scatter(sub["distance_mm"], sub["predicted_sigma_mm"], s=14, marker="x", color=c, alpha=0.6)
     if predictor_curve is not None and len(predictor_curve):
         ax.plot(predictor_curve["distance_mm"], predictor_curve["sigma_mm"], color="#666", lw=1, label="σ(a_L), eq. 2.10")
     ax.set_xlabel("object distance a_L of the face, mm")
     ax.set_ylabel("within-face std, mm")
-    ax.set_title("Measured precision vs the depth-accuracy prediction", fontsize=9)
-    ax.legend(fontsize=6)
+    ax.set_title("Measured (dots) vs predicted (crosses) within-face std", fontsize=9)
+    ax.legend(fontsize=6, loc="best")
     return _png_base64(fig)
 
 
@@ -180,6 +185,9 @@ def _context(result: Any, *, charts: bool = True) -> dict:
             "chart": _forest_chart(t, f"{b} − {a} ({design})", alpha) if charts and len(t) else "",
         })
     ov = result.overall
+    if len(ov):  # the pair's own design: paired where the runs share their acquisitions
+        own = ["paired" if (a, b) in result.paired_pairs else "independent" for a, b in zip(ov["group_a"], ov["group_b"])]
+        ov = ov[ov["design"].to_numpy() == np.array(own, dtype=object)]
     overall = _view(ov, ["group_a", "group_b", "item", "design", "n_a", "n_b", "n_faces", "mean_a_mm", "mean_b_mm",
                          "diff_mm", "ci_low_mm", "ci_high_mm", "test", "p_value", "p_holm", "rank_p_holm",
                          "hedges_g", "rank_biserial", "significant"], rename={"item": "quantity"}) if len(ov) else None
