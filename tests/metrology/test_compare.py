@@ -502,3 +502,23 @@ def test_table_problems_are_clear_errors(tmp_path):
     with pytest.raises(CompareError, match="unique"):
         load_runs([a, a], ["A", "A"])
     assert isinstance(load_run(a, "A"), Run)
+
+
+# ------------------------------------------------------------------- one real pipeline run
+def test_real_pipeline_two_methods_on_the_same_captures():
+    """Simulated captures -> metrology.pipeline.assess (cad and tls) -> paired comparison."""
+    sim = pytest.importorskip("plenoptic.simulate")
+    pipeline = pytest.importorskip("metrology.pipeline")
+    cam = sim.thesis_camera(dropout=0.0, lighting_flicker=0.0, pixel_stride=10)
+    acqs = sim.capture(cam, _TRUTH, sim.board_pose(_TRUTH, 450.0), count=3,
+                       calibration=sim.camera_calibration(cam, mode="true"), rng=3)
+    cad = [pipeline.assess(a.points_mm, _TRUTH, method="cad", minimum_zone=False) for a in acqs]
+    tls = [pipeline.assess(a.points_mm, _TRUTH, method="tls", minimum_zone=False) for a in acqs]
+    res = compare_runs([cad, tls], ["cad", "tls"], paired=True, n_resamples=199,
+                       distances_mm={"cad": 450.0, "tls": 450.0}, predictor=lambda d: sim.expected_sigma_mm(cam, d))
+    assert res.paired_pairs == [("cad", "tls")]
+    assert set(res.pairwise["design"]) == {"independent", "paired"} and len(res.pairwise) == 98
+    # the simulator draws its noise from the same theory (eq. 2.8, 2.10 + floor): measured/predicted ~ 1;
+    # its noise is along the viewing ray, so the vertical spread of off-axis faces is a little smaller
+    assert res.prediction["ratio"].median() == pytest.approx(1.0, abs=0.06)
+    _assert_no_nan(res)
