@@ -62,7 +62,7 @@ import math
 import os
 import tempfile
 import tomllib
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -224,7 +224,6 @@ class ProjectionModel:
     d2: float = 0.0
     dd: float = 0.0
     min_virtual_depth: float = 2.0
-    _cache: dict = field(default_factory=dict, init=False, repr=False, compare=False, hash=False)
 
     def __post_init__(self) -> None:
         s = object.__setattr__
@@ -258,18 +257,20 @@ class ProjectionModel:
                 f"mla_sensor_distance_mm: 2 B = {2 * self.mla_sensor_distance_mm:g} mm must be smaller than the "
                 f"image distance B_L = {b_l:g} mm (the MLA would lie behind the main lens)"
             )
-        self._cache["B_L"] = b_l
+        # derived values live outside the dataclass fields (not in fields(), repr, eq or asdict)
+        s(self, "_image_distance", b_l)
+        s(self, "_rotation", None)
 
     # ------------------------------------------------------------------ derived quantities
     @property
     def image_distance_mm(self) -> float:
         """``B_L``: main-lens image distance of the total covering plane (v = 2), eq. (2.16), mm."""
-        return self._cache["B_L"]
+        return self._image_distance
 
     @property
     def mla_lens_distance_mm(self) -> float:
         """``b_L0 = B_L - 2 B``: distance from the main lens to the MLA (eq. 2.9 / 2.17), mm."""
-        return self._cache["B_L"] - 2.0 * self.mla_sensor_distance_mm
+        return self._image_distance - 2.0 * self.mla_sensor_distance_mm
 
     @property
     def focused_object_distance_mm(self) -> float:
@@ -279,13 +280,13 @@ class ProjectionModel:
     @property
     def lens_rotation(self) -> np.ndarray:
         """``R`` (3, 3): lens axes expressed in the sensor frame, ``R_x(theta) @ R_y(sigma)``."""
-        if "R" not in self._cache:
+        if self._rotation is None:
             ct, st = math.cos(self.tilt_theta_rad), math.sin(self.tilt_theta_rad)
             cs, ss = math.cos(self.tilt_sigma_rad), math.sin(self.tilt_sigma_rad)
             rx = np.array([[1.0, 0.0, 0.0], [0.0, ct, -st], [0.0, st, ct]])
             ry = np.array([[cs, 0.0, ss], [0.0, 1.0, 0.0], [-ss, 0.0, cs]])
-            self._cache["R"] = rx @ ry
-        return self._cache["R"]
+            object.__setattr__(self, "_rotation", rx @ ry)
+        return self._rotation
 
     @property
     def active_terms(self) -> tuple[str, ...]:
