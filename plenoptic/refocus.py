@@ -17,6 +17,11 @@ The ray model of seed 000 (Hahne et al. 2016) §2–3, written from the equation
   ``DoF_a = d_a+ − d_a−`` (eq. 36). For strongly negative ``a`` (e.g. ``a < −2.3`` for f193 with
   MLA (I.) at 1.5 m) the inner rays' intersection lies beyond the outer rays'; the near border is
   then the outer one: ``d_a−`` and ``d_a+`` are always the nearer and the farther intersection.
+  The two border pairs and the central pair all meet in one point at
+  ``a_x = −1 / (1 − Δs f_s / (Δu d_A'))`` (independent of M and b_U; −1.14 for f193/MLA (I.) at
+  1.5 m), where the predicted DoF pinches to zero — an artefact of the paper's fixed choice of
+  border rays, not optics; DoF predictions near and below ``a_x`` deserve suspicion
+  (:attr:`StandardPlenopticCamera.dof_crossover_parameter`). Table 4's ``a = −1`` row lies above it.
 
 For either ray pair the image-side intersection reduces to ``z = X / Δm`` with
 ``X = −a (M − 1) Δs + κ Δs`` (κ = 0 central, −1 near, +1 far) and
@@ -523,6 +528,17 @@ class StandardPlenopticCamera:
     def max_refocus_parameter(self) -> float:
         """Refocusing parameters must stay below this (the near border reaches the main lens)."""
         return float(max_refocus_parameter(**self.parameters(), check=False))
+
+    @property
+    def dof_crossover_parameter(self) -> float:
+        """``a_x = −1 / (1 − Δs f_s / (Δu d_A'))``: where the paper's near and far border rays cross.
+
+        There all three ray pairs meet in one point and the predicted DoF is zero; on the far side
+        of it the inner and outer rays swap roles (see the module notes). ``−inf`` when
+        ``Δs f_s = Δu d_A'`` (the borders never cross).
+        """
+        r = self.lens_pitch_mm * self.lens_focal_length_mm / (self.pixel_pitch_mm * self.exit_pupil_distance_mm)
+        return -math.inf if r == 1.0 else -1.0 / (1.0 - r)
 
     @property
     def micro_image_pitch_mm(self) -> float:

@@ -306,8 +306,23 @@ def test_order_and_monotone_in_a(name, u, w):
     assert (df.near_mm <= df.distance_mm).all() and (df.distance_mm <= df.far_mm).all()
     assert df.distance_mm.iloc[1] <= df.distance_mm.iloc[0]
     assert df.near_mm.iloc[1] <= df.near_mm.iloc[0] and df.far_mm.iloc[1] <= df.far_mm.iloc[0]
-    assert df.dof_mm.iloc[1] <= df.dof_mm.iloc[0] * (1 + 1e-12) or math.isinf(df.dof_mm.iloc[0])
-    assert (df.dof_mm > 0).all()
+    if a1 >= 0:  # the paper's DoF trend (Fig. 9, Tables 4–6); below a = 0 see the crossover test
+        assert df.dof_mm.iloc[1] <= df.dof_mm.iloc[0] * (1 + 1e-12) or math.isinf(df.dof_mm.iloc[0])
+    assert (df.dof_mm >= 0).all()
+
+
+@pytest.mark.parametrize("name", ["f193-mla1-1.5m", "f193-mla2-1.5m", "f90-mla2-3m", "f197-mla1-4m"])
+def test_dof_crossover_where_the_paper_border_rays_meet(name):
+    """All three ray pairs meet at a_x = −1/(1 − Δs f_s/(Δu d_A')): the model's DoF pinches to 0
+    there (an artefact of the fixed border rays, documented), and the borders swap beyond it."""
+    cam = preset(name)
+    a_x = cam.dof_crossover_parameter
+    assert a_x < -1.0  # below Table 4's a = −1 row for every paper preset
+    near, dist, far = (float(x) for x in cam.refocus_arrays(a_x))
+    if math.isfinite(dist):
+        assert near == pytest.approx(dist, rel=1e-9) and far == pytest.approx(dist, rel=1e-9)
+    before = cam.refocus([a_x + 0.05, a_x - 0.05])
+    assert (before.near_mm <= before.distance_mm).all() and (before.distance_mm <= before.far_mm).all()
 
 
 @settings(max_examples=60, deadline=None)
