@@ -326,11 +326,48 @@ def _initial_poses(data: _Data, model: ProjectionModel, s_inv: np.ndarray) -> tu
     return R, t
 
 
+def _internal_bounds(bounds: dict | None) -> dict[str, tuple[float, float]]:
+    """Public-name bounds -> internal-name bounds (the focus distance becomes a vergence)."""
+    out: dict[str, tuple[float, float]] = {}
+    if not bounds:
+        return out
+    allowed = {_public(n) for n in cs.CORE_PARAMETERS} | {n for t in TERM_ORDER for n in cs.TERM_PARAMETERS[t]}
+    for name, pair in bounds.items():
+        if name not in allowed:
+            raise CalibrationError(f"bounds: unknown parameter {name!r}; expected one of {', '.join(sorted(allowed))}")
+        try:
+            lo, hi = (float(b) for b in pair)
+        except (TypeError, ValueError):
+            raise CalibrationError(f"bounds[{name!r}]: expected (low, high), got {pair!r}") from None
+        if not lo < hi:
+            raise CalibrationError(f"bounds[{name!r}]: expected low < high, got ({lo}, {hi})")
+        if name == "focus_distance_mm":
+            if lo <= 0:
+                raise CalibrationError(f"bounds['focus_distance_mm']: expected low > 0, got {lo}")
+            out["focus_vergence_per_mm"] = (0.0 if math.isinf(hi) else 1.0 / hi, 1.0 / lo)
+        else:
+            out[name] = (lo, hi)
+    return out
+
+
 def _run(data: _Data, W: np.ndarray, base: ProjectionModel, terms: Sequence[str], R0: np.ndarray, t0: np.ndarray,
-         loss: str, f_scale: float, max_nfev: int | None, mode: str = "propagated") -> _Fit:
+         loss: str, f_scale: float, max_nfev: int | None, mode: str = "propagated",
+         bounds: dict[str, tuple[float, float]] | None = None) -> _Fit:
     names = _term_names(terms)
     theta0 = np.array([cs.parameter_value(base, n) for n in names])
     scales = cs.parameter_scales(base, names)
+    lb = np.full(len(names), -np.inf)
+    ub = np.full(len(names), np.inf)
+    for j, n in enumerate(names):
+        if bounds and n in bounds:
+            lb[j] = (bounds[n][0] - theta0[j]) / scales[j]
+            ub[j] = (bounds[n][1] - theta0[j]) / scales[j]
+    bounded = bool(np.isfinite(lb).any() or np.isfinite(ub).any())
+    # start strictly inside the box
+    x0 = np.zeros(len(names))
+    if bounded:
+        width = np.where(np.isfinite(ub - lb), ub - lb, 1.0)
+        x0 = np.clip(x0, lb + 1e-9 * width, ub - 1e-9 * width)
     obs = data.obs
     pp = cs.PoseProblem(
         x_px=obs["x_px"].to_numpy(), y_px=obs["y_px"].to_numpy(), v=obs["v"].to_numpy(), h=data.h,
@@ -341,12 +378,12 @@ def _run(data: _Data, W: np.ndarray, base: ProjectionModel, terms: Sequence[str]
     # MINPACK's Levenberg-Marquardt (QR of the Jacobian) for the plain least-squares problem;
     # the trust-region reflective method (needed for robust losses) with an LSMR subproblem,
     # which avoids a dense SVD of the tall Jacobian at every iteration.
-    if loss == "linear":
+    if loss == "linear" and not bounded:
         kw = dict(method="lm")
     else:
-        kw = dict(method="trf", tr_solver="lsmr", loss=loss, f_scale=f_scale)
+        kw = dict(method="trf", tr_solver="lsmr", loss=loss, f_scale=f_scale, bounds=(lb, ub))
     res = optimize.least_squares(
-        prob.fun, np.zeros(len(names)), jac=prob.jac, x_scale=1.0, xtol=1e-10, ftol=1e-10, gtol=1e-10,
+        prob.fun, x0, jac=prob.jac, x_scale=1.0, xtol=1e-10, ftol=1e-10, gtol=1e-10,
         max_nfev=max_nfev, **kw,
     )
     e = prob.evaluate(res.x)
@@ -454,6 +491,7 @@ def calibrate(
     alpha: float = 0.0027,
     rcond: float = 1e-7,
     min_distance_spread: float = 0.1,
+    bounds: dict[str, tuple[float, float]] | None = None,
     max_nfev: int | None = 200,
 ) -> CalibrationResult:
     """Calibrate the projection model from circle-grid observations (seed 001 §2.5).
@@ -471,6 +509,8 @@ def calibrate(
         ``scipy.optimize.least_squares`` loss (``linear, soft_l1, huber, cauchy, arctan``);
         robust losses act on the whitened residual components, scale ``f_scale``.
     f_scale : float, default 1.0
+        Soft inlier threshold of a robust loss, in units of the noise standard deviation
+        (the residuals are whitened).
     weights : {"propagated", "none"}, default "propagated"
         Whiten residuals by the propagated observation covariance, or plain Euclidean mm.
     sigma_px : float, default 0.1
@@ -486,6 +526,11 @@ def calibrate(
         at a single distance the depth map is seen only to first order (magnification and
         depth scale), which leaves one combination of ``focal_length_mm``,
         ``focus_distance_mm`` and ``mla_sensor_distance_mm`` undetermined.
+    bounds : dict, optional
+        ``{parameter: (low, high)}`` in the units of the parameter table (e.g.
+        ``{"focal_length_mm": (24, 26), "k1": (-1e-3, 1e-3)}``); bounded problems use the
+        trust-region reflective method. A bound that is active at the solution makes the
+        reported standard errors optimistic.
     max_nfev : int, default 200
         Function-evaluation limit of each least-squares run.
 
@@ -529,8 +574,10 @@ def calibrate(
     R0, t0 = _initial_poses(data, nominal, _weights(data, "propagated", 0.1, 0.01) if weights == "none" else W)
     rmode = "object" if weights == "none" else "propagated"
 
+    ibounds = _internal_bounds(bounds)
+
     def run(base: ProjectionModel, terms_: Sequence[str], R_: np.ndarray, t_: np.ndarray) -> _Fit:
-        return _run(data, W, base, terms_, R_, t_, loss, float(f_scale), max_nfev, rmode)
+        return _run(data, W, base, terms_, R_, t_, loss, float(f_scale), max_nfev, rmode, ibounds)
 
     def dof_of(fit: _Fit) -> int:
         return int(3 * fit.valid.sum()) - len(fit.names) - 6 * n_poses

@@ -278,3 +278,17 @@ def test_nonfinite_observations_are_dropped_and_counted():
     obs.loc[3, "v"] = 1.0  # below v_min: not mappable
     r = calibrate(obs, cam, terms="none", sigma_px=SIGMA_PX, sigma_v=SIGMA_V)
     assert r.n_dropped == 3 and r.n_points == len(obs) - 3
+
+
+def test_bounds_are_honoured():
+    true = default_camera().replace(k1=1e-4)
+    obs = scene(true)
+    r = calibrate(obs, default_camera(), terms=["k1"], sigma_px=SIGMA_PX, sigma_v=SIGMA_V,
+                  bounds={"k1": (-1e-3, 5e-5), "focus_distance_mm": (1000.0, 1050.0)})
+    assert r.model.k1 == pytest.approx(5e-5, rel=1e-6)  # truth 1e-4 lies outside: the bound is active
+    assert 1000.0 <= r.model.focus_distance_mm <= 1050.0
+    free = calibrate(obs, default_camera(), terms=["k1"], sigma_px=SIGMA_PX, sigma_v=SIGMA_V,
+                     bounds={"k1": (-1e-3, 1e-3)})
+    assert free.model.k1 == pytest.approx(1e-4, rel=0.05)  # inactive bounds change nothing
+    with pytest.raises(CalibrationError, match="bounds"):
+        calibrate(obs, default_camera(), terms=["k1"], bounds={"k7": (0, 1)})
