@@ -32,6 +32,10 @@ def register(app: typer.Typer) -> None:
         workers: int | None = typer.Option(
             None, "--workers", help="Local worker processes (default: one per core; 1 = in this process)."
         ),
+        minimum_zone: bool = typer.Option(
+            True, "--minimum-zone/--no-minimum-zone",
+            help="Also compute the minimum-zone flatness per face (a linear program; the slowest statistic).",
+        ),
         no_report: bool = typer.Option(False, "--no-report", help="Write the tables only, no report.html."),
         quiet: bool = typer.Option(False, "--quiet", help="No progress bar."),
     ) -> None:
@@ -57,7 +61,7 @@ def register(app: typer.Typer) -> None:
 
             result = assess_files(
                 clouds, truth, methods=methods, reference_face=reference_face, workers=workers,
-                scheduler=scheduler, progress=_progress,
+                scheduler=scheduler, progress=_progress, assess_options={"minimum_zone": minimum_zone},
             )
         inputs = sorted({str(p) for p in result.acquisitions.get("path", [])} |
                         {str(p) for p in result.failures["input"] if Path(str(p)).is_file()})
@@ -96,7 +100,7 @@ def register(app: typer.Typer) -> None:
             out, result.faces, title="plenometry accuracy report", failures=result.failures,
             acquisitions=result.acquisitions, truth=truth, deviation=deviation, inputs=inputs,
             parameters={"methods": list(methods), "reference_face": reference_face, "board": spec.to_dict(),
-                        "scheduler": scheduler, "workers": workers},
+                        "scheduler": scheduler, "workers": workers, "minimum_zone": minimum_zone},
         )
         typer.echo(f"assessed {result.n_ok} acquisition(s) x {len(methods)} method(s), {len(result.failures)} skipped")
         typer.echo(str(report))

@@ -1,0 +1,61 @@
+"""The user's path through the CLI: simulate exports, assess them (one corrupt), read the tables."""
+
+from __future__ import annotations
+
+import json
+
+import pandas as pd
+import pytest
+
+
+@pytest.fixture(scope="module")
+def exports(tmp_path_factory):
+    """``plenometry simulate`` noise free, 2 exports at 450 mm, plus a corrupt PCD."""
+    from reports.cli import main
+
+    d = tmp_path_factory.mktemp("cli") / "exports"
+    code = main(["simulate", "--out", str(d), "--distance-mm", "450", "--count", "2", "--sigma-px", "0",
+                 "--dropout", "0", "--pixel-stride", "8", "--tilt-x-deg", "1.5", "--seed", "3", "--quiet"])
+    assert code == 0
+    (d / "broken.pcd").write_bytes(b"VERSION 0.7\nFIELDS x\nPOINTS 12\nDATA ascii\n1 2\n")
+    return d
+
+
+def test_simulate_writes_exports_and_a_manifest(exports):
+    files = sorted(p.name for p in exports.glob("*.pcd"))
+    assert files == ["acq_001.pcd", "acq_002.pcd", "broken.pcd"]
+    m = json.loads((exports / "manifest.json").read_text())
+    assert m["runs"]["acq"]["calibration"]["mode"] == "true"  # auto: noise free -> true model
+    assert m["runs"]["acq"]["camera"]["sigma_px"] == 0.0
+    assert len(m["acquisitions"][0]["board_from_camera"]) == 4
+
+
+def test_simulate_refuses_to_overwrite(exports, run_cli):
+    r = run_cli("simulate", "--out", exports, "--distance-mm", "450", "--count", "1", "--quiet", "--pixel-stride", "8")
+    assert r.code == 2 and "exists" in r.err and "Traceback" not in r.err
+
+
+def test_assess_noise_free_exports_with_a_corrupt_one(exports, tmp_path, run_cli):
+    out = tmp_path / "assessed"
+    r = run_cli("assess", str(exports / "*.pcd"), "--method", "cad", "--workers", "1", "--no-minimum-zone",
+                "--quiet", "--out", out)
+    assert r.code == 0, r
+    assert r.out.strip().splitlines()[-1] == str(out / "report.html")
+    assert "broken.pcd" in r.err  # reported ...
+    faces = pd.read_csv(out / "faces.csv", keep_default_na=False, na_values=[""])
+    assert sorted(faces["acquisition"].unique()) == ["acq_001", "acq_002"]  # ... and skipped
+    assert faces["error_mm"].abs().max() <= 0.01  # noise-free capture, cad: <= 10 um on every face
+    pq = pd.read_parquet(out / "faces.parquet")
+    pd.testing.assert_series_equal(pq["error_mm"], faces["error_mm"], check_exact=False, rtol=1e-12)
+    fails = pd.read_csv(out / "tables" / "failures.csv")
+    assert fails["input"].str.endswith("broken.pcd").any()
+    assert (out / "summary.csv").is_file() and (out / "figures" / "deviation_map.png").is_file()
+    # the inputs are untouched
+    assert (exports / "acq_001.pcd").read_bytes()[:5] == b"# .PC"
+
+
+def test_assess_user_mistakes_are_one_line_errors(tmp_path, run_cli):
+    r = run_cli("assess", str(tmp_path / "nothing_*.pcd"), "--out", tmp_path / "o", "--quiet")
+    assert r.code == 2 and r.err.startswith("error:") and "Traceback" not in r.err
+    r = run_cli("assess", str(tmp_path), "--method", "best", "--out", tmp_path / "o", "--quiet")
+    assert r.code == 2 and "method" in r.err
