@@ -21,3 +21,7 @@ __all__ += [
     "AcceptanceError", "AcceptanceResult", "BoardMismatchError", "CompareError", "ComparisonResult",
     "acceptance_figures", "compare_runs", "form_figures", "load_runs",
 ]
+
+from .batch import BatchError, BatchResult, assess_files, expand_inputs  # noqa: E402  (demo engineer)
+
+__all__ += ["BatchError", "BatchResult", "assess_files", "expand_inputs"]

@@ -80,3 +80,27 @@ __all__ += [
     "target_poses",
     "write_observations",
 ]
+
+from plenoptic.simulate import (  # noqa: E402  (demo engineer; open3d is imported only inside capture)
+    Acquisition,
+    CameraCalibration,
+    SimulatedCamera,
+    SimulationError,
+    board_pose,
+    camera_calibration,
+    capture,
+    iter_capture,
+    write_acquisitions,
+)
+
+__all__ += [
+    "Acquisition",
+    "CameraCalibration",
+    "SimulatedCamera",
+    "SimulationError",
+    "board_pose",
+    "camera_calibration",
+    "capture",
+    "iter_capture",
+    "write_acquisitions",
+]
