@@ -74,6 +74,7 @@ __all__ = [
     "max_refocus_parameter",
     "StandardPlenopticCamera",
     "refocus_many",
+    "refocus_table",
 ]
 
 #: keyword names of a camera, in the order the CLI prints them (same names as the CLI flags)
@@ -618,3 +619,37 @@ def refocus_many(cameras: Sequence[StandardPlenopticCamera], a: Any):
         }
     )
 
+
+def refocus_table(names: Sequence[str] | None = None, a: Any = (0, 1, 2, 3, 4)):
+    """Predictions for the paper presets (seed 000 Tables 1–2) over a grid of ``a`` — for reports.
+
+    Parameters
+    ----------
+    names : sequence of str, optional
+        Preset names (:func:`plenoptic.refocus_presets.preset_names`); default all of them.
+    a : array_like, default (0, 1, 2, 3, 4)
+        Refocusing parameters (Table 4's). Values a preset cannot refocus to (its plane would lie
+        inside the main lens) are left out for that preset. Negative values are allowed; mind
+        :attr:`StandardPlenopticCamera.dof_crossover_parameter` when reading their DoF.
+
+    Returns
+    -------
+    pandas.DataFrame
+        Columns ``preset, focus_distance_mm`` and those of :meth:`StandardPlenopticCamera.refocus`.
+    """
+    import pandas as pd
+
+    from plenoptic.refocus_presets import preset, preset_names
+
+    aa = np.atleast_1d(_as_float_array("a", a)).ravel()
+    frames = []
+    for name in list(names) if names is not None else preset_names():
+        cam = preset(name)
+        ok = aa[aa < cam.max_refocus_parameter]
+        df = cam.refocus(ok)
+        df.insert(0, "focus_distance_mm", cam.focus_distance_mm)
+        df.insert(0, "preset", cam.name)
+        frames.append(df)
+    if not frames:
+        raise RefocusError("names: expected at least one preset name")
+    return pd.concat(frames, ignore_index=True)

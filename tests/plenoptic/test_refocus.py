@@ -471,3 +471,15 @@ def test_any_valid_camera_keeps_the_invariants(ds, m, fs, da, fill, fu, h, defoc
 def test_exit_pupil_narrower_than_a_micro_lens_is_rejected():
     with pytest.raises(RefocusError, match="exit pupil must look wider"):
         preset("f193-mla2-inf", pixel_pitch_mm=0.00001, micro_image_px=2)
+
+
+def test_refocus_table_for_reports():
+    from plenoptic.refocus import refocus_table
+
+    t = refocus_table()
+    assert list(t.columns) == ["preset", "focus_distance_mm", "a", "near_mm", "distance_mm", "far_mm", "dof_mm"]
+    assert set(t.preset) == set(preset_names()) and len(t) == 16 * 5
+    row = t[(t.preset == "f193-mla2-inf") & (t.a == 1)].iloc[0]
+    assert row.distance_mm == pytest.approx(962.7459, abs=5e-4)  # Table 4
+    small = refocus_table(["f197-mla2-inf"], a=[0, 4, 5.5])  # 5.5 is beyond this preset's limit (5.007)
+    assert small.a.tolist() == [0.0, 4.0]
