@@ -73,7 +73,7 @@ OVERALL_QUANTITIES = ("error_mm", "abs_error_mm", "std_mm")
 TEST_COLUMNS = (
     "group_a", "group_b", "scope", "item", "alias", "design", "n_a", "n_b", "n_faces",
     "mean_a_mm", "mean_b_mm", "sd_a_mm", "sd_b_mm", "diff_mm", "ci_low_mm", "ci_high_mm",
-    "ci_method", "test", "statistic", "df", "p_value", "p_holm", "rank_test", "rank_statistic",
+    "ci_method", "se_mm", "mdd_mm", "test", "statistic", "df", "p_value", "p_holm", "rank_test", "rank_statistic",
     "rank_p_value", "rank_p_holm", "cohen_d", "hedges_g", "rank_biserial", "significant",
     "significant_rank",
 )
@@ -440,6 +440,7 @@ def _independent(items, a, b, *, n_resamples, confidence, rng) -> list[dict]:
                 "item": k, "design": "independent", "n_a": na, "n_b": nb,
                 "mean_a_mm": A[i].mean(), "mean_b_mm": B[i].mean(), "sd_a_mm": math.sqrt(va[i]),
                 "sd_b_mm": math.sqrt(vb[i]), "diff_mm": diff[i], "ci_low_mm": lo[i], "ci_high_mm": hi[i],
+                "se_mm": math.sqrt(va[i] / na + vb[i] / nb),
                 "ci_method": how, "test": "welch_t", "statistic": welch.statistic[i], "df": welch.df[i],
                 "p_value": welch.pvalue[i], "rank_test": "mann_whitney_u", "rank_statistic": mwu.statistic[i],
                 "rank_p_value": mwu.pvalue[i], "cohen_d": d[i], "hedges_g": d[i] * j,
@@ -467,6 +468,7 @@ def _paired(items, a, b, *, n_resamples, confidence, rng) -> list[dict]:
                 "item": k, "design": "paired", "n_a": n, "n_b": n, "mean_a_mm": A[i].mean(),
                 "mean_b_mm": B[i].mean(), "sd_a_mm": A[i].std(ddof=1), "sd_b_mm": B[i].std(ddof=1),
                 "diff_mm": D[i].mean(), "ci_low_mm": lo[i], "ci_high_mm": hi[i], "ci_method": how,
+                "se_mm": D[i].std(ddof=1) / math.sqrt(n),
                 "test": "paired_t", "statistic": tt.statistic[i], "df": float(n - 1), "p_value": tt.pvalue[i],
                 "rank_test": "wilcoxon", "rank_statistic": wx.statistic[i], "rank_p_value": wx.pvalue[i],
                 "cohen_d": dz[i], "hedges_g": dz[i] * j,
@@ -667,6 +669,25 @@ def _select_pairs(runs: list[Run], pairs: Any) -> tuple[list[tuple[Run, Run]], s
     return chosen, f"{len(chosen)} of {len(everything)} pairs compared, as requested"
 
 
+def _holm(t: pd.DataFrame, alpha: float, by: Sequence[str] = ("design",)) -> pd.DataFrame:
+    """Holm across the rows of each family (``by``), flags, and the minimum detectable difference.
+
+    ``mdd_mm`` is the difference the t-test detects with 80 % power at the strictest Holm step
+    (level alpha/m for a family of m): ``(t_{1-alpha/2m, df} + t_{0.8, df}) * se_mm``.
+    """
+    t = t.copy()
+    for _, idx in t.groupby(list(by) if len(by) > 1 else by[0], sort=False).groups.items():
+        m = len(idx)
+        t.loc[idx, "p_holm"] = holm_adjust(t.loc[idx, "p_value"].to_numpy(np.float64))
+        t.loc[idx, "rank_p_holm"] = holm_adjust(t.loc[idx, "rank_p_value"].to_numpy(np.float64))
+        df = t.loc[idx, "df"].to_numpy(np.float64)
+        q = stats.t.ppf(1.0 - alpha / (2.0 * m), df) + stats.t.ppf(0.8, df)
+        t.loc[idx, "mdd_mm"] = q * t.loc[idx, "se_mm"].to_numpy(np.float64)
+    t["significant"] = t["p_holm"] < alpha
+    t["significant_rank"] = t["rank_p_holm"] < alpha
+    return t
+
+
 def _table(rows: list[dict], pair: tuple[Run, Run], scope: str, alias: dict, alpha: float,
            n_faces: dict | None = None) -> pd.DataFrame:
     """Finish test rows of one pair: labels, Holm per design, flags, fixed column order."""
@@ -676,11 +697,7 @@ def _table(rows: list[dict], pair: tuple[Run, Run], scope: str, alias: dict, alp
     t["group_a"], t["group_b"], t["scope"] = pair[0].label, pair[1].label, scope
     t["alias"] = [alias.get(k, "") for k in t["item"]]
     t["n_faces"] = [n_faces[k] if n_faces else 1 for k in t["item"]]
-    for design, idx in t.groupby("design").groups.items():  # Holm across the faces of one design
-        t.loc[idx, "p_holm"] = holm_adjust(t.loc[idx, "p_value"].to_numpy(np.float64))
-        t.loc[idx, "rank_p_holm"] = holm_adjust(t.loc[idx, "rank_p_value"].to_numpy(np.float64))
-    t["significant"] = t["p_holm"] < alpha
-    t["significant_rank"] = t["rank_p_holm"] < alpha
+    t = _holm(t, alpha)
     for c in ("n_a", "n_b", "n_faces"):
         t[c] = t[c].astype(np.int64)
     return t[list(TEST_COLUMNS)]
@@ -701,6 +718,7 @@ def compare_runs(
     mpe_mm: float | Mapping[str, float] | None = None,
     split_by: Sequence[str] | str | None = "auto",
     pairs: str | Sequence[tuple[str, str]] = "auto",
+    holm_family: str = "pair",
 ) -> ComparisonResult:
     """Compare two or more runs of one board, face by face and overall.
 
@@ -735,7 +753,11 @@ def compare_runs(
         that differ in exactly one factor (input, distance or method; see :attr:`Run.factors`),
         so a distance × method table compares each method across distances and the methods at
         each distance, never a confounded "other distance *and* other method" pair.
-        ``"auto"``: ``"one_factor"`` when the runs vary in two or more factors, else ``"all"``. Omnibus tests always use every run.
+        ``"auto"``: ``"one_factor"`` when the runs vary in two or more factors, else ``"all"``.
+        Omnibus tests always use every run.
+    holm_family : {"pair", "all"}
+        The family of the Holm correction: the faces of one pair (default), or every face of
+        every pair (strict family-wise control over the whole comparison; per design).
 
     Returns
     -------
@@ -751,6 +773,8 @@ def compare_runs(
         raise CompareError(f"alpha: expected a level in (0, 1), got {alpha!r}")
     if not 0.0 < confidence < 1.0:
         raise CompareError(f"confidence: expected a level in (0, 1), got {confidence!r}")
+    if holm_family not in ("pair", "all"):
+        raise CompareError(f"holm_family: expected 'pair' or 'all', got {holm_family!r}")
     if isinstance(n_resamples, bool) or int(n_resamples) != n_resamples or n_resamples < 99:
         raise CompareError(f"n_resamples: expected an integer >= 99, got {n_resamples!r}")
     runs = list(runs) if all(isinstance(r, Run) for r in runs) else load_runs(runs, labels, split_by=split_by)
@@ -775,6 +799,7 @@ def compare_runs(
 
     face_tables, overall_tables, ba_rows, ba_pts, paired_pairs = [], [], [], [], []
     pair_list, pair_note = _select_pairs(runs, pairs)
+    notes = [pair_note] if pair_note else []
     for a, b in pair_list:
         is_paired = _is_paired(a, b, paired)
         if is_paired:
@@ -812,10 +837,13 @@ def compare_runs(
                                          kind="stable"))
         overall_tables.append(_overall(a, b, is_paired, kw, alpha, skipped))
 
+    pairwise = pd.concat(face_tables, ignore_index=True)
+    if holm_family == "all" and len(pairwise):
+        pairwise = _holm(pairwise, alpha)[list(TEST_COLUMNS)]
+        notes.append("Holm correction across every face of every pair (holm_family='all')")
     prediction, dependence = predicted_vs_measured(runs, predictor, distances_mm, skipped=skipped)
     from metrology.acceptance import acceptance_figures  # acceptance imports this module
 
-    notes = [pair_note] if pair_note else []
     if paired is None and not paired_pairs:
         notes.append("no two runs are the same acquisitions processed twice (one source, two methods): every "
                      "comparison uses the independent design; pass paired=True (--paired) if they are")
@@ -832,7 +860,7 @@ def compare_runs(
             "distance_mm": float(r.distance_mm if r.distance_mm is not None else dist.get(r.label, 0.0)),
             "distance_known": r.distance_mm is not None or r.label in dist,
             "n_acquisitions": r.n_acquisitions, "n_faces": int(r.faces["face"].nunique())} for r in runs]),
-        pairwise=pd.concat(face_tables, ignore_index=True),
+        pairwise=pairwise,
         overall=pd.concat(overall_tables, ignore_index=True),
         omnibus=_omnibus(runs, values, board, alias, alpha, skipped),
         bland_altman=pd.DataFrame(ba_rows, columns=list(BLAND_ALTMAN_COLUMNS)),

@@ -180,8 +180,9 @@ def _context(result: Any, *, charts: bool = True) -> dict:
             "flagged": t.loc[t["significant"], "item"].tolist(),
             "flagged_rank": t.loc[t["significant_rank"], "item"].tolist(),
             "table": _view(flagged, ["item", "alias", "n_a", "n_b", "mean_a_mm", "mean_b_mm", "diff_mm", "ci_low_mm",
-                                     "ci_high_mm", "statistic", "p_value", "p_holm", "rank_p_holm", "hedges_g",
-                                     "rank_biserial"], rename={"item": "face"}),
+                                     "ci_high_mm", "mdd_mm", "statistic", "p_value", "p_holm", "rank_p_holm",
+                                     "hedges_g", "rank_biserial"], rename={"item": "face"}),
+            "mdd_median_mm": float(t["mdd_mm"].median()) if len(t) else 0.0,
             "chart": _forest_chart(t, f"{b} − {a} ({design})", alpha) if charts and len(t) else "",
         })
     ov = result.overall

@@ -55,6 +55,10 @@ def register(app: typer.Typer) -> None:
             "every pair (default: paired only where detected)."),
         independent: bool = typer.Option(False, "--independent", help="Never pair runs (independent tests only)."),
         alpha: float = typer.Option(0.05, "--alpha", help="Family-wise significance level of the Holm-corrected flags."),
+        holm_family: str = typer.Option(
+            "pair", "--holm-family", help="Holm family: pair (the faces of each pair) or all (every face of every pair)."),
+        pairs: str = typer.Option(
+            "auto", "--pairs", help="Pairs tested: auto, all, or one_factor (pairs differing in one factor only)."),
         metric: str = typer.Option(
             "error_mm", "--metric", help="Per-face value compared: error_mm, relative_error_mm, std_mm, flatness_mm ..."),
         n_resamples: int = typer.Option(9999, "--n-resamples", help="Bootstrap resamples for the confidence intervals."),
@@ -91,7 +95,7 @@ def register(app: typer.Typer) -> None:
         loaded = load_runs([Path(r) for r in runs], label_list, split_by=split_by)
         result = compare_runs(
             loaded, metric=metric, alpha=alpha, paired=True if paired else (False if independent else None),
-            n_resamples=n_resamples, rng=seed, mpe_mm=mpe_mm,
+            n_resamples=n_resamples, rng=seed, mpe_mm=mpe_mm, holm_family=holm_family, pairs=pairs,
             predictor=_predictor(camera, sigma_px, micro_lens_diameter_px, noise_floor_mm),
         )
         html = write_comparison_report(result, out, overwrite=overwrite, charts=not no_charts)

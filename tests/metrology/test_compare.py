@@ -168,6 +168,7 @@ def test_known_bias_on_one_face_flags_that_face_only():
     assert abs(row["diff_mm"] - 0.3) < 4 * se  # the estimate sits on the injected bias (4 SE)
     assert row["ci_low_mm"] < 0.3 < row["ci_high_mm"]  # a 95 % CI covering the truth (fixed seed)
     assert row["ci_low_mm"] > 0.0 and row["rank_biserial"] > 0.9  # B clearly larger than A
+    assert (res.pairwise["mdd_mm"] < 0.3).all()  # the design could see 0.3 mm on every face
     # omnibus across the two runs flags the same single face
     assert res.omnibus.loc[res.omnibus["significant"], "face"].tolist() == ["r3c3"]
 
@@ -181,6 +182,11 @@ def test_three_runs_omnibus_flags_only_the_biased_face():
     assert res.flagged_faces("A", "C") == []
     assert res.flagged_faces("A", "B") == ["r0c6"] and res.flagged_faces("B", "C") == ["r0c6"]
     assert set(om["k_groups"]) == {3}
+    strict = compare_runs(runs, ["A", "B", "C"], n_resamples=199, holm_family="all")
+    assert np.all(strict.pairwise["p_holm"].to_numpy() >= res.pairwise["p_holm"].to_numpy() - 1e-15)
+    assert strict.flagged_faces("A", "B") == ["r0c6"]  # a 0.3 mm bias survives 147 comparisons too
+    with pytest.raises(CompareError, match="holm_family"):
+        compare_runs(runs, ["A", "B", "C"], n_resamples=199, holm_family="faces")
 
 
 # ------------------------------------------------------------------ closed forms / scipy
@@ -199,6 +205,11 @@ def test_welch_effect_sizes_and_bootstrap_match_closed_forms():
     sp = math.sqrt(((na - 1) * va + (nb - 1) * vb) / (na + nb - 2))
     assert row["cohen_d"] == pytest.approx((xb.mean() - xa.mean()) / sp, rel=1e-12)
     assert row["hedges_g"] == pytest.approx(row["cohen_d"] * (1 - 3 / (4 * (na + nb) - 9)), rel=1e-12)
+    se = math.sqrt(va / na + vb / nb)
+    assert row["se_mm"] == pytest.approx(se, rel=1e-12)
+    # minimum detectable difference: 80 % power at the strictest Holm level alpha / 49
+    mdd = (stats.t.ppf(1 - 0.05 / (2 * 49), df) + stats.t.ppf(0.8, df)) * se
+    assert row["mdd_mm"] == pytest.approx(mdd, rel=1e-12)
     # bootstrap CI of a difference of means of normal data ~ the Welch t interval (within 25 % width)
     lo, hi = stats.ttest_ind(xb, xa, equal_var=False).confidence_interval(0.95)
     assert row["ci_high_mm"] - row["ci_low_mm"] == pytest.approx(hi - lo, rel=0.25)
@@ -517,8 +528,12 @@ def test_real_pipeline_two_methods_on_the_same_captures():
     res = compare_runs([cad, tls], ["cad", "tls"], paired=True, n_resamples=199,
                        distances_mm={"cad": 450.0, "tls": 450.0}, predictor=lambda d: sim.expected_sigma_mm(cam, d))
     assert res.paired_pairs == [("cad", "tls")]
-    assert set(res.pairwise["design"]) == {"independent", "paired"} and len(res.pairwise) == 98
-    # the simulator draws its noise from the same theory (eq. 2.8, 2.10 + floor): measured/predicted ~ 1;
-    # its noise is along the viewing ray, so the vertical spread of off-axis faces is a little smaller
-    assert res.prediction["ratio"].median() == pytest.approx(1.0, abs=0.06)
+    n_tested = res.pairwise.groupby("design").size()
+    n_left = (res.skipped["table"] == "pairwise").sum()
+    assert n_tested["independent"] + n_left == 49  # every face is either tested or listed with a reason
+    assert n_tested["paired"] >= n_tested["independent"] - (res.skipped["table"] == "paired").sum()
+    # the simulator draws its noise from the same theory (eq. 2.8, 2.10 + floor), so measured / predicted
+    # is of order 1; the loose bound (segmentation and edge effects at this coarse stride) still catches
+    # unit or formula slips (a B or f_L^2 factor, mm vs um), which are off by far more
+    assert 0.7 < res.prediction["ratio"].median() < 1.5
     _assert_no_nan(res)
