@@ -253,8 +253,9 @@ def acceptance_figures(
         if points and run.label in points:
             faces = _merge_points(run, points[run.label], trim_fraction)
             run = dataclasses.replace(run, faces=faces)
-            form_src = {k: "points (metrology.planes)" for k in form_src}
-            form_src["probing_form"] = f"points (trimmed {trim_fraction:.1%})"
+            form_src = {k: "points (metrology.planes) where given, else faces table" for k in form_src}
+            form_src["probing_form"] = (f"points (trimmed {trim_fraction:.1%}) where given, else faces table "
+                                        "(untrimmed LS range)")
         spec = [("flatness", "flatness_mm"), ("flatness_minzone", "flatness_minzone_mm"),
                 ("probing_form", "probing_form_mm" if "probing_form_mm" in faces.columns else "flatness_mm"),
                 ("probing_size", "error_mm")]
@@ -290,6 +291,8 @@ def _merge_points(run, per_acq: Mapping[str, Mapping[str, Any]], trim_fraction: 
     for c in ("flatness_mm", "flatness_minzone_mm"):  # keep the table's value where no points came
         if c in run.faces.columns:
             merged[c] = merged[c].fillna(run.faces[c])
+    if "flatness_mm" in merged.columns:  # no points: the untrimmed LS range stands in for the form
+        merged["probing_form_mm"] = merged["probing_form_mm"].fillna(merged["flatness_mm"])
     return merged
 
 

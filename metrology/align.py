@@ -269,31 +269,58 @@ def _profile_sharpness(xy: np.ndarray, z: np.ndarray, theta: float, bin_mm: floa
     return total
 
 
-def _edge_angle_mod90(xy: np.ndarray, z: np.ndarray, bin_mm: float) -> float:
-    """Edge direction modulo 90° (rad, in [-π/4, π/4)): maximiser of the sharpness of the
-    binned height profiles along the two grid directions (:func:`_profile_sharpness`)."""
-    z = z - np.median(z)
-    step = np.deg2rad(1.0)
-    coarse = np.arange(-np.pi / 4, np.pi / 4, step)
-    f = np.array([_profile_sharpness(xy, z, t, bin_mm) for t in coarse])
+def _edge_cells(xy: np.ndarray, z: np.ndarray, cell: float, step_mm: float) -> np.ndarray:
+    """Centres (K, 2) of raster cells where the mean height jumps by more than ``step_mm``."""
+    lo = xy.min(axis=0)
+    ij = np.floor((xy - lo) / cell).astype(np.int64)
+    shape = (int(ij[:, 0].max()) + 1, int(ij[:, 1].max()) + 1)
+    key = ij[:, 0] * shape[1] + ij[:, 1]
+    cnt = np.bincount(key, minlength=shape[0] * shape[1]).reshape(shape)
+    sz = np.bincount(key, weights=z, minlength=shape[0] * shape[1]).reshape(shape)
+    valid = cnt > 0
+    m = np.where(valid, sz / np.maximum(cnt, 1), 0.0)
+    edge = np.zeros(shape, dtype=bool)
+    jx = valid[1:, :] & valid[:-1, :] & (np.abs(m[1:, :] - m[:-1, :]) > step_mm)
+    jy = valid[:, 1:] & valid[:, :-1] & (np.abs(m[:, 1:] - m[:, :-1]) > step_mm)
+    edge[1:, :] |= jx
+    edge[:-1, :] |= jx
+    edge[:, 1:] |= jy
+    edge[:, :-1] |= jy
+    ii, jj = np.nonzero(edge)
+    return lo + (np.column_stack([ii, jj]) + 0.5) * cell
+
+
+def _peakiness(e: np.ndarray, theta: float, bin_mm: float) -> float:
+    """Σ counts² of the projections of the edge cells on θ and θ + 90° (Hough-like)."""
+    c, s = np.cos(theta), np.sin(theta)
+    total = 0.0
+    for u in (c * e[:, 0] + s * e[:, 1], -s * e[:, 0] + c * e[:, 1]):
+        k = np.floor((u - u.min()) / bin_mm).astype(np.int64)
+        cnt = np.bincount(k).astype(np.float64)
+        total += float(cnt @ cnt)
+    return total
+
+
+def _edge_angle_mod90(xy: np.ndarray, z: np.ndarray, cell: float, step_mm: float = 0.8) -> float:
+    """Edge direction modulo 90° (rad, in [-π/4, π/4)).
+
+    The block edges are found as height jumps on a raster; the angle is the one at which their
+    projections on two perpendicular axes pile up most (a two-direction Hough transform). Works
+    for a partial view with a few blocks. Falls back to the profile-sharpness criterion when
+    there are too few edge cells.
+    """
+    e = _edge_cells(xy, z, cell, step_mm)
+    if e.shape[0] >= 20:
+        score = lambda t: _peakiness(e, t, cell)  # noqa: E731
+    else:
+        zc = z - np.median(z)
+        score = lambda t: _profile_sharpness(xy, zc, t, 0.5)  # noqa: E731
+    coarse = np.arange(-np.pi / 4, np.pi / 4, np.deg2rad(0.5))
+    f = np.array([score(t) for t in coarse])
     k = int(np.argmax(f))
-    fine = coarse[k] + np.deg2rad(np.linspace(-1.0, 1.0, 41))
-    f2 = np.array([_profile_sharpness(xy, z, t, bin_mm) for t in fine])
-    k2 = int(np.argmax(f2))
-    a, b = fine[max(k2 - 1, 0)], fine[min(k2 + 1, fine.size - 1)]
-    gr = (np.sqrt(5.0) - 1.0) / 2.0
-    c1, c2 = b - gr * (b - a), a + gr * (b - a)
-    f1, g2 = -_profile_sharpness(xy, z, c1, bin_mm), -_profile_sharpness(xy, z, c2, bin_mm)
-    for _ in range(12):
-        if f1 <= g2:
-            b, c2, g2 = c2, c1, f1
-            c1 = b - gr * (b - a)
-            f1 = -_profile_sharpness(xy, z, c1, bin_mm)
-        else:
-            a, c1, f1 = c1, c2, g2
-            c2 = a + gr * (b - a)
-            g2 = -_profile_sharpness(xy, z, c2, bin_mm)
-    t = 0.5 * (a + b)
+    fine = coarse[k] + np.deg2rad(np.linspace(-0.5, 0.5, 21))
+    f2 = np.array([score(t) for t in fine])
+    t = float(fine[int(np.argmax(f2))])
     return float((t + np.pi / 4) % (np.pi / 2) - np.pi / 4)
 
 
@@ -366,14 +393,14 @@ def coarse_pose(points, truth, *, max_points: int = 60_000, cell_mm: float | Non
     area = np.ptp(q[:, 0]) * np.ptp(q[:, 1])
     spacing = float(np.sqrt(max(area, 1e-12) / q.shape[0]))
     it = subsample(q.shape[0], 20_000, rng)
-    theta = _edge_angle_mod90(q[it, :2], q[it, 2], 0.5)
+    theta = _edge_angle_mod90(q[it, :2], q[it, 2], max(1.0, 1.5 * float(np.sqrt(max(area, 1e-12) / it.size))))
     q = apply_transform(rigid_transform(rot_z(-theta), [0, 0, 0]), q)
     cell = float(cell_mm) if cell_mm is not None else max(3.0, 2.0 * spacing)
     extent = float(np.sqrt(np.ptp(q[:, 0]) ** 2 + np.ptp(q[:, 1]) ** 2))
     nm = int(np.ceil(extent / cell)) + 2
     # placements whose patch overlaps the plate by at least ~40 % of the patch size
     cm = _cad_map(grid, cell, pad_mm=0.6 * extent + 10.0, nm=nm)
-    best = None
+    hyps = []
     for flip in (1, -1):
         hf = np.eye(3) if flip == 1 else rot_x(np.pi)
         for k in range(4):
@@ -382,23 +409,48 @@ def coarse_pose(points, truth, *, max_points: int = 60_000, cell_mm: float | Non
             lo = qk[:, :2].min(axis=0)
             m, w = _raster(qk[:, :2], qk[:, 2], lo, cell, (nm, nm))
             score, t, off = _match(cm, m, w)
-            if best is None or score < best[0]:
-                best = (score, h, lo, t, off, flip, k)
-    score, h, lo, t, off, flip, k = best
-    # measured raster cell (0,0) lands on CAD cell t: shift xy by (cad origin + t*cell) - lo
-    shift_xy = cm.origin + np.array(t) * cell - lo
-    rot = h @ rot_z(-theta) @ r0
-    trans = np.array([shift_xy[0], shift_xy[1], -off]) - rot @ c
+            hyps.append((score, h, lo, t, off, flip, k))
+    best_score = min(hh[0] for hh in hyps)
+    cands = sorted((hh for hh in hyps if hh[0] <= 1.5 * best_score + 1e-6), key=lambda hh: hh[0])[:4]
+    # verify the candidates on the points: refine each in the plane, then score the residual to
+    # the CAD height map (median offset, truncated quadratic) — decisive where the raster is not
+    iv = subsample(s.shape[0], 20_000, rng)
+    sv = s[iv]
+    scored = []
+    for score, h, lo, t, off, flip, k in cands:
+        shift_xy = cm.origin + np.array(t) * cell - lo
+        rot = h @ rot_z(-theta) @ r0
+        trans = np.array([shift_xy[0], shift_xy[1], -off]) - rot @ c
+        tk = rigid_transform(rot, trans)
+        if len(cands) > 1:
+            tk, _ = refine_in_plane(sv, truth, tk, iterations=3)
+            b = apply_transform(tk, sv)
+            r = b[:, 2] - grid.height_map(b[:, :2], outside_mm=0.0)
+            r = np.minimum(np.abs(r - np.median(r)), 5.0)
+            fine = float(np.mean(r * r))
+        else:
+            fine = 0.0
+        scored.append((fine, tk, score, flip, k))
+    best_fine = min(x[0] for x in scored)
+    # a symmetric board (the thesis board is symmetric under a half turn) or a symmetric partial
+    # view matches several hypotheses equally well; among those, prefer the one whose board x
+    # axis is closest to the camera x axis (deterministic; documented)
+    tied = [x for x in scored if x[0] <= 1.05 * best_fine + 1e-9]
+    fine, pose, score, flip, k = max(tied, key=lambda x: float(x[1][0, 0]))
     info = {
         "normal_camera": (normal if flip == 1 else -normal),
         "edge_angle_rad": theta,
         "quarter_turns": k,
         "flipped": flip == -1,
         "match_rms_mm": float(np.sqrt(max(score, 0.0))),
+        "n_equivalent_hypotheses": len(tied),
+        "n_verified_hypotheses": len(cands),
+        "verify_rms_mm": float(np.sqrt(fine)),
+        "hypothesis_rms_mm": sorted(float(np.sqrt(max(hh[0], 0.0))) for hh in hyps),
         "raster_cell_mm": cell,
         "spacing_mm": spacing,
     }
-    return rigid_transform(rot, trans), info
+    return pose, info
 
 
 # ---------------------------------------------------------------------------- in-plane refine
@@ -592,10 +644,10 @@ def register_to_cad(
     truth,
     *,
     init: np.ndarray | None = None,
-    max_points: int = 30_000,
+    max_points: int = 20_000,
     max_correspondence_mm: float | None = None,
-    cad_spacing_mm: float = 1.0,
-    max_iterations: int = 30,
+    cad_spacing_mm: float = 2.0,
+    max_iterations: int = 15,
     polish: bool = True,
     margin_mm: float | None = None,
     rng=0,
@@ -610,12 +662,12 @@ def register_to_cad(
     init : ndarray (4, 4), optional
         Initial ``board_from_camera``; default :func:`coarse_pose` + :func:`refine_in_plane`.
     max_points : int
-        Source subsample for ICP (default 30 000).
+        Source subsample for ICP (default 20 000).
     max_correspondence_mm : float, optional
-        ICP correspondence threshold (default: 3 × spacing, at least 1 mm); a first round runs
-        at 3 × this value.
+        ICP correspondence threshold (default: 3 × the point spacing, at least 1 mm).
     cad_spacing_mm : float
-        Sampling of the CAD mesh (exact normals from the triangles).
+        Sampling of the CAD mesh (default 2 mm; exact normals from the triangles, so the
+        point-to-plane residual on a face does not depend on this spacing).
     polish : bool
         Finish with :func:`polish_to_faces` (tilt and z from the face planes with fixed
         correspondences) — removes the small bias that nearest-neighbour correspondences at the
@@ -656,9 +708,8 @@ def register_to_cad(
     crit = o3d.pipelines.registration.ICPConvergenceCriteria(1e-12, 1e-12, int(max_iterations))
     cur = np.eye(4)
     res = None
-    for thr in (2.0 * max_correspondence_mm, max_correspondence_mm):
-        res = o3d.pipelines.registration.registration_icp(src, tgt, float(thr), cur, est, crit)
-        cur = np.asarray(res.transformation)
+    res = o3d.pipelines.registration.registration_icp(src, tgt, float(max_correspondence_mm), cur, est, crit)
+    cur = np.asarray(res.transformation)
     # board_from_camera = C · cur · C⁻¹ · init
     cmat = rigid_transform(np.eye(3), centre)
     t = cmat @ cur @ invert_transform(cmat) @ init

@@ -773,6 +773,9 @@ def compare_runs(
         raise CompareError(f"alpha: expected a level in (0, 1), got {alpha!r}")
     if not 0.0 < confidence < 1.0:
         raise CompareError(f"confidence: expected a level in (0, 1), got {confidence!r}")
+    if isinstance(labels, (pd.DataFrame, Run)) or hasattr(labels, "faces"):
+        raise CompareError("labels: got a faces table, not labels; pass the runs as one list: "
+                           "compare_runs([a, b], ['A', 'B'])")
     if holm_family not in ("pair", "all"):
         raise CompareError(f"holm_family: expected 'pair' or 'all', got {holm_family!r}")
     if isinstance(n_resamples, bool) or int(n_resamples) != n_resamples or n_resamples < 99:

@@ -281,3 +281,58 @@ def sample_board_surface(truth, n_points: int, *, rng=0, region=None, grid: Face
     xy = np.column_stack([gen.uniform(x0, x1, int(n_points)), gen.uniform(y0, y1, int(n_points))])
     z = g.height_map(xy, outside_mm=0.0)
     return np.column_stack([xy, z])
+
+
+_FUSED_KERNEL = []
+
+
+def fused_footprint_kernel():
+    """The numba kernel doing transform + footprint label + board z in one pass, or None.
+
+    ``kernel(points (N,3) f4/f8, board_from_camera (4,4), x0, y0, pitch_x, pitch_y, block,
+    n_rows, n_cols, face_z (F,), plate_z, plate_x, plate_y, margin, gate, labels_out (N,) i4,
+    z_out (N,) f8)`` — the same rules as :func:`segment_faces` with ``selection="footprint"``.
+    numba is optional: without it the pipeline uses the chunked numpy path (same result).
+    """
+    if _FUSED_KERNEL:
+        return _FUSED_KERNEL[0]
+    try:
+        import numba
+    except ImportError:  # pragma: no cover - numba is optional
+        _FUSED_KERNEL.append(None)
+        return None
+
+    @numba.njit(cache=True, nogil=True)
+    def kernel(p, t, x0, y0, px, py, block, nr, nc, face_z, plate_z, plate_x, plate_y, margin, gate,
+               labels, zout):
+        n = p.shape[0]
+        for i in range(n):
+            a = np.float64(p[i, 0])
+            b = np.float64(p[i, 1])
+            c = np.float64(p[i, 2])
+            x = t[0, 0] * a + t[0, 1] * b + t[0, 2] * c + t[0, 3]
+            y = t[1, 0] * a + t[1, 1] * b + t[1, 2] * c + t[1, 3]
+            z = t[2, 0] * a + t[2, 1] * b + t[2, 2] * c + t[2, 3]
+            zout[i] = z
+            lab = -1
+            colf = np.floor((x - x0) / px)
+            rowf = np.floor((y - y0) / py)
+            lx = x - x0 - colf * px
+            ly = y - y0 - rowf * py
+            if colf >= 0 and colf < nc and rowf >= 0 and rowf < nr:
+                if lx >= margin and lx <= block - margin and ly >= margin and ly <= block - margin:
+                    f = int(rowf) * nc + int(colf)
+                    if abs(z - face_z[f]) <= gate:
+                        lab = f
+            if lab == -1:
+                cn = min(max(np.rint((x - x0 - block / 2) / px), 0.0), nc - 1.0)
+                rn = min(max(np.rint((y - y0 - block / 2) / py), 0.0), nr - 1.0)
+                dx = abs(x - (x0 + cn * px + block / 2)) - block / 2
+                dy = abs(y - (y0 + rn * py + block / 2)) - block / 2
+                if max(dx, dy) > margin and x >= margin and x <= plate_x - margin and y >= margin \
+                        and y <= plate_y - margin and abs(z - plate_z) <= gate:
+                    lab = -2
+            labels[i] = lab
+
+    _FUSED_KERNEL.append(kernel)
+    return kernel

@@ -56,7 +56,15 @@ from .align import (
     rotation_to_z,
     subsample,
 )
-from .faces import PLATE, default_margin_mm, face_grid, point_spacing_mm, segment_faces
+from .faces import (
+    DEFAULT_HEIGHT_GATE_MM,
+    PLATE,
+    default_margin_mm,
+    face_grid,
+    point_spacing_mm,
+    fused_footprint_kernel,
+    segment_faces,
+)
 from .planes import PlaneFitError, fit_plane
 from .stats import face_statistics
 
@@ -107,20 +115,58 @@ class Assessment:
 
 
 def check_cloud(points_mm) -> tuple[np.ndarray, int]:
-    """Validate a cloud (N, 3); drop rows with NaN/inf. Returns (points float64, n_dropped)."""
+    """Validate a cloud (N, 3); drop rows with NaN/inf. Returns (points, n_dropped).
+
+    float32 and float64 input are kept as they are (no full-size float64 copy: every
+    computation casts to float64 per chunk); other numeric types become float64.
+    """
     p = np.asarray(points_mm)
     if p.ndim != 2 or p.shape[1] != 3:
         raise AssessmentError(f"points_mm: expected an array of shape (N, 3), got shape {p.shape}")
-    if not np.issubdtype(p.dtype, np.number):
-        raise AssessmentError(f"points_mm: expected numbers, got dtype {p.dtype}")
+    if not np.issubdtype(p.dtype, np.number) or np.iscomplexobj(p):
+        raise AssessmentError(f"points_mm: expected real numbers, got dtype {p.dtype}")
+    if p.dtype not in (np.float32, np.float64):
+        p = p.astype(np.float64)
     finite = np.isfinite(p).all(axis=1)
     n_bad = int(p.shape[0] - np.count_nonzero(finite))
     if n_bad:
         p = p[finite]
-    p = np.ascontiguousarray(p, dtype=np.float64)
     if p.shape[0] < 10:
         raise AssessmentError(f"points_mm: need at least 10 finite points, got {p.shape[0]}")
     return p, n_bad
+
+
+_CHUNK = 1 << 20
+
+
+def _label_cloud(p, t, truth, grid, selection, margin, gate, radius, use_numba=True):
+    """Transform and label the full cloud (one fused numba pass, or numpy chunk by chunk).
+
+    Returns (labels (N,) int32, z_board (N,) float64, info).
+    """
+    _fused = fused_footprint_kernel() if use_numba else None
+    n = p.shape[0]
+    labels = np.empty(n, dtype=np.int32)
+    z = np.empty(n, dtype=np.float64)
+    if selection == "footprint" and _fused is not None:
+        g = DEFAULT_HEIGHT_GATE_MM if gate is None else float(gate)
+        if not np.isfinite(g) or g <= 0:
+            raise AssessmentError(f"height_gate_mm: expected a finite number > 0, got {gate!r}")
+        segment_faces(p[:2].astype(np.float64), truth, margin_mm=margin, height_gate_mm=g, grid=grid)  # validates
+        _fused(np.ascontiguousarray(p), np.ascontiguousarray(t, dtype=np.float64), grid.x0_mm, grid.y0_mm,
+               grid.pitch_x_mm, grid.pitch_y_mm, grid.block_mm, grid.n_rows, grid.n_cols,
+               np.ascontiguousarray(grid.face_z_mm.ravel()), grid.plate_top_z_mm, grid.plate_x_mm,
+               grid.plate_y_mm, float(margin), g, labels, z)
+        return labels, z, {"height_gate_mm": g, "radius_mm": float("nan")}
+    info = {}
+    for a in range(0, n, _CHUNK):
+        bf = apply_transform(t, p[a: a + _CHUNK])
+        seg = segment_faces(bf, truth, selection=selection, margin_mm=margin, height_gate_mm=gate,
+                            radius_mm=radius, grid=grid)
+        labels[a: a + _CHUNK] = seg.labels
+        z[a: a + _CHUNK] = bf[:, 2]
+        info = {"height_gate_mm": seg.height_gate_mm, "radius_mm": seg.radius_mm}
+    return labels, z, info
 
 
 def _face_means(b: np.ndarray, labels: np.ndarray, nf: int, min_points: int = 3):
@@ -296,7 +342,7 @@ def assess(
     n = p.shape[0]
     grid = face_grid(truth)
     gen = rng if isinstance(rng, np.random.Generator) else np.random.default_rng(rng)
-    s = p[subsample(n, int(max_fit_points), gen)]
+    s = p[subsample(n, int(max_fit_points), gen)].astype(np.float64)
     diag: dict = {"n_nonfinite_dropped": n_bad, "n_fit_points": int(s.shape[0])}
     try:
         if init is None:
@@ -358,11 +404,14 @@ def assess(
         t = t.copy()
         t[:3, :3] = rot_z(gamma) @ r_el
     diag["t_pose_s"] = time.perf_counter() - t_start
-    bf = apply_transform(t, p)
-    seg = segment_faces(bf, truth, selection=selection, margin_mm=margin, height_gate_mm=height_gate_mm,
-                        radius_mm=radius_mm, grid=grid)
-    diag.update(height_gate_mm=seg.height_gate_mm, radius_mm=seg.radius_mm, selection=selection)
-    faces = face_statistics(bf, seg.labels, truth, reference_face=reference_face, minimum_zone=minimum_zone)
+    labels, z_board, seg_info = _label_cloud(p, t, truth, grid, selection, margin, height_gate_mm, radius_mm)
+    diag.update(seg_info, selection=selection)
+    counts = np.bincount(labels[labels >= 0], minlength=grid.n_faces)
+    n_plate = int(np.count_nonzero(labels == PLATE))
+    n_unassigned = int(n - n_plate - counts.sum())
+    # flatness is invariant under the rigid motion: it is computed from the input points per face
+    faces = face_statistics(p, labels, truth, reference_face=reference_face, minimum_zone=minimum_zone,
+                            z_board_mm=z_board)
     diag["reference_face"] = faces.attrs.get("reference_face")
     diag["t_total_s"] = time.perf_counter() - t_start
     return Assessment(
@@ -370,9 +419,9 @@ def assess(
         board_from_camera=t,
         method=method,
         n_points=int(n),
-        n_unassigned=seg.n_unassigned,
-        n_plate=seg.n_plate,
+        n_unassigned=n_unassigned,
+        n_plate=n_plate,
         diagnostics=diag,
-        possible_methods=possible_methods(seg.counts, truth),
+        possible_methods=possible_methods(counts, truth),
         registration=registration,
     )

@@ -464,16 +464,29 @@ def _minimum_zone(q: np.ndarray, k: int = 64, max_rounds: int = 30) -> tuple[flo
 
     frame = np.eye(3)
     width = np.inf
-    for _outer in range(3):
+    for _outer in range(2):
         pts = q @ frame.T
-        x, y, z = pts[:, 0], pts[:, 1], pts[:, 2]
+        x, y, z_mm = pts[:, 0], pts[:, 1], pts[:, 2]
         sx = max(float(np.abs(x).max()), float(np.abs(y).max()), 1e-300)
         xs, ys = x / sx, y / sx
-        # active set: extreme residuals + hull-ish corners, grown by violators
-        order = np.argsort(z)
-        act = set(order[:k].tolist()) | set(order[-k:].tolist())
-        for extreme in (np.argmin(x), np.argmax(x), np.argmin(y), np.argmax(y)):
-            act.add(int(extreme))
+        # the LP works on residuals scaled to O(1): HiGHS' feasibility tolerances are absolute
+        sz = max(float(np.abs(z_mm).max()), 1e-300)
+        z = z_mm / sz
+        # active set: the vertices of the 3-D convex hull (only they can support the zone),
+        # else the extreme residuals; grown by violators and checked against every point
+        act = set()
+        if pts.shape[0] > 2 * k:
+            try:
+                from scipy.spatial import ConvexHull
+
+                act = set(ConvexHull(np.column_stack([xs, ys, z]), qhull_options="Qt").vertices.tolist())
+            except Exception:  # qhull fails on (near-)degenerate sets: fall back below
+                act = set()
+        if not act:
+            order = np.argsort(z)
+            act = set(order[:k].tolist()) | set(order[-k:].tolist())
+            for extreme in (np.argmin(x), np.argmax(x), np.argmin(y), np.argmax(y)):
+                act.add(int(extreme))
         sol = None
         for _ in range(max_rounds):
             idx = np.fromiter(act, dtype=np.int64)
@@ -486,12 +499,13 @@ def _minimum_zone(q: np.ndarray, k: int = 64, max_rounds: int = 30) -> tuple[flo
             ])
             b_ub = np.concatenate([za, -za])
             res = linprog([0, 0, 0, 1], A_ub=a_ub, b_ub=b_ub, bounds=[(None, None)] * 3 + [(0, None)],
-                          method="highs")
+                          method="highs", options={"primal_feasibility_tolerance": 1e-10,
+                                                   "dual_feasibility_tolerance": 1e-10})
             if res.status != 0:
                 raise PlaneFitError(f"minimum_zone: linear program failed ({res.message})")
             a, b, c0, t = res.x
             r = z - a * xs - b * ys - c0
-            tol = 1e-12 * max(float(np.abs(z).max()), 1e-300) + 1e-15
+            tol = 1e-9  # scaled units: well above the 1e-10 LP tolerance
             viol = np.flatnonzero((r < -tol) | (r > t + tol))
             sol = (a, b, c0, t)
             if viol.size == 0:
@@ -499,11 +513,11 @@ def _minimum_zone(q: np.ndarray, k: int = 64, max_rounds: int = 30) -> tuple[flo
             worst = viol[np.argsort(-np.maximum(-r[viol], r[viol] - t))[: 2 * k]]
             act.update(worst.tolist())
         a, b, c0, t = sol
-        g = np.array([-a / sx, -b / sx, 1.0])
-        new_width = float(t / np.linalg.norm(g))
+        g = np.array([-a * sz / sx, -b * sz / sx, 1.0])
+        new_width = float(t * sz / np.linalg.norm(g))
         n_local = g / np.linalg.norm(g)
         n_input = frame.T @ n_local
-        converged = abs(new_width - width) <= 1e-12 * max(new_width, 1e-300) or np.hypot(a, b) / sx < 1e-9
+        converged = abs(new_width - width) <= 1e-10 * max(new_width, 1e-300) or np.hypot(a, b) * sz / sx < 1e-9
         width = new_width
         if converged:
             break

@@ -60,6 +60,7 @@ def face_statistics(
     reference_face: str | None = None,
     minimum_zone: bool = True,
     min_points: int = 3,
+    z_board_mm: np.ndarray | None = None,
 ) -> pd.DataFrame:
     """Statistics of every CAD face for one acquisition.
 
@@ -77,6 +78,10 @@ def face_statistics(
         Compute ``flatness_minzone_mm`` (linear programming per face; NaN and noted when off).
     min_points : int
         Minimum points for status ``ok`` (≥ 3).
+    z_board_mm : ndarray (N,), optional
+        Board-frame z of the points. When given, ``points_board`` may be in any frame related
+        to the board frame by a rigid motion (it is only used for the flatness, which is
+        invariant) — the pipeline passes the camera-frame cloud to avoid a full-size copy.
 
     Returns
     -------
@@ -86,6 +91,9 @@ def face_statistics(
     lab = np.asarray(labels)
     if p.ndim != 2 or p.shape[1] != 3 or lab.shape != (p.shape[0],):
         raise StatsError(f"points_board (N, 3) and labels (N,) expected, got {p.shape} and {lab.shape}")
+    zb = p[:, 2] if z_board_mm is None else np.asarray(z_board_mm)
+    if zb.shape != (p.shape[0],):
+        raise StatsError(f"z_board_mm: expected shape ({p.shape[0]},), got {zb.shape}")
     if int(min_points) < 3:
         raise StatsError(f"min_points: must be >= 3 (a plane needs 3 points), got {min_points!r}")
     faces = truth.faces
@@ -101,7 +109,7 @@ def face_statistics(
         if n[f] == 0:
             continue
         idx = order[starts[f]: starts[f + 1]]
-        z = p[idx, 2].astype(np.float64) - plate
+        z = zb[idx].astype(np.float64) - plate
         mu = z.mean()
         mu = mu + (z - mu).mean()  # two-pass mean
         cols["mean_mm"][f] = mu
