@@ -64,8 +64,8 @@ Too few dots (a pose with < 4, collinear grid points, fewer residuals than unkno
 
 Speed: ``least_squares`` sees only the model parameters (variable projection, see
 :mod:`plenoptic.calibration_solver`); the full model on 20 poses × 500 dots takes well under 2 s
-(``benchmarks/bench_calibration.py``). ``terms="auto"`` fits every candidate at every step and
-costs about ten full fits.
+(``benchmarks/bench_calibration.py``). ``terms="auto"`` fits every remaining candidate at every step
+(about 20 fits when all seven terms end up justified, ~7 s for 10 000 dots).
 """
 
 from __future__ import annotations

@@ -292,3 +292,23 @@ def test_bounds_are_honoured():
     assert free.model.k1 == pytest.approx(1e-4, rel=0.05)  # inactive bounds change nothing
     with pytest.raises(CalibrationError, match="bounds"):
         calibrate(obs, default_camera(), terms=["k1"], bounds={"k7": (0, 1)})
+
+
+def test_invariant_to_grid_offset_row_order_and_pose_labels():
+    """The target frame's origin 1e6 mm away, shuffled rows, string pose ids, float32 columns:
+    the same calibration (each pose is centred before fitting; float64 inside)."""
+    true = default_camera().replace(k1=1e-4)
+    obs = scene(true)
+    ref = calibrate(obs, default_camera(), terms=["k1"], sigma_px=SIGMA_PX, sigma_v=SIGMA_V)
+    moved = obs.assign(grid_x_mm=obs["grid_x_mm"] + 1e6, grid_y_mm=obs["grid_y_mm"] - 1e6,
+                       pose=[f"img{p:02d}" for p in obs["pose"]])
+    moved = moved.sample(frac=1.0, random_state=1).reset_index(drop=True)
+    r = calibrate(moved, default_camera(), terms=["k1"], sigma_px=SIGMA_PX, sigma_v=SIGMA_V)
+    # 1e6 mm offsets cost ~1e-10 relative in the centred grid; the fit is otherwise identical
+    np.testing.assert_allclose(r.parameters["value"], ref.parameters["value"], rtol=1e-7)
+    assert r.pose_ids[0] == "img00"
+    f32 = obs.astype({"x_px": np.float32, "y_px": np.float32})
+    r32 = calibrate(f32, default_camera(), terms=["k1"], sigma_px=SIGMA_PX, sigma_v=SIGMA_V)
+    # float32 pixel positions are rounded to ~1e-4 px, far below the 0.05 px noise
+    shift_in_se = (r32.parameters["value"] - ref.parameters["value"]).abs() / ref.parameters["std_error"]
+    assert shift_in_se.max() < 0.05
