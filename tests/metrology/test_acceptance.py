@@ -112,6 +112,9 @@ def test_points_override_the_table_and_say_so():
     assert 0.19 < flat.loc["r0c0", "max_abs_mm"] < 0.24
     assert flat.loc["r0c1", "max_abs_mm"] < 1e-12  # no points: the table's (zero) value stays
     assert flat["source"].iloc[0].startswith("points")
+    form = _fig(res, "probing_form").set_index("item")
+    assert len(form) == 49  # faces without points keep the table's (untrimmed) value
+    assert form.loc["r0c0", "max_abs_mm"] <= flat.loc["r0c0", "max_abs_mm"]  # trimming only removes
     mz = _fig(res, "flatness_minzone").set_index("item")
     assert mz.loc["r0c0", "max_abs_mm"] <= flat.loc["r0c0", "max_abs_mm"] + 1e-12
     assert 0.19 < mz.loc["r0c0", "max_abs_mm"] <= 0.2 + 1e-9  # the slab itself is a zone of 0.2 mm

@@ -510,6 +510,8 @@ def test_table_problems_are_clear_errors(tmp_path):
         load_run(tmp_path / "missing.csv", "A")
     with pytest.raises(CompareError, match="at least two runs"):
         compare_runs([a], ["A"])
+    with pytest.raises(CompareError, match=r"pass the runs as one list"):
+        compare_runs(a, a)  # two tables as two arguments
     with pytest.raises(CompareError, match="unique"):
         load_runs([a, a], ["A", "A"])
     assert isinstance(load_run(a, "A"), Run)
