@@ -211,6 +211,6 @@ def test_focus_at_infinity_measures_out_to_infinity():
     acc = dp.DepthAccuracy.from_focus(35.0, math.inf, 1.0, 23.0, 0.1)
     assert acc.b_l0_mm == pytest.approx(35.0 - 2.0, rel=1e-15)  # B_L = f_L
     assert math.isinf(acc.max_distance_mm)  # v = 2 is the image of infinity
-    assert float(acc.virtual_depth(1e12)) == pytest.approx(2.0, abs=1e-9)
+    assert float(acc.virtual_depth(1e12)) == pytest.approx(2.0, abs=1e-8)  # v − 2 = f²/(a − f)/B ≈ 1.2e-9
     s = acc.sigma_distance_mm([1e3, 1e4, 1e5])
     assert np.all(np.diff(s) > 0) and np.isfinite(s).all()
