@@ -312,3 +312,12 @@ def test_invariant_to_grid_offset_row_order_and_pose_labels():
     # float32 pixel positions are rounded to ~1e-4 px, far below the 0.05 px noise
     shift_in_se = (r32.parameters["value"] - ref.parameters["value"]).abs() / ref.parameters["std_error"]
     assert shift_in_se.max() < 0.05
+
+
+def test_plain_euclidean_mode_recovers_truth_on_exact_data():
+    true = default_camera().replace(tilt_theta_rad=0.004, k1=1e-4, d1=1e-4)
+    obs = scene(true, sigma_px=0.0, sigma_v=0.0)
+    r = calibrate(obs, default_camera(), terms=["tilt", "k1", "d1"], weights="none")
+    for name, value in zip(r.parameters["parameter"], r.parameters["value"]):
+        assert value == pytest.approx(getattr(true, name), rel=1e-6, abs=1e-12), name  # exact data
+    assert r.max_distance_mm < 1e-6
