@@ -130,15 +130,15 @@ def _write_csv(path: Path, header: list[str], rows: list[list]) -> None:
     os.replace(tmp, path)
 
 
-def _plain_substitution_iterations(d_f: float, f: float, h: float, tol: float, limit: int = 10**6) -> int:
-    """Iterations the paper's plain substitution of eq. 37 needs (b := f; b := g(b) until settled)."""
+def _plain_substitution(d_f: float, f: float, h: float, tol: float, limit: int = 10**6) -> tuple[int, float]:
+    """The paper's plain substitution of eq. 37 (b := f; b := g(b) until a step <= tol): (iterations, b)."""
     b = f
     for k in range(1, limit + 1):
         nb = 1.0 / (1.0 / f - 1.0 / (d_f - h - b))
         if abs(nb - b) <= tol:
-            return k
+            return k, nb
         b = nb
-    return limit
+    return limit, b
 
 
 def eq37_curve(out_dir: Path, t_elem: float) -> None:
@@ -160,8 +160,14 @@ def eq37_curve(out_dir: Path, t_elem: float) -> None:
         rows.append([tol, f"{err:.3g}", f"{t_solve:.4g}", f"{ratio:.4g}"])
         print(f"{tol:8.0e} {err:13.3g} {t_solve:9.4g} {ratio:13.4g}")
     for gap in (1e3, 10.0, 0.1):
-        n_it = _plain_substitution_iterations(4 * f + h + gap, f, h, 1e-10)
-        print(f"paper's plain substitution, d_f - H1H2 = 4 f + {gap:g} mm: {n_it} iterations to 1e-10 mm")
+        d = 4 * f + h + gap
+        n_it, b_plain = _plain_substitution(d, f, h, 1e-10)
+        b_true = 2 * f / (1 + np.sqrt(1 - 4 * f / (d - h)))
+        err_newton = abs(float(image_distance_from_focus_mm(d, f, h)) - b_true)
+        print(
+            f"d_f - H1H2 = 4 f + {gap:g} mm: paper's plain substitution stops after {n_it} iterations "
+            f"(step 1e-10 mm) {abs(b_plain - b_true):.2g} mm off; Newton (library) {err_newton:.2g} mm off"
+        )
     _write_csv(out_dir / "bench_refocus_eq37.csv", ["tol_mm", "max_abs_error_mm", "time_s", "ratio_to_numpy_pass"], rows)
 
 
