@@ -583,6 +583,13 @@ def calibrate(
         return int(3 * fit.valid.sum()) - len(fit.names) - 6 * n_poses
 
     def check(fit: _Fit, context: str) -> float:
+        if fit.valid.mean() < 0.9:
+            raise DegenerateCalibrationError(
+                f"calibrate: the fit diverged ({context}): the fitted camera maps only {int(fit.valid.sum())} of "
+                f"{len(fit.valid)} dots. The setup is probably degenerate (e.g. fronto-parallel targets only, which leave "
+                f"{', '.join(_public(n) for n in cs.CORE_PARAMETERS)} undetermined) or the nominal camera is far off",
+                tuple(_public(n) for n in cs.CORE_PARAMETERS),
+            )
         bad, cond = _unidentifiable(fit.J, fit.names, rcond)
         if bad:
             raise DegenerateCalibrationError(

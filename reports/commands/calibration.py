@@ -120,6 +120,12 @@ def register(app: typer.Typer) -> None:
         typer.echo("")
         typer.echo("parameters")
         typer.echo(_format_table(result.parameters))
+        corr = result.correlation
+        names = list(corr.columns)
+        strong = [(names[i], names[j], corr.iat[i, j]) for i in range(len(names)) for j in range(i + 1, len(names))
+                  if abs(corr.iat[i, j]) > 0.99]
+        if strong:
+            typer.echo("strongly correlated (|r| > 0.99): " + "; ".join(f"{a}/{b} {r:+.4f}" for a, b, r in strong))
         typer.echo("")
         typer.echo("term decisions")
         cols = ["term", "kept", "delta_rss", "delta_bic", "wald_p", "reason"]
