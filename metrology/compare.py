@@ -850,6 +850,10 @@ def compare_runs(
     if paired is None and not paired_pairs:
         notes.append("no two runs are the same acquisitions processed twice (one source, two methods): every "
                      "comparison uses the independent design; pass paired=True (--paired) if they are")
+    few = [r.label for r in runs if r.n_acquisitions < 10]
+    if few:
+        notes.append(f"run(s) {few} have fewer than 10 acquisitions: bootstrap intervals over so few resamplable "
+                     "values are coarse and rank tests have little power; read the t-tests and se_mm first")
     if prediction.empty:
         notes.append("predicted vs measured precision not computed: "
                      + ("no predictor given" if predictor is None else "no run has a known distance_mm"))
