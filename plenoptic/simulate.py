@@ -882,17 +882,26 @@ THESIS_SCENE: dict[str, Any] = {
     "tilt_y_rad": math.radians(-1.5),
     "calibration_sigma_px": {450.0: 0.2, 750.0: 0.4},
     "calibration_poses": 8,
-    "calibration_sigma_v": 0.002,
+    "calibration_sigma_v": 0.0005,
+    "calibration_terms": "none",
+    "depth_distortion_d1": 2.4e-4,
+    "depth_distortion_dd": -0.039,
 }
 
 
 def thesis_camera(model: Any = None, **changes: Any) -> SimulatedCamera:
-    """The demo's camera: :func:`plenoptic.projection.default_camera` + :data:`THESIS_SCENE` noise."""
+    """The demo's camera: the default camera with the scene's depth distortion + its noise.
+
+    ``model`` replaces the true optics (default: :func:`plenoptic.projection.default_camera`
+    with ``d1``/``dd`` from :data:`THESIS_SCENE`); ``changes`` override SimulatedCamera fields.
+    """
     if model is None:
         from plenoptic.projection import default_camera
 
-        model = default_camera()
+        # the lens of the thesis scene is not perfect: radial depth distortion (seed 001 eq. 2.15)
+        model = default_camera().replace(d1=THESIS_SCENE["depth_distortion_d1"], dd=THESIS_SCENE["depth_distortion_dd"])
     kw = {
+        "micro_lens_diameter_px": THESIS_SCENE["micro_lens_diameter_px"],
         "sigma_px": THESIS_SCENE["sigma_px"],
         "noise_floor_mm": THESIS_SCENE["noise_floor_mm"],
         "dropout": THESIS_SCENE["dropout"],

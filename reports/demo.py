@@ -228,8 +228,11 @@ def run_demo(
     out.mkdir(parents=True, exist_ok=True)
     spec = BoardSpec()
     truth = board_truth(spec)
+    model = default_camera()
+    if sc["depth_distortion_d1"] or sc["depth_distortion_dd"]:
+        model = model.replace(d1=float(sc["depth_distortion_d1"]), dd=float(sc["depth_distortion_dd"]))
     camera = SimulatedCamera(
-        model=default_camera(),
+        model=model,
         micro_lens_diameter_px=float(sc["micro_lens_diameter_px"]),
         sigma_px=float(sc["sigma_px"]),
         noise_floor_mm=float(sc["noise_floor_mm"]),
@@ -256,7 +259,8 @@ def run_demo(
         cal_rng = np.random.default_rng(streams[2 * k])
         cal = camera_calibration(
             camera, mode=config.calibration, distance_mm=dist, n_poses=int(sc["calibration_poses"]),
-            sigma_px=calibration_sigma_px(dist, sc["calibration_sigma_px"]), rng=cal_rng,
+            sigma_px=calibration_sigma_px(dist, sc["calibration_sigma_px"]), sigma_v=float(sc["calibration_sigma_v"]),
+            terms=sc["calibration_terms"], rng=cal_rng,
         )
         calibrations[dist] = cal
         pose = board_pose(truth, dist, tilt_x_rad=float(sc["tilt_x_rad"]), tilt_y_rad=float(sc["tilt_y_rad"]))
@@ -273,12 +277,15 @@ def run_demo(
             extra={"board_tilt_rad": [float(sc["tilt_x_rad"]), float(sc["tilt_y_rad"])]},
         )
         files += [acq_dir / f"{prefix}_{i + 1:03d}.pcd" for i in range(config.acquisitions)]
+    prog("calibrate", len(config.distances_mm), len(config.distances_mm))
     timings["simulate_s"] = time.perf_counter() - t0
 
     t0 = time.perf_counter()
     total = len(files)
     prog("assess", 0, total)
+    # minimum-zone flatness (an LP per face) is the slowest statistic: off in the demo
     batch = assess_files(files, truth, methods=config.methods, workers=config.workers,
+                         assess_options={"minimum_zone": False},
                          progress=lambda done, n, path, ok: prog("assess", done, n))
     timings["assess_s"] = time.perf_counter() - t0
 
@@ -299,13 +306,13 @@ def run_demo(
         cal_rows.append(row)
     optics["calibration"] = pd.DataFrame(cal_rows)
     deviation = _deviation_sample(batch, truth, vertical_deviation_mm)
-    sections = _comparison_sections(batch.faces)
     notes = [
         "Simulated camera: the suite's default camera; per-face std comes from the parallax noise "
         f"sigma_px = {camera.sigma_px:g} px (seed 001 eq. 2.8, D = {camera.micro_lens_diameter_px:g} px) "
         f"plus a {camera.noise_floor_mm:g} mm noise floor; the systematic part from the circle-grid "
         "calibration at each distance and from the plane algorithms themselves.",
     ]
+    sections = _comparison_sections(batch.faces, camera, notes)
     if benchmark_dir is None:
         cand = Path(__file__).resolve().parents[1] / "benchmarks" / "results"
         benchmark_dir = cand if cand.is_dir() else None
@@ -351,24 +358,34 @@ def _deviation_sample(batch: Any, truth: Any, vertical_deviation_mm: Callable) -
     return {"points_board_mm": p, "deviation_mm": d, "label": f"{row['acquisition']} ({row['method']})"}
 
 
-def _comparison_sections(faces: pd.DataFrame) -> list:
-    """A statistical comparison of the distances (metrology.compare) when that module offers it."""
+class _Predictor:
+    """σ(a_L) of the simulated camera: eq. (2.8)+(2.10) with its noise floor in quadrature."""
+
+    def __init__(self, camera: Any) -> None:
+        self.camera = camera
+
+    def sigma_distance_mm(self, distance_mm: Any) -> np.ndarray:
+        from plenoptic.simulate import expected_sigma_mm
+
+        return expected_sigma_mm(self.camera, distance_mm)
+
+
+def _comparison_sections(faces: pd.DataFrame, camera: Any, notes: list[str]) -> list:
+    """The runs (distance × method) compared statistically (metrology.compare), as a section."""
     try:
-        from metrology import compare as C
+        from metrology.compare import compare_runs
         from reports.comparison import comparison_fragment
     except ImportError:
         return []
-    fn = getattr(C, "compare_runs", None)
-    if not callable(fn) or "distance_mm" not in faces or faces["distance_mm"].nunique() < 2:
-        return []
     from .report import ReportSection
 
-    try:
-        dists = sorted(faces["distance_mm"].dropna().unique())
-        sub = faces[faces["method"] == ("cad" if (faces["method"] == "cad").any() else faces["method"].iloc[0])]
-        a = sub[sub["distance_mm"] == dists[0]]
-        b = sub[sub["distance_mm"] == dists[-1]]
-        result = fn(a, b)
-        return [ReportSection(title=f"Comparison {dists[0]:g} mm vs {dists[-1]:g} mm", html=comparison_fragment(result))]
-    except Exception:  # noqa: BLE001 - optional section
+    if faces["acquisition"].nunique() < 4:  # >= 2 acquisitions per run are needed
         return []
+    try:
+        result = compare_runs([faces], labels=["demo"], split_by="auto", n_resamples=999,
+                              predictor=_Predictor(camera))
+        html = comparison_fragment(result)
+    except ValueError as exc:  # a comparison the data cannot support is noted, not fatal
+        notes.append(f"Statistical comparison of the runs skipped: {exc}")
+        return []
+    return [ReportSection(title="Statistical comparison of the runs", html=html)]

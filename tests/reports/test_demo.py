@@ -1,0 +1,64 @@
+"""``plenometry demo --quick`` end to end: simulate, assess, report, open it in a browser."""
+
+from __future__ import annotations
+
+import json
+
+import pandas as pd
+import pytest
+
+
+@pytest.fixture(scope="module")
+def demo_run(tmp_path_factory):
+    """One real ``plenometry demo --quick --quiet`` run through the entry point."""
+    import contextlib
+    import io
+
+    from reports.cli import main
+
+    out = tmp_path_factory.mktemp("demo") / "out"
+    buf = io.StringIO()
+    with contextlib.redirect_stdout(buf):
+        code = main(["demo", "--quick", "--quiet", "--out", str(out)])
+    return code, buf.getvalue(), out
+
+
+@pytest.mark.slow
+def test_demo_quick_writes_the_report_and_prints_its_path_last(demo_run):
+    code, stdout, out = demo_run
+    assert code == 0
+    assert stdout.strip().splitlines()[-1] == str(out / "report.html")
+    for name in ("report.html", "faces.csv", "faces.parquet", "summary.csv", "summary.parquet", "manifest.json"):
+        assert (out / name).is_file(), name
+    # 3 acquisitions x 2 distances, exported like a camera's software does
+    pcds = sorted((out / "acquisitions").glob("*.pcd"))
+    assert [p.name for p in pcds] == [f"d{d}mm_{i:03d}.pcd" for d in (450, 750) for i in (1, 2, 3)]
+    sim = json.loads((out / "acquisitions" / "manifest.json").read_text())
+    assert {r["calibration"]["mode"] for r in sim["runs"].values()} == {"calibrated"}
+    # the report's provenance lists every export with its hash
+    prov = json.loads((out / "manifest.json").read_text())
+    assert len(prov["inputs"]) == 6 and all(len(i["sha256"]) == 64 for i in prov["inputs"])
+
+
+@pytest.mark.slow
+def test_demo_summary_covers_distances_and_methods(demo_run):
+    _, _, out = demo_run
+    s = pd.read_csv(out / "summary.csv")
+    assert set(zip(s["distance_mm"], s["method"])) <= {(d, m) for d in (450.0, 750.0)
+                                                       for m in ("three_point", "height_lsq", "cad")}
+    assert set(s["distance_mm"]) == {450.0, 750.0} and "cad" in set(s["method"])
+    faces = pd.read_csv(out / "faces.csv", keep_default_na=False, na_values=[""])
+    # every row is one acquisition x face x method with the distance from the export manifest
+    assert faces.groupby(["acquisition", "method"]).size().eq(49).all()
+    assert set(faces["distance_mm"]) == {450.0, 750.0}
+    sigma = pd.read_csv(out / "tables" / "sigma_theory.csv")
+    assert sigma["sigma_mm"].between(0.5, 2.0).all()  # the scene's theory: ~0.9 mm over 400-1000 mm
+
+
+@pytest.mark.slow
+@pytest.mark.browser
+def test_demo_report_opens_in_headless_chromium(demo_run):
+    from tests.reports.test_report import check_in_browser
+
+    _, _, out = demo_run
+    check_in_browser(out / "report.html")
