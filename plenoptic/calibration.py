@@ -489,7 +489,7 @@ def calibrate(
     sigma_px: float = 0.1,
     sigma_v: float | Callable[[np.ndarray], np.ndarray] = 0.01,
     alpha: float = 0.0027,
-    rcond: float = 1e-7,
+    rcond: float = 1e-5,
     min_distance_spread: float = 0.1,
     bounds: dict[str, tuple[float, float]] | None = None,
     max_nfev: int | None = 200,
@@ -519,8 +519,10 @@ def calibrate(
         Virtual-depth noise: σ_v at v = 2, scaled by ``(v/2)^2``; or a callable ``v -> σ_v``.
     alpha : float, default 0.0027
         Significance level of the Wald test a term must pass under "auto" (3σ two-sided).
-    rcond : float, default 1e-7
-        Relative singular-value threshold below which the setup is called degenerate.
+    rcond : float, default 1e-5
+        Relative singular-value threshold (of the column-normalised Jacobian) below which the
+        setup is called degenerate. Well-posed setups give condition numbers of 10-1e4;
+        fronto-parallel targets at several distances ~2e5-4e5.
     min_distance_spread : float, default 0.1
         The target poses' mean distances must span at least this fraction of their median:
         at a single distance the depth map is seen only to first order (magnification and
