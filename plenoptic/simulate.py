@@ -27,19 +27,31 @@ What a capture does, per acquisition:
 Effects (distortion/tilt live in the :class:`~plenoptic.projection.ProjectionModel`; noise floor,
 dropouts, pose jitter, calibration error here) are off unless asked for.
 
-Defaults and what they produce (the thesis experiment, seed 001 §4)
--------------------------------------------------------------------
-- **Per-face standard deviation** (thesis: 0.85–0.95 mm at both 45 and 75 cm) is produced by
-  ``sigma_px`` through eq. (2.8) and (2.10) — it grows with distance — plus ``noise_floor_mm``,
-  which does not; :data:`THESIS_SCENE` picks the two so that the theory gives ≈ 0.87 mm at
-  450 mm and ≈ 0.93 mm at 750 mm (see :func:`thesis_camera`).
-- **Mean height errors** (thesis: 0.9–1.3 mm at 45 cm, 1.3–1.8 mm at 75 cm) come from two
-  sources the suite keeps apart: the *calibration* (noisy circle-grid observations; the
-  detection noise ``calibration_sigma_px`` grows with distance, as the thesis says its
-  calibration was worse at 75 cm) and the *thesis' plane algorithms* (three hand-picked points,
-  four face means) in :mod:`metrology`; with ``method="cad"`` only the camera's part remains.
+Defaults and what they produce (the thesis experiment, seed 001 §4): :data:`THESIS_SCENE`
+-------------------------------------------------------------------------------------------
+- **Per-face standard deviation** (thesis: 0.85–0.95 mm at both 45 and 75 cm). Eq. (2.8) with
+  the stepping baseline (micro-lens diameter 23 px) and eq. (2.10) give, for ``sigma_px =
+  0.026`` px on the default camera, 0.38 mm at 450 mm and 0.52 mm at 750 mm: the theory grows
+  with distance much faster than the thesis' numbers do. The rest is ``noise_floor_mm = 0.79``
+  (what the theory leaves out: texture, micro-image matching, lighting), in quadrature:
+  0.87 mm at 450 mm and 0.95 mm at 750 mm.
+- **Mean height errors** (thesis: 0.9–1.2 mm at 45 cm, 1.3–1.7 mm at 75 cm) come from the lens:
+  the true camera has a radial *depth* distortion (seed 001 eq. 2.15; ``depth_distortion_d1 =
+  2.4e-4`` mm⁻¹, ``depth_distortion_dd = -0.039``), a bowl of about a millimetre over the board,
+  deeper at 75 cm because ``(1 + dd v)`` is 0.60 at v ≈ 10.3 (450 mm) and 0.84 at v ≈ 4.2
+  (750 mm). The camera's own calibration (circle-grid observations at 8 poses around the working
+  distance, ``calibration_terms = "none"``: the thin-lens core ``f_L, T_L, B`` only) cannot
+  remove it, so it propagates: the thesis' plane algorithms (plate datum) then read about
+  1.2 mm at 450 mm and 1.4 mm at 750 mm; the CAD best fit (``method="cad"``) about 0.5 and
+  0.7 mm. The dot-detection noise of the calibration (``calibration_sigma_px`` 0.2 px at 450 mm,
+  0.4 px at 750 mm — "worse calibration at 75 cm", §4.3) moves mostly the absolute distance,
+  which heights above the plate do not see; its Raytrix-style figures (mean Euclidean distance
+  ≈ 0.4 mm, max ≈ 1.1–1.7 mm) resemble the thesis' (0.26 / 2.0 mm, §3.3). With
+  ``calibration_terms = "auto"`` the calibration detects ``d1`` and the errors drop to ~0.1 mm:
+  the case for a richer calibration model.
 - **Repeatability between acquisitions** (thesis: range ≈ 0.5 mm) comes from the per-shot
-  noise, the lighting flicker and, when asked, ``pose_jitter_mm`` / ``pose_jitter_rad``.
+  noise, the ``lighting_flicker`` of the contrast field (``dropout = 0.1``) and, when asked,
+  ``pose_jitter_mm`` / ``pose_jitter_rad``.
 """
 
 from __future__ import annotations

@@ -21,7 +21,11 @@ def register(app: typer.Typer) -> None:
         distance_mm: float = typer.Option(..., "--distance-mm", help="Main lens to board (plate-top centre) distance, mm."),
         count: int = typer.Option(1, "--count", help="Number of acquisitions."),
         board: Path | None = typer.Option(None, "--board", help="Board spec TOML (\\[board] table); default: the thesis board."),
-        camera: Path | None = typer.Option(None, "--camera", help="Camera TOML (\\[camera] table); default: the suite's default camera."),
+        camera: Path | None = typer.Option(
+            None, "--camera",
+            help="Camera TOML (\\[camera] table) of the true optics; default: the thesis scene's camera (the default "
+            "camera with its lens depth distortion).",
+        ),
         sigma_px: float | None = typer.Option(
             None, "--sigma-px", help="Parallax noise, px (seed 001 eq. 2.8); default: the thesis scene's. 0 = no depth noise."
         ),
@@ -40,6 +44,11 @@ def register(app: typer.Typer) -> None:
         ),
         calibration_sigma_px: float = typer.Option(
             0.3, "--calibration-sigma-px", help="Dot-centre detection noise of the calibration images, px."
+        ),
+        calibration_terms: str | None = typer.Option(
+            None, "--calibration-terms",
+            help="Optional model terms the calibration may fit: none, auto, all or a list (tilt,shift,k1,k2,d1,d2,dd); "
+            "default: the thesis scene's (none).",
         ),
         perturb: str = typer.Option(
             "mla_sensor_distance_mm=0.01",
@@ -71,9 +80,9 @@ def register(app: typer.Typer) -> None:
 
             model = ProjectionModel.from_toml(camera)
         else:
-            from plenoptic.projection import default_camera
+            from plenoptic.simulate import thesis_camera
 
-            model = default_camera()
+            model = thesis_camera().model
         s_px = THESIS_SCENE["sigma_px"] if sigma_px is None else sigma_px
         floor = (THESIS_SCENE["noise_floor_mm"] if s_px > 0 else 0.0) if noise_floor_mm is None else noise_floor_mm
         drop = THESIS_SCENE["dropout"] if dropout is None else dropout
@@ -94,8 +103,9 @@ def register(app: typer.Typer) -> None:
                 except ValueError:
                     raise ValueError(f"--perturb: expected FIELD=NUMBER, got {item!r}") from None
         gen = np.random.default_rng(seed)
+        terms = THESIS_SCENE["calibration_terms"] if calibration_terms is None else calibration_terms
         cal = camera_calibration(cam, mode=mode, distance_mm=distance_mm, sigma_px=calibration_sigma_px,
-                                 perturbation=pert, rng=gen)
+                                 sigma_v=THESIS_SCENE["calibration_sigma_v"], perturbation=pert, terms=terms, rng=gen)
         pose = board_pose(truth, distance_mm, tilt_x_rad=math.radians(tilt_x_deg), tilt_y_rad=math.radians(tilt_y_deg))
         acqs = iter_capture(cam, truth, pose, count=count, calibration=cal, rng=gen)
         from rich.progress import Progress
