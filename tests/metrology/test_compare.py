@@ -525,8 +525,11 @@ def test_real_pipeline_two_methods_on_the_same_captures():
     cam = sim.thesis_camera(dropout=0.0, lighting_flicker=0.0, pixel_stride=10)
     acqs = sim.capture(cam, _TRUTH, sim.board_pose(_TRUTH, 450.0), count=3,
                        calibration=sim.camera_calibration(cam, mode="true"), rng=3)
-    cad = [pipeline.assess(a.points_mm, _TRUTH, method="cad", minimum_zone=False) for a in acqs]
-    tls = [pipeline.assess(a.points_mm, _TRUTH, method="tls", minimum_zone=False) for a in acqs]
+    # start from the true pose: this test is about the comparison, not the coarse registration
+    cad = [pipeline.assess(a.points_mm, _TRUTH, method="cad", minimum_zone=False, init=a.board_from_camera)
+           for a in acqs]
+    tls = [pipeline.assess(a.points_mm, _TRUTH, method="tls", minimum_zone=False, init=a.board_from_camera)
+           for a in acqs]
     res = compare_runs([cad, tls], ["cad", "tls"], paired=True, n_resamples=199,
                        distances_mm={"cad": 450.0, "tls": 450.0}, predictor=lambda d: sim.expected_sigma_mm(cam, d))
     assert res.paired_pairs == [("cad", "tls")]
@@ -535,7 +538,7 @@ def test_real_pipeline_two_methods_on_the_same_captures():
     assert n_tested["independent"] + n_left == 49  # every face is either tested or listed with a reason
     assert n_tested["paired"] >= n_tested["independent"] - (res.skipped["table"] == "paired").sum()
     # the simulator draws its noise from the same theory (eq. 2.8, 2.10 + floor), so measured / predicted
-    # is of order 1; the loose bound (segmentation and edge effects at this coarse stride) still catches
-    # unit or formula slips (a B or f_L^2 factor, mm vs um), which are off by far more
-    assert 0.7 < res.prediction["ratio"].median() < 1.5
+    # ~ 1; its noise runs along the viewing ray (up to ~15 deg off vertical: cos >= 0.97) and each face
+    # mean std of ~200 points over 3 shots has ~3 % scatter: 0.9 .. 1.08 for the median of 98 values
+    assert 0.9 < res.prediction["ratio"].median() < 1.08
     _assert_no_nan(res)
