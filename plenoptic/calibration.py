@@ -352,7 +352,7 @@ def _internal_bounds(bounds: dict | None) -> dict[str, tuple[float, float]]:
 
 def _run(data: _Data, W: np.ndarray, base: ProjectionModel, terms: Sequence[str], R0: np.ndarray, t0: np.ndarray,
          loss: str, f_scale: float, max_nfev: int | None, mode: str = "propagated",
-         bounds: dict[str, tuple[float, float]] | None = None) -> _Fit:
+         bounds: dict[str, tuple[float, float]] | None = None, tol: float = 1e-10) -> _Fit:
     names = _term_names(terms)
     theta0 = np.array([cs.parameter_value(base, n) for n in names])
     scales = cs.parameter_scales(base, names)
@@ -383,7 +383,7 @@ def _run(data: _Data, W: np.ndarray, base: ProjectionModel, terms: Sequence[str]
     else:
         kw = dict(method="trf", tr_solver="lsmr", loss=loss, f_scale=f_scale, bounds=(lb, ub))
     res = optimize.least_squares(
-        prob.fun, x0, jac=prob.jac, x_scale=1.0, xtol=1e-10, ftol=1e-10, gtol=1e-10,
+        prob.fun, x0, jac=prob.jac, x_scale=1.0, xtol=tol, ftol=tol, gtol=tol,
         max_nfev=max_nfev, **kw,
     )
     e = prob.evaluate(res.x)
@@ -578,8 +578,8 @@ def calibrate(
 
     ibounds = _internal_bounds(bounds)
 
-    def run(base: ProjectionModel, terms_: Sequence[str], R_: np.ndarray, t_: np.ndarray) -> _Fit:
-        return _run(data, W, base, terms_, R_, t_, loss, float(f_scale), max_nfev, rmode, ibounds)
+    def run(base: ProjectionModel, terms_: Sequence[str], R_: np.ndarray, t_: np.ndarray, tol: float = 1e-10) -> _Fit:
+        return _run(data, W, base, terms_, R_, t_, loss, float(f_scale), max_nfev, rmode, ibounds, tol)
 
     def dof_of(fit: _Fit) -> int:
         return int(3 * fit.valid.sum()) - len(fit.names) - 6 * n_poses
@@ -635,7 +635,8 @@ def calibrate(
             rms0 = _rms_mm(data, fit)
             trials = []
             for t in cands:
-                trial = run(fit.model, chosen + [t], fit.R, fit.t)
+                # trials to 1e-7 (relative cost change): BIC steps of interest are >= 1e-4 of the cost
+                trial = run(fit.model, chosen + [t], fit.R, fit.t, tol=1e-7)
                 row = {"term": t, "step": step, "n_params": len(cs.TERM_PARAMETERS[t]), "rss_before": fit.rss,
                        "rss_after": trial.rss, "delta_rss": trial.rss - fit.rss, "rms_mm_before": rms0,
                        "rms_mm_after": _rms_mm(data, trial), "delta_bic": math.nan, "wald_p": math.nan,
@@ -666,6 +667,8 @@ def calibrate(
             chosen.append(best_row["term"])
             fit = best
         selected = tuple(t for t in TERM_ORDER if t in chosen)
+        if selected:  # the trials stopped at 1e-7: polish the chosen model
+            fit = run(fit.model, selected, fit.R, fit.t)
         cond = check(fit, f"terms {', '.join(selected) or 'none'}")
     else:
         selected = max_terms

@@ -300,7 +300,7 @@ class PoseProblem:
         A[:, :, 3:] = -M
         return A
 
-    def solve_poses(self, model: ProjectionModel, P_obs: np.ndarray | None, *, max_iter: int = 30, tol: float = 1e-11):
+    def solve_poses(self, model: ProjectionModel, P_obs: np.ndarray | None, *, max_iter: int = 30, tol: float = 1e-10):
         """Gauss–Newton on all poses at once (model fixed), to convergence; returns the final state."""
         M = None
         for it in range(max_iter):
