@@ -209,7 +209,7 @@ def estimate_board_normal(points, *, max_points: int = 60_000, rng=0) -> np.ndar
     normal = vt[2]
     for _ in range(2):
         frame = _frame(normal)
-        q = q0 @ frame.T
+        q = apply_transform(rigid_transform(frame, [0, 0, 0]), q0)
         area = np.ptp(q[:, 0]) * np.ptp(q[:, 1])
         spacing = np.sqrt(max(area, 1e-12) / q.shape[0])
         cell = max(6.0 * spacing, 1e-3 * np.sqrt(max(area, 1e-12)))

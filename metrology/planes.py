@@ -64,6 +64,7 @@ __all__ = [
     "signed_distances",
     "check_points",
     "PLANE_METHODS",
+    "minimum_zone_width",
 ]
 
 PLANE_METHODS = ("tls", "height_lsq", "three_point", "ransac", "robust")
@@ -442,6 +443,16 @@ def signed_distances(points, plane: Plane) -> np.ndarray:
     return (p - plane.centroid) @ plane.normal
 
 
+def _rows_times(q: np.ndarray, m: np.ndarray) -> np.ndarray:
+    """``q @ m.T`` for (N, 3) by (3, 3), column by column (BLAS is slow for this shape)."""
+    out = np.empty((q.shape[0], 3), dtype=np.float64)
+    for i in range(3):
+        np.multiply(q[:, 0], m[i, 0], out=out[:, i], casting="unsafe")
+        out[:, i] += m[i, 1] * q[:, 1]
+        out[:, i] += m[i, 2] * q[:, 2]
+    return out
+
+
 def _local_frame(normal: np.ndarray) -> np.ndarray:
     """Rows u, v, n: a right-handed orthonormal frame with n as third axis."""
     n = normal / np.linalg.norm(normal)
@@ -465,7 +476,7 @@ def _minimum_zone(q: np.ndarray, k: int = 64, max_rounds: int = 30) -> tuple[flo
     frame = np.eye(3)
     width = np.inf
     for _outer in range(2):
-        pts = q @ frame.T
+        pts = _rows_times(q, frame)
         x, y, z_mm = pts[:, 0], pts[:, 1], pts[:, 2]
         sx = max(float(np.abs(x).max()), float(np.abs(y).max()), 1e-300)
         xs, ys = x / sx, y / sx
@@ -475,7 +486,18 @@ def _minimum_zone(q: np.ndarray, k: int = 64, max_rounds: int = 30) -> tuple[flo
         # active set: the vertices of the 3-D convex hull (only they can support the zone),
         # else the extreme residuals; grown by violators and checked against every point
         act = set()
-        if pts.shape[0] > 2 * k:
+        if pts.shape[0] > 20_000:
+            # many points: per cell of an 8 x 8 grid over the face the highest and lowest
+            # residual (the zone's support points are extremes; violators are added below)
+            gi = np.minimum((((xs - xs.min()) / max(float(np.ptp(xs)), 1e-300)) * 8).astype(np.int64), 7)
+            gj = np.minimum((((ys - ys.min()) / max(float(np.ptp(ys)), 1e-300)) * 8).astype(np.int64), 7)
+            cell = gi * 8 + gj
+            order = np.argsort(z)
+            _, first_lo = np.unique(cell[order], return_index=True)
+            _, first_hi = np.unique(cell[order[::-1]], return_index=True)
+            act = set(order[first_lo].tolist()) | set(order[::-1][first_hi].tolist())
+            act |= set(order[:k].tolist()) | set(order[-k:].tolist())
+        elif pts.shape[0] > 2 * k:
             try:
                 from scipy.spatial import ConvexHull
 
@@ -525,6 +547,16 @@ def _minimum_zone(q: np.ndarray, k: int = 64, max_rounds: int = 30) -> tuple[flo
     return width, n_input
 
 
+def minimum_zone_width(q: np.ndarray, normal: np.ndarray) -> float:
+    """Minimum-zone width (mm) of points ``q`` (N, 3) given a prior plane normal (e.g. the LSQ one).
+
+    ``q`` should be centred near the plane. Same linear program as
+    :func:`flatness` (``method="minimum_zone"``), without re-fitting the prior plane.
+    """
+    qq = _rows_times(np.asarray(q, dtype=np.float64), _local_frame(np.asarray(normal, dtype=np.float64)))
+    return float(_minimum_zone(qq)[0])
+
+
 def flatness(points, method: str = "lsq", *, plane: Plane | None = None) -> float:
     """Flatness of a point set, mm.
 
@@ -559,6 +591,6 @@ def flatness(points, method: str = "lsq", *, plane: Plane | None = None) -> floa
     extent = float(np.ptp(p, axis=0).max())
     if lsq <= 1e-12 * max(extent, float(np.abs(p).max())):
         return lsq  # flat to working precision: the LP would only chase rounding noise
-    q = (p - pl.centroid) @ _local_frame(pl.normal).T
+    q = _rows_times(p - pl.centroid, _local_frame(pl.normal))
     width, _ = _minimum_zone(q)
     return float(min(width, lsq))

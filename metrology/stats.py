@@ -23,7 +23,12 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from .planes import PlaneFitError, flatness
+from .planes import PlaneFitError, flatness, minimum_zone_width
+
+# numba (optional) runs the per-face statistics in one O(N) counting sort + per-face passes;
+# without it the numpy path below gives the same numbers.
+_USE_NUMBA = True
+_KERNEL: list = []
 
 __all__ = ["FACE_COLUMNS", "StatsError", "face_statistics", "aggregate", "sorted_groups"]
 
@@ -101,33 +106,45 @@ def face_statistics(
     if lab.size and lab.max() >= nf:
         raise StatsError(f"labels: face index {int(lab.max())} out of range for {nf} faces")
     plate = float(truth.plate_top_z_mm)
-    order, starts = sorted_groups(lab, nf)
     cols = {k: np.full(nf, np.nan) for k in FACE_COLUMNS if k.endswith("_mm")}
-    n = np.diff(starts).astype(np.int64)
-    status = np.where(n == 0, "empty", np.where(n < int(min_points), "too_few", "ok")).astype(object)
-    for f in range(nf):
-        if n[f] == 0:
-            continue
-        idx = order[starts[f]: starts[f + 1]]
-        z = zb[idx].astype(np.float64) - plate
-        mu = z.mean()
-        mu = mu + (z - mu).mean()  # two-pass mean
-        cols["mean_mm"][f] = mu
-        med = float(np.median(z))
-        cols["median_mm"][f] = med
-        cols["min_mm"][f] = float(z.min())
-        cols["max_mm"][f] = float(z.max())
-        if n[f] >= 2:
-            cols["std_mm"][f] = float(np.sqrt(np.sum((z - mu) ** 2) / (n[f] - 1)))  # seed 001 eq. (3.14)
-            cols["mad_mm"][f] = float(np.median(np.abs(z - med)))
-        if n[f] >= int(min_points):
-            pts = p[idx].astype(np.float64)
-            try:
-                cols["flatness_mm"][f] = flatness(pts, "lsq")
-                if minimum_zone:
-                    cols["flatness_minzone_mm"][f] = flatness(pts, "minimum_zone")
-            except PlaneFitError:
-                status[f] = "too_few"  # collinear points: no plane, flagged like too few
+    kernel = _face_kernel() if _USE_NUMBA else None
+    if kernel is not None and p.dtype in (np.float32, np.float64) and zb.dtype == np.float64:
+        lab32 = np.ascontiguousarray(lab, dtype=np.int32)
+        res = kernel(np.ascontiguousarray(p), np.ascontiguousarray(zb), lab32, nf, plate, int(min_points))
+        order, starts, n, mean, std, med, mad, mn, mx, flat, normal, centre, collinear = res
+        cols.update(mean_mm=mean, std_mm=std, median_mm=med, mad_mm=mad, min_mm=mn, max_mm=mx, flatness_mm=flat)
+        status = np.where(n == 0, "empty", np.where((n < int(min_points)) | collinear, "too_few", "ok")).astype(object)
+        if minimum_zone:
+            for f in np.flatnonzero(status == "ok"):
+                pts = p[order[starts[f]: starts[f + 1]]].astype(np.float64)
+                cols["flatness_minzone_mm"][f] = _minzone_given_plane(pts, normal[f], centre[f], flat[f])
+    else:
+        order, starts = sorted_groups(lab, nf)
+        n = np.diff(starts).astype(np.int64)
+        status = np.where(n == 0, "empty", np.where(n < int(min_points), "too_few", "ok")).astype(object)
+        for f in range(nf):
+            if n[f] == 0:
+                continue
+            idx = order[starts[f]: starts[f + 1]]
+            z = zb[idx].astype(np.float64) - plate
+            mu = z.mean()
+            mu = mu + (z - mu).mean()  # two-pass mean
+            cols["mean_mm"][f] = mu
+            med = float(np.median(z))
+            cols["median_mm"][f] = med
+            cols["min_mm"][f] = float(z.min())
+            cols["max_mm"][f] = float(z.max())
+            if n[f] >= 2:
+                cols["std_mm"][f] = float(np.sqrt(np.sum((z - mu) ** 2) / (n[f] - 1)))  # seed 001 eq. (3.14)
+                cols["mad_mm"][f] = float(np.median(np.abs(z - med)))
+            if n[f] >= int(min_points):
+                pts = p[idx].astype(np.float64)
+                try:
+                    cols["flatness_mm"][f] = flatness(pts, "lsq")
+                    if minimum_zone:
+                        cols["flatness_minzone_mm"][f] = flatness(pts, "minimum_zone")
+                except PlaneFitError:
+                    status[f] = "too_few"  # collinear points: no plane, flagged like too few
     truth_mm = faces["height_mm"].to_numpy(dtype=np.float64)
     cols["truth_mm"] = truth_mm
     cols["error_mm"] = cols["mean_mm"] - truth_mm
@@ -142,6 +159,128 @@ def face_statistics(
     out["status"] = [str(v) for v in status]
     out.attrs["reference_face"] = None if ref is None else str(faces["face"].iloc[ref])
     return out[FACE_COLUMNS]
+
+
+def _minzone_given_plane(pts: np.ndarray, normal: np.ndarray, centre: np.ndarray, lsq_mm: float) -> float:
+    ext = float(np.ptp(pts, axis=0).max())
+    if lsq_mm <= 1e-12 * max(ext, float(np.abs(pts).max())):
+        return float(lsq_mm)
+    return float(min(minimum_zone_width(pts - centre, normal), lsq_mm))
+
+
+def _face_kernel():
+    """Lazily compiled numba kernel for the per-face statistics (None without numba)."""
+    if _KERNEL:
+        return _KERNEL[0]
+    try:
+        import numba
+    except ImportError:  # pragma: no cover
+        _KERNEL.append(None)
+        return None
+
+    @numba.njit(cache=True, nogil=True)
+    def kernel(p, zb, lab, nf, plate, min_points):
+        n_all = lab.shape[0]
+        counts = np.zeros(nf, dtype=np.int64)
+        for i in range(n_all):
+            if lab[i] >= 0:
+                counts[lab[i]] += 1
+        starts = np.zeros(nf + 1, dtype=np.int64)
+        for f in range(nf):
+            starts[f + 1] = starts[f] + counts[f]
+        cursor = starts[:-1].copy()
+        order = np.empty(starts[nf], dtype=np.int64)
+        for i in range(n_all):
+            f = lab[i]
+            if f >= 0:
+                order[cursor[f]] = i
+                cursor[f] += 1
+        nan = np.nan
+        mean = np.full(nf, nan)
+        std = np.full(nf, nan)
+        med = np.full(nf, nan)
+        mad = np.full(nf, nan)
+        mn = np.full(nf, nan)
+        mx = np.full(nf, nan)
+        flat = np.full(nf, nan)
+        normal = np.full((nf, 3), nan)
+        centre = np.full((nf, 3), nan)
+        collinear = np.zeros(nf, dtype=np.bool_)
+        for f in range(nf):
+            a = starts[f]
+            m = counts[f]
+            if m == 0:
+                continue
+            z = np.empty(m)
+            for k in range(m):
+                z[k] = zb[order[a + k]] - plate
+            mu = z.mean()
+            mu2 = 0.0
+            for k in range(m):
+                mu2 += z[k] - mu
+            mu += mu2 / m  # two-pass mean
+            mean[f] = mu
+            mn[f] = z.min()
+            mx[f] = z.max()
+            md = np.median(z)
+            med[f] = md
+            if m >= 2:
+                ss = 0.0
+                for k in range(m):
+                    ss += (z[k] - mu) ** 2
+                std[f] = np.sqrt(ss / (m - 1))  # seed 001 eq. (3.14), N - 1
+                mad[f] = np.median(np.abs(z - md))
+            if m >= min_points:
+                i0 = order[a]
+                r0 = np.float64(p[i0, 0])
+                r1 = np.float64(p[i0, 1])
+                r2 = np.float64(p[i0, 2])
+                c = np.zeros(3)
+                for k in range(m):
+                    i = order[a + k]
+                    c[0] += np.float64(p[i, 0]) - r0
+                    c[1] += np.float64(p[i, 1]) - r1
+                    c[2] += np.float64(p[i, 2]) - r2
+                c /= m
+                s = np.zeros((3, 3))
+                for k in range(m):
+                    i = order[a + k]
+                    d0 = np.float64(p[i, 0]) - r0 - c[0]
+                    d1 = np.float64(p[i, 1]) - r1 - c[1]
+                    d2 = np.float64(p[i, 2]) - r2 - c[2]
+                    s[0, 0] += d0 * d0
+                    s[0, 1] += d0 * d1
+                    s[0, 2] += d0 * d2
+                    s[1, 1] += d1 * d1
+                    s[1, 2] += d1 * d2
+                    s[2, 2] += d2 * d2
+                s[1, 0] = s[0, 1]
+                s[2, 0] = s[0, 2]
+                s[2, 1] = s[1, 2]
+                w, v = np.linalg.eigh(s)
+                if w[2] <= 0.0 or w[1] <= 1e-20 * w[2]:  # s2/s1 <= 1e-10: collinear, as planes.py
+                    collinear[f] = True
+                    continue
+                nx, ny, nz = v[0, 0], v[1, 0], v[2, 0]
+                lo = np.inf
+                hi = -np.inf
+                for k in range(m):
+                    i = order[a + k]
+                    r = ((np.float64(p[i, 0]) - r0 - c[0]) * nx + (np.float64(p[i, 1]) - r1 - c[1]) * ny
+                         + (np.float64(p[i, 2]) - r2 - c[2]) * nz)
+                    lo = min(lo, r)
+                    hi = max(hi, r)
+                flat[f] = hi - lo
+                normal[f, 0] = nx
+                normal[f, 1] = ny
+                normal[f, 2] = nz
+                centre[f, 0] = r0 + c[0]
+                centre[f, 1] = r1 + c[1]
+                centre[f, 2] = r2 + c[2]
+        return order, starts, counts, mean, std, med, mad, mn, mx, flat, normal, centre, collinear
+
+    _KERNEL.append(kernel)
+    return kernel
 
 
 def _reference_index(faces: pd.DataFrame, status: np.ndarray, reference_face: str | None) -> int | None:
