@@ -73,7 +73,8 @@ def main() -> None:
                  ("+d1,d2", ("tilt", "shift", "k1", "k2", "d1", "d2")), ("all", "all"), ("auto", "auto")]
     rows = []
     for label, terms in term_sets:
-        t, r = timed(lambda: calibrate(obs20, nominal, terms=terms, sigma_px=SIGMA_PX, sigma_v=SIGMA_V))
+        t, r = timed(lambda: calibrate(obs20, nominal, terms=terms, sigma_px=SIGMA_PX, sigma_v=SIGMA_V),
+                     repeat=1 if terms == "auto" else 2)  # best of 2 against a noisy shared machine
         q = evaluate_observations(r.model, held)
         rows.append({"terms": label, "fitted": ",".join(r.terms) or "none", "n_poses": 20, "n_points": r.n_points,
                      "time_s": t, "time_ratio_to_metric": t / t_base, "time_ratio_eval": t / t_eval,
@@ -87,7 +88,7 @@ def main() -> None:
     rows = []
     for n in (3, 5, 10, 20, 40):
         sub = obs_all[obs_all["pose"] < n]
-        t, r = timed(lambda: calibrate(sub, nominal, terms="all", sigma_px=SIGMA_PX, sigma_v=SIGMA_V))
+        t, r = timed(lambda: calibrate(sub, nominal, terms="all", sigma_px=SIGMA_PX, sigma_v=SIGMA_V), repeat=2)
         q = evaluate_observations(r.model, held)
         rows.append({"n_poses": n, "n_points": r.n_points, "time_s": t, "time_ratio_to_metric": t / t_base,
                      "heldout_rms_mm": q["rms_distance_mm"], "heldout_max_mm": q["max_distance_mm"],
