@@ -72,7 +72,7 @@ from __future__ import annotations
 
 import math
 import os
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any, Callable, Sequence
 
 import numpy as np
@@ -199,7 +199,6 @@ class CalibrationResult:
     success: bool
     message: str
     nfev: int
-    extra: dict = field(default_factory=dict, repr=False)
 
     @property
     def quality(self) -> dict[str, float | bool]:
