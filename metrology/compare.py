@@ -73,7 +73,7 @@ OVERALL_QUANTITIES = ("error_mm", "abs_error_mm", "std_mm")
 TEST_COLUMNS = (
     "group_a", "group_b", "scope", "item", "alias", "design", "n_a", "n_b", "n_faces",
     "mean_a_mm", "mean_b_mm", "sd_a_mm", "sd_b_mm", "diff_mm", "ci_low_mm", "ci_high_mm",
-    "ci_method", "se_mm", "mdd_mm", "test", "statistic", "df", "p_value", "p_holm", "rank_test", "rank_statistic",
+    "ci_method", "t_ci_low_mm", "t_ci_high_mm", "se_mm", "mdd_mm", "test", "statistic", "df", "p_value", "p_holm", "rank_test", "rank_statistic",
     "rank_p_value", "rank_p_holm", "cohen_d", "hedges_g", "rank_biserial", "significant",
     "significant_rank",
 )
@@ -429,6 +429,7 @@ def _independent(items, a, b, *, n_resamples, confidence, rng) -> list[dict]:
     for ks, A, B in _batches(items, a, b):
         na, nb = A.shape[1], B.shape[1]
         welch = stats.ttest_ind(B, A, axis=1, equal_var=False)
+        tci = welch.confidence_interval(confidence)
         mwu = stats.mannwhitneyu(B, A, axis=1, alternative="two-sided")
         lo, hi, how = _bootstrap_ci((A, B), _diff_of_means, n_resamples=n_resamples, confidence=confidence, rng=rng)
         va, vb = A.var(axis=1, ddof=1), B.var(axis=1, ddof=1)
@@ -441,6 +442,7 @@ def _independent(items, a, b, *, n_resamples, confidence, rng) -> list[dict]:
                 "mean_a_mm": A[i].mean(), "mean_b_mm": B[i].mean(), "sd_a_mm": math.sqrt(va[i]),
                 "sd_b_mm": math.sqrt(vb[i]), "diff_mm": diff[i], "ci_low_mm": lo[i], "ci_high_mm": hi[i],
                 "se_mm": math.sqrt(va[i] / na + vb[i] / nb),
+                "t_ci_low_mm": tci.low[i], "t_ci_high_mm": tci.high[i],
                 "ci_method": how, "test": "welch_t", "statistic": welch.statistic[i], "df": welch.df[i],
                 "p_value": welch.pvalue[i], "rank_test": "mann_whitney_u", "rank_statistic": mwu.statistic[i],
                 "rank_p_value": mwu.pvalue[i], "cohen_d": d[i], "hedges_g": d[i] * j,
@@ -456,6 +458,7 @@ def _paired(items, a, b, *, n_resamples, confidence, rng) -> list[dict]:
         n = A.shape[1]
         D = B - A
         tt = stats.ttest_rel(B, A, axis=1)
+        tci = tt.confidence_interval(confidence)
         wx = stats.wilcoxon(D, axis=1, zero_method="wilcox")
         lo, hi, how = _bootstrap_ci((D,), _mean, n_resamples=n_resamples, confidence=confidence, rng=rng)
         dz = D.mean(axis=1) / D.std(axis=1, ddof=1)
@@ -469,6 +472,7 @@ def _paired(items, a, b, *, n_resamples, confidence, rng) -> list[dict]:
                 "mean_b_mm": B[i].mean(), "sd_a_mm": A[i].std(ddof=1), "sd_b_mm": B[i].std(ddof=1),
                 "diff_mm": D[i].mean(), "ci_low_mm": lo[i], "ci_high_mm": hi[i], "ci_method": how,
                 "se_mm": D[i].std(ddof=1) / math.sqrt(n),
+                "t_ci_low_mm": tci.low[i], "t_ci_high_mm": tci.high[i],
                 "test": "paired_t", "statistic": tt.statistic[i], "df": float(n - 1), "p_value": tt.pvalue[i],
                 "rank_test": "wilcoxon", "rank_statistic": wx.statistic[i], "rank_p_value": wx.pvalue[i],
                 "cohen_d": dz[i], "hedges_g": dz[i] * j,
@@ -532,7 +536,11 @@ class ComparisonResult:
         (``distance_mm`` is 0 where ``distance_known`` is False).
     pairwise : DataFrame
         One row per pair × design × face, columns :data:`TEST_COLUMNS` (``scope == "face"``,
-        ``item`` = face id). ``diff_mm = mean_b_mm - mean_a_mm``; ``p_holm``/``rank_p_holm``
+        ``item`` = face id). ``diff_mm = mean_b_mm - mean_a_mm`` with its bootstrap CI
+        (``ci_*_mm``) and the t-test's CI (``t_ci_*_mm``: the bootstrap interval under-covers at
+        small n, about 93 % for a nominal 95 % at 20 acquisitions, the t interval does not for
+        normal data); ``se_mm`` is its standard error and ``mdd_mm`` the minimum detectable
+        difference (80 % power at the strictest Holm level); ``p_holm``/``rank_p_holm``
         are Holm-adjusted across the faces of one pair and design; ``significant`` means
         ``p_holm < alpha`` (Welch or paired t), ``significant_rank`` the same for the rank test.
         Paired rows exist only for pairs holding the same acquisitions (see ``paired``).

@@ -135,7 +135,7 @@ def test_same_settings_no_face_significant_after_holm(seeds):
 
 def test_false_positive_rate_near_alpha_over_many_seeds():
     alpha, n_seeds = 0.05, 60
-    raw_welch = raw_mwu = 0
+    raw_welch = raw_mwu = boot_covers = 0
     families_with_a_holm_flag = 0
     for s in range(n_seeds):
         a = synth_faces(20, n_points=30, rng=1000 + 2 * s)
@@ -144,6 +144,10 @@ def test_false_positive_rate_near_alpha_over_many_seeds():
         raw_welch += int((t["p_value"] < alpha).sum())
         raw_mwu += int((t["rank_p_value"] < alpha).sum())
         families_with_a_holm_flag += bool(t["significant"].any())
+        boot_covers += int(((t["ci_low_mm"] < 0) & (t["ci_high_mm"] > 0)).sum())  # the true difference is 0
+        # the t interval and the Welch test are dual: the interval excludes 0 exactly when p < 0.05
+        excl = (t["t_ci_low_mm"] > 0) | (t["t_ci_high_mm"] < 0)
+        assert (excl == (t["p_value"] < alpha)).all()
     n_tests = 49 * n_seeds  # faces are independent in the generator: Bernoulli(alpha) each under H0
     sd = math.sqrt(alpha * (1 - alpha) / n_tests)
     # 4 binomial SDs: a calibrated test fails this with probability ~6e-5
@@ -152,6 +156,9 @@ def test_false_positive_rate_near_alpha_over_many_seeds():
     assert abs(raw_mwu / n_tests - alpha) < 4 * sd, raw_mwu / n_tests
     # Holm controls the family-wise rate at <= alpha (independent faces: 1-(1-a/49)^49 = 0.0488);
     # one-sided 3-SD binomial allowance for 60 families
+    # bootstrap intervals of a mean at n = 20 under-cover (~93 % at 95 %; ~92 % with only 99
+    # resamples): a known small-sample property, bounded here so that a broken interval shows
+    assert 0.88 < boot_covers / n_tests < 0.97, boot_covers / n_tests
     fwer = families_with_a_holm_flag / n_seeds
     assert fwer <= alpha + 3 * math.sqrt(alpha * (1 - alpha) / n_seeds), fwer
 
