@@ -321,3 +321,18 @@ def test_plain_euclidean_mode_recovers_truth_on_exact_data():
     for name, value in zip(r.parameters["parameter"], r.parameters["value"]):
         assert value == pytest.approx(getattr(true, name), rel=1e-6, abs=1e-12), name  # exact data
     assert r.max_distance_mm < 1e-6
+
+
+def test_sigma_v_from_the_depth_accuracy_theory():
+    """σ_v may be a callable, e.g. the stepped baseline law of plenoptic.depth (eq. 2.8)."""
+    from plenoptic.depth import sigma_virtual_depth
+
+    def sv(v):
+        return sigma_virtual_depth(v, 0.01, 23.0, below="nan")
+
+    true = default_camera().replace(k1=1e-4)
+    obs = scene(true, sigma_v=sv)
+    zv = (obs["v"] - obs["v_true"]) / sv(obs["v_true"].to_numpy())
+    assert zv.std() == pytest.approx(1.0, rel=0.1)  # ~600 samples: 10% is ~3.5 standard errors
+    r = calibrate(obs, default_camera(), terms=["k1"], sigma_px=SIGMA_PX, sigma_v=sv)
+    assert r.reduced_chi2 == pytest.approx(1.0, abs=0.15)  # ~1800 dof: sd 0.033, so 0.15 is 4.5 sd
