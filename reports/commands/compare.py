@@ -72,6 +72,9 @@ def register(app: typer.Typer) -> None:
             None, "--camera", help="Camera TOML (ProjectionModel) for the prediction; default: the suite's camera."),
         micro_lens_diameter_px: float = typer.Option(
             23.0, "--micro-lens-diameter-px", help="Micro-lens diameter D (px) of the prediction's baseline model."),
+        distances: str | None = typer.Option(
+            None, "--distances-mm", help="Camera-to-board distance (mm) per input, comma-separated, for inputs "
+            "whose table has no distance_mm column (needed by the prediction)."),
         noise_floor_mm: float = typer.Option(
             0.0, "--noise-floor-mm", help="Distance-free noise (mm) added in quadrature to the prediction."),
         no_charts: bool = typer.Option(False, "--no-charts", help="Tables only in comparison.html (faster)."),
@@ -93,9 +96,23 @@ def register(app: typer.Typer) -> None:
         split_by: str | list[str] | None
         split_by = "auto" if split == "auto" else (None if split == "none" else [s.strip() for s in split.split(",")])
         loaded = load_runs([Path(r) for r in runs], label_list, split_by=split_by)
+        distances_mm = None
+        if distances is not None:
+            from reports.commands._common import parse_float_list
+
+            dist = parse_float_list(distances, "--distances-mm")
+            if len(dist) != len(runs):
+                raise ValueError(f"--distances-mm: expected {len(runs)} value(s), one per input, got {len(dist)}")
+            if any(d <= 0 for d in dist):
+                raise ValueError(f"--distances-mm: distances must be > 0 mm, got {distances!r}")
+            bases = list(dict.fromkeys(dict(r.factors).get("input", r.label) for r in loaded))
+            by_base = dict(zip(bases, dist)) if len(bases) == len(runs) else {}
+            distances_mm = {r.label: float(by_base[dict(r.factors).get("input", r.label)]) for r in loaded
+                            if r.distance_mm is None and dict(r.factors).get("input", r.label) in by_base}
         result = compare_runs(
             loaded, metric=metric, alpha=alpha, paired=True if paired else (False if independent else None),
             n_resamples=n_resamples, rng=seed, mpe_mm=mpe_mm, holm_family=holm_family, pairs=pairs,
+            distances_mm=distances_mm,
             predictor=_predictor(camera, sigma_px, micro_lens_diameter_px, noise_floor_mm),
         )
         html = write_comparison_report(result, out, overwrite=overwrite, charts=not no_charts)

@@ -121,3 +121,20 @@ def test_write_comparison_report_refuses_a_file_as_out_dir(tmp_path):
         write_comparison_report(res, tmp_path / "f")
     out = write_comparison_report(res, tmp_path / "r", charts=False)
     assert out.name == "comparison.html" and out.read_text().startswith("<!DOCTYPE html>")
+
+
+def test_distances_for_tables_without_a_distance_column(run_cli, tmp_path):
+    synth_faces(4, rng=1).to_csv(tmp_path / "a.csv", index=False)
+    synth_faces(4, rng=2).to_csv(tmp_path / "b.csv", index=False)
+    base = ("compare", tmp_path / "a.csv", tmp_path / "b.csv", "--sigma-px", "0.026", "--noise-floor-mm", "0.79",
+            "--n-resamples", "99", "--no-charts")
+    res = run_cli(*base, "--out", tmp_path / "o1")
+    assert res.code == 0 and "no run has a known distance_mm" in res.out
+    res = run_cli(*base, "--distances-mm", "450,750", "--out", tmp_path / "o2")
+    assert res.code == 0, res
+    pred = pd.read_csv(tmp_path / "o2" / "comparison_prediction.csv")
+    assert sorted(pred.groupby("group")["distance_mm"].max()) == [450.0 - 3.0, 750.0 - 3.0]  # lowest face 3 mm
+    dep = pd.read_csv(tmp_path / "o2" / "comparison_distance_dependence.csv")
+    assert len(dep) == 1 and dep["predicted_ratio"].iloc[0] > 1.0  # theory: noisier farther away
+    bad = run_cli(*base, "--distances-mm", "450", "--out", tmp_path / "o3")
+    assert bad.code == 2 and "--distances-mm: expected 2" in bad.err
