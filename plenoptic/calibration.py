@@ -627,7 +627,7 @@ def calibrate(
         step = 0
         while True:
             step += 1
-            cands = [t for t in TERM_ORDER if t not in chosen and all(_prereq_ok(t, chosen) for _ in [0])]
+            cands = [t for t in TERM_ORDER if t not in chosen and _prereq_ok(t, chosen)]
             if not cands:
                 break
             bic0 = _bic(fit.rss, n_res, len(fit.names) + 6 * n_poses)
@@ -635,11 +635,20 @@ def calibrate(
             trials = []
             for t in cands:
                 # trials to 1e-7 (relative cost change): BIC steps of interest are >= 1e-4 of the cost
-                trial = run(fit.model, chosen + [t], fit.R, fit.t, tol=1e-7)
+                try:
+                    trial = run(fit.model, chosen + [t], fit.R, fit.t, tol=1e-7)
+                except CalibrationError as exc:
+                    log_rows.append({"term": t, "step": step, "n_params": len(cs.TERM_PARAMETERS[t]), "rss_before": fit.rss,
+                                     "kept": False, "reason": f"fit failed ({exc})"})
+                    continue
                 row = {"term": t, "step": step, "n_params": len(cs.TERM_PARAMETERS[t]), "rss_before": fit.rss,
                        "rss_after": trial.rss, "delta_rss": trial.rss - fit.rss, "rms_mm_before": rms0,
                        "rms_mm_after": _rms_mm(data, trial), "delta_bic": math.nan, "wald_p": math.nan,
                        "kept": False, "reason": ""}
+                if trial.valid.sum() < fit.valid.sum():
+                    row["reason"] = f"fit diverged ({int(fit.valid.sum() - trial.valid.sum())} dots no longer mappable)"
+                    log_rows.append(row)
+                    continue
                 bad, _ = _unidentifiable(trial.J, trial.names, rcond)
                 if bad:
                     row["reason"] = f"unidentifiable with these data ({', '.join(bad)})"
