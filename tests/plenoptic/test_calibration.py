@@ -336,3 +336,31 @@ def test_sigma_v_from_the_depth_accuracy_theory():
     assert zv.std() == pytest.approx(1.0, rel=0.1)  # ~600 samples: 10% is ~3.5 standard errors
     r = calibrate(obs, default_camera(), terms=["k1"], sigma_px=SIGMA_PX, sigma_v=sv)
     assert r.reduced_chi2 == pytest.approx(1.0, abs=0.15)  # ~1800 dof: sd 0.033, so 0.15 is 4.5 sd
+
+
+def test_variable_projection_jacobian_matches_finite_differences_of_the_reduced_problem():
+    """At a zero-residual point Kaufman's variable-projection Jacobian is the exact derivative of
+    the residual with the poses re-solved; compare it with central differences of that residual."""
+    from plenoptic import calibration as cal
+    from plenoptic import calibration_solver as cs
+
+    true = default_camera().replace(**TRUE_TERMS)
+    obs = scene(true, n_poses=5, sigma_px=0.0, sigma_v=0.0)
+    data = cal._prepare(obs, true)
+    W = cal._weights(data, "propagated", SIGMA_PX, SIGMA_V)
+    R0, t0 = cal._initial_poses(data, true, W)
+    names = cal._term_names(cal.TERM_ORDER)
+    theta0 = np.array([cs.parameter_value(true, n) for n in names])
+    pp = cs.PoseProblem(x_px=data.obs["x_px"].to_numpy(), y_px=data.obs["y_px"].to_numpy(), v=data.obs["v"].to_numpy(),
+                        h=data.h, centroid=data.centroid, pose_index=data.pose_index, starts=data.starts, s_inv=W,
+                        R=R0, t=t0)
+    prob = cs.VarProProblem(pp, true, names, theta0, cs.parameter_scales(true, names))
+    u0 = np.zeros(len(names))
+    J = prob.jac(u0)
+    h = 1e-3  # scaled units: the residual is smooth, truncation ~h^2
+    for j in range(len(names)):
+        du = np.zeros(len(names))
+        du[j] = h
+        fd = (prob.fun(u0 + du) - prob.fun(u0 - du)) / (2 * h)
+        # relative to the column norm: FD truncation and pose-solve tolerance ~1e-6
+        assert np.linalg.norm(fd - J[:, j]) <= 1e-4 * np.linalg.norm(J[:, j]), names[j]
