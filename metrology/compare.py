@@ -351,7 +351,8 @@ def check_same_board(runs: Sequence[Run]) -> None:
             raise BoardMismatchError(
                 f"runs {ref.label!r} and {r.label!r} are of different boards: faces only in {ref.label!r}: "
                 f"{only_ref[:6]}{' ...' if len(only_ref) > 6 else ''}, only in {r.label!r}: "
-                f"{only_r[:6]}{' ...' if len(only_r) > 6 else ''}; compare runs of one board"
+                f"{only_r[:6]}{' ...' if len(only_r) > 6 else ''}; compare runs of one board (assess lists "
+                "every CAD face, unseen ones with status 'empty', so a face set never shrinks on its own)"
             )
         for f in ref.board_faces:
             if abs(ref.truth_mm[f] - r.truth_mm[f]) > _TRUTH_ATOL_MM:
