@@ -1049,8 +1049,9 @@ def predicted_vs_measured(runs: Sequence[Run], predictor: Any, distances_mm: Map
     prediction : DataFrame
         :data:`PREDICTION_COLUMNS`, ``ratio = measured_std_mm / predicted_sigma_mm``.
     distance_dependence : DataFrame
-        :data:`DEPENDENCE_COLUMNS` for every pair of runs at different distances: medians over the
-        faces of measured and predicted σ as ratios (b over a) and as exponents
+        :data:`DEPENDENCE_COLUMNS` for every pair of runs of one method at different nominal
+        distances: medians over the faces of measured and predicted σ as ratios (b over a) and as
+        exponents
         ``log(σ_b/σ_a) / log(a_b/a_a)`` (eq. 2.11 predicts about 2 away from baseline steps).
     """
     skipped = [] if skipped is None else skipped
@@ -1090,8 +1091,15 @@ def predicted_vs_measured(runs: Sequence[Run], predictor: Any, distances_mm: Map
             per_run[r.label] = tuple(float(np.median([x[k] for x in sub]))
                                      for k in ("distance_mm", "measured_std_mm", "predicted_sigma_mm"))
     dep = []
+    by_label = {r.label: r for r in runs}
     for la, lb in itertools.combinations(per_run, 2):
         (da, ma, pa), (db, mb, pb) = per_run[la], per_run[lb]
+        ra, rb = by_label[la], by_label[lb]
+        nominal = [(distances_mm or {}).get(r.label, r.distance_mm) for r in (ra, rb)]
+        if ra.method != rb.method:  # distance only: another method is a second, confounded factor
+            continue
+        if None not in nominal and abs(nominal[0] - nominal[1]) <= 1e-9 * max(nominal):
+            continue  # one nominal distance: median face distances differ only by which faces were seen
         if abs(math.log(db / da)) < 1e-6 or ma <= 0 or mb <= 0:
             continue
         dep.append({"group_a": la, "group_b": lb, "distance_a_mm": da, "distance_b_mm": db,
