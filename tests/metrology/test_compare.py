@@ -342,6 +342,21 @@ def test_predicted_vs_measured_ratio_and_distance_exponent():
     assert dep["measured_exponent"] == pytest.approx(2.0, abs=0.1)  # 1 % on each median -> ~0.04
 
 
+def test_distance_dependence_only_across_distances_within_a_method():
+    def predictor(d):
+        return 0.9 * (np.asarray(d, dtype=float) / 450.0) ** 2
+
+    near = synth_faces(4, rng=201, distance_mm=450.0)
+    near_lost = synth_faces(4, rng=202, distance_mm=450.0, method="tls")
+    near_lost.loc[near_lost["face"].isin(["r3c3", "r2c3"]), "status"] = "empty"  # medians of a_L shift
+    far_tls = synth_faces(4, rng=203, distance_mm=750.0, method="tls")
+    res = compare_runs([near, near_lost, far_tls], ["n", "n2", "f"], predictor=predictor, n_resamples=99,
+                       pairs="all")
+    dep = res.distance_dependence
+    # n vs n2: one nominal distance; n vs f: another method too; only n2 (tls) vs f (tls) remains
+    assert list(zip(dep["group_a"], dep["group_b"])) == [("n2", "f")]
+
+
 def test_prediction_without_distance_is_flagged_not_nan():
     res = compare_runs([synth_faces(rng=1), synth_faces(rng=2)], ["A", "B"], predictor=lambda d: np.ones_like(d),
                        n_resamples=99)
