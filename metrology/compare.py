@@ -736,7 +736,7 @@ def compare_runs(
     runs : sequence
         :class:`Run` objects, or sources for :func:`load_runs` (paths, DataFrames, Assessments).
     labels : sequence of str, optional
-        Labels for the sources (not used when ``runs`` are :class:`Run` objects).
+        Labels for the sources (for :class:`Run` objects: new labels, one per run).
     metric : str
         Per-acquisition, per-face value compared (default ``error_mm``; e.g. also
         ``relative_error_mm``, ``std_mm``, ``flatness_mm``).
@@ -789,7 +789,15 @@ def compare_runs(
         raise CompareError(f"holm_family: expected 'pair' or 'all', got {holm_family!r}")
     if isinstance(n_resamples, bool) or int(n_resamples) != n_resamples or n_resamples < 99:
         raise CompareError(f"n_resamples: expected an integer >= 99, got {n_resamples!r}")
-    runs = list(runs) if all(isinstance(r, Run) for r in runs) else load_runs(runs, labels, split_by=split_by)
+    if all(isinstance(r, Run) for r in runs):
+        runs = list(runs)
+        if labels is not None:  # relabel given runs
+            labels = [str(x) for x in labels]
+            if len(labels) != len(runs) or len(set(labels)) != len(labels):
+                raise CompareError(f"labels: expected {len(runs)} distinct labels, one per run, got {labels}")
+            runs = [dataclasses.replace(r, label=x) for r, x in zip(runs, labels)]
+    else:
+        runs = load_runs(runs, labels, split_by=split_by)
     if len(runs) < 2:
         raise CompareError(f"runs: a comparison needs at least two runs, got {len(runs)}: {[r.label for r in runs]}")
     check_same_board(runs)
