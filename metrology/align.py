@@ -497,8 +497,9 @@ def face_centres_measured(points_board: np.ndarray, grid: FaceGrid, *, grow_mm: 
     for a, b in zip(starts, ends):
         if b - a < 20:
             continue
-        qx = np.percentile(xs[a:b], [0.1, 99.9])
-        qy = np.percentile(ys[a:b], [0.1, 99.9])
+        kk = int(0.001 * (b - a))  # trim 0.1 % at each end (order statistics, no interpolation)
+        qx = np.partition(xs[a:b], [kk, b - a - 1 - kk])[[kk, b - a - 1 - kk]]
+        qy = np.partition(ys[a:b], [kk, b - a - 1 - kk])[[kk, b - a - 1 - kk]]
         ex, ey = qx[1] - qx[0], qy[1] - qy[0]
         if ex < need or ey < need or ex > grid.block_mm + 2 * grow_mm or ey > grid.block_mm + 2 * grow_mm:
             continue

@@ -127,10 +127,15 @@ def check_cloud(points_mm) -> tuple[np.ndarray, int]:
         raise AssessmentError(f"points_mm: expected real numbers, got dtype {p.dtype}")
     if p.dtype not in (np.float32, np.float64):
         p = p.astype(np.float64)
-    finite = np.isfinite(p).all(axis=1)
-    n_bad = int(p.shape[0] - np.count_nonzero(finite))
+    # fast screen: a row sum is finite iff every entry is (barring overflow, re-checked exactly)
+    with np.errstate(over="ignore", invalid="ignore"):
+        row_ok = np.isfinite(p[:, 0] + p[:, 1] + p[:, 2])
+    n_bad = int(p.shape[0] - np.count_nonzero(row_ok))
     if n_bad:
-        p = p[finite]
+        finite = np.isfinite(p).all(axis=1)
+        n_bad = int(p.shape[0] - np.count_nonzero(finite))
+        if n_bad:
+            p = p[finite]
     if p.shape[0] < 10:
         raise AssessmentError(f"points_mm: need at least 10 finite points, got {p.shape[0]}")
     return p, n_bad

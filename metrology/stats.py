@@ -110,7 +110,8 @@ def face_statistics(
     kernel = _face_kernel() if _USE_NUMBA else None
     if kernel is not None and p.dtype in (np.float32, np.float64) and zb.dtype == np.float64:
         lab32 = np.ascontiguousarray(lab, dtype=np.int32)
-        res = kernel(np.ascontiguousarray(p), np.ascontiguousarray(zb), lab32, nf, plate, int(min_points))
+        res = kernel(np.ascontiguousarray(p), np.ascontiguousarray(zb, dtype=np.float64), lab32, nf, plate,
+                     int(min_points), bool(minimum_zone))
         order, starts, n, mean, std, med, mad, mn, mx, flat, normal, centre, collinear = res
         cols.update(mean_mm=mean, std_mm=std, median_mm=med, mad_mm=mad, min_mm=mn, max_mm=mx, flatness_mm=flat)
         status = np.where(n == 0, "empty", np.where((n < int(min_points)) | collinear, "too_few", "ok")).astype(object)
@@ -179,22 +180,59 @@ def _face_kernel():
         return None
 
     @numba.njit(cache=True, nogil=True)
-    def kernel(p, zb, lab, nf, plate, min_points):
+    def kernel(p, zb, lab, nf, plate, min_points, want_order):
+        # three sequential passes over the cloud (cache friendly whatever the point order) and
+        # per-face work on contiguous copies of the heights
         n_all = lab.shape[0]
         counts = np.zeros(nf, dtype=np.int64)
-        for i in range(n_all):
-            if lab[i] >= 0:
-                counts[lab[i]] += 1
+        ref = np.zeros((nf, 3))
+        sd = np.zeros((nf, 3))
+        sz = np.zeros(nf)
+        for i in range(n_all):  # pass 1: counts, reference point, first moments
+            f = lab[i]
+            if f < 0:
+                continue
+            if counts[f] == 0:
+                ref[f, 0] = p[i, 0]
+                ref[f, 1] = p[i, 1]
+                ref[f, 2] = p[i, 2]
+            counts[f] += 1
+            sd[f, 0] += np.float64(p[i, 0]) - ref[f, 0]
+            sd[f, 1] += np.float64(p[i, 1]) - ref[f, 1]
+            sd[f, 2] += np.float64(p[i, 2]) - ref[f, 2]
+            sz[f] += zb[i]
         starts = np.zeros(nf + 1, dtype=np.int64)
         for f in range(nf):
             starts[f + 1] = starts[f] + counts[f]
+        c = np.zeros((nf, 3))
+        zmean = np.zeros(nf)
+        for f in range(nf):
+            if counts[f] > 0:
+                c[f] = sd[f] / counts[f]
+                zmean[f] = sz[f] / counts[f]
         cursor = starts[:-1].copy()
-        order = np.empty(starts[nf], dtype=np.int64)
-        for i in range(n_all):
+        zg = np.empty(starts[nf])
+        order = np.empty(starts[nf] if want_order else 0, dtype=np.int64)
+        s = np.zeros((nf, 6))
+        dz = np.zeros(nf)
+        for i in range(n_all):  # pass 2: grouped heights, scatter matrices, second pass of the mean
             f = lab[i]
-            if f >= 0:
+            if f < 0:
+                continue
+            zg[cursor[f]] = zb[i] - plate
+            if want_order:
                 order[cursor[f]] = i
-                cursor[f] += 1
+            cursor[f] += 1
+            d0 = np.float64(p[i, 0]) - ref[f, 0] - c[f, 0]
+            d1 = np.float64(p[i, 1]) - ref[f, 1] - c[f, 1]
+            d2 = np.float64(p[i, 2]) - ref[f, 2] - c[f, 2]
+            s[f, 0] += d0 * d0
+            s[f, 1] += d0 * d1
+            s[f, 2] += d0 * d2
+            s[f, 3] += d1 * d1
+            s[f, 4] += d1 * d2
+            s[f, 5] += d2 * d2
+            dz[f] += zb[i] - zmean[f]
         nan = np.nan
         mean = np.full(nf, nan)
         std = np.full(nf, nan)
@@ -207,18 +245,11 @@ def _face_kernel():
         centre = np.full((nf, 3), nan)
         collinear = np.zeros(nf, dtype=np.bool_)
         for f in range(nf):
-            a = starts[f]
             m = counts[f]
             if m == 0:
                 continue
-            z = np.empty(m)
-            for k in range(m):
-                z[k] = zb[order[a + k]] - plate
-            mu = z.mean()
-            mu2 = 0.0
-            for k in range(m):
-                mu2 += z[k] - mu
-            mu += mu2 / m  # two-pass mean
+            z = zg[starts[f]: starts[f + 1]]
+            mu = zmean[f] + dz[f] / m - plate  # two-pass mean
             mean[f] = mu
             mn[f] = z.min()
             mx[f] = z.max()
@@ -231,52 +262,37 @@ def _face_kernel():
                 std[f] = np.sqrt(ss / (m - 1))  # seed 001 eq. (3.14), N - 1
                 mad[f] = np.median(np.abs(z - md))
             if m >= min_points:
-                i0 = order[a]
-                r0 = np.float64(p[i0, 0])
-                r1 = np.float64(p[i0, 1])
-                r2 = np.float64(p[i0, 2])
-                c = np.zeros(3)
-                for k in range(m):
-                    i = order[a + k]
-                    c[0] += np.float64(p[i, 0]) - r0
-                    c[1] += np.float64(p[i, 1]) - r1
-                    c[2] += np.float64(p[i, 2]) - r2
-                c /= m
-                s = np.zeros((3, 3))
-                for k in range(m):
-                    i = order[a + k]
-                    d0 = np.float64(p[i, 0]) - r0 - c[0]
-                    d1 = np.float64(p[i, 1]) - r1 - c[1]
-                    d2 = np.float64(p[i, 2]) - r2 - c[2]
-                    s[0, 0] += d0 * d0
-                    s[0, 1] += d0 * d1
-                    s[0, 2] += d0 * d2
-                    s[1, 1] += d1 * d1
-                    s[1, 2] += d1 * d2
-                    s[2, 2] += d2 * d2
-                s[1, 0] = s[0, 1]
-                s[2, 0] = s[0, 2]
-                s[2, 1] = s[1, 2]
-                w, v = np.linalg.eigh(s)
+                sm = np.empty((3, 3))
+                sm[0, 0] = s[f, 0]
+                sm[0, 1] = sm[1, 0] = s[f, 1]
+                sm[0, 2] = sm[2, 0] = s[f, 2]
+                sm[1, 1] = s[f, 3]
+                sm[1, 2] = sm[2, 1] = s[f, 4]
+                sm[2, 2] = s[f, 5]
+                w, v = np.linalg.eigh(sm)
                 if w[2] <= 0.0 or w[1] <= 1e-20 * w[2]:  # s2/s1 <= 1e-10: collinear, as planes.py
                     collinear[f] = True
                     continue
-                nx, ny, nz = v[0, 0], v[1, 0], v[2, 0]
-                lo = np.inf
-                hi = -np.inf
-                for k in range(m):
-                    i = order[a + k]
-                    r = ((np.float64(p[i, 0]) - r0 - c[0]) * nx + (np.float64(p[i, 1]) - r1 - c[1]) * ny
-                         + (np.float64(p[i, 2]) - r2 - c[2]) * nz)
-                    lo = min(lo, r)
-                    hi = max(hi, r)
-                flat[f] = hi - lo
-                normal[f, 0] = nx
-                normal[f, 1] = ny
-                normal[f, 2] = nz
-                centre[f, 0] = r0 + c[0]
-                centre[f, 1] = r1 + c[1]
-                centre[f, 2] = r2 + c[2]
+                normal[f, 0] = v[0, 0]
+                normal[f, 1] = v[1, 0]
+                normal[f, 2] = v[2, 0]
+                centre[f] = ref[f] + c[f]
+        lo = np.full(nf, np.inf)
+        hi = np.full(nf, -np.inf)
+        for i in range(n_all):  # pass 3: range of signed distances to each face's TLS plane
+            f = lab[i]
+            if f < 0 or np.isnan(normal[f, 0]):
+                continue
+            r = ((np.float64(p[i, 0]) - ref[f, 0] - c[f, 0]) * normal[f, 0]
+                 + (np.float64(p[i, 1]) - ref[f, 1] - c[f, 1]) * normal[f, 1]
+                 + (np.float64(p[i, 2]) - ref[f, 2] - c[f, 2]) * normal[f, 2])
+            if r < lo[f]:
+                lo[f] = r
+            if r > hi[f]:
+                hi[f] = r
+        for f in range(nf):
+            if not np.isnan(normal[f, 0]):
+                flat[f] = hi[f] - lo[f]
         return order, starts, counts, mean, std, med, mad, mn, mx, flat, normal, centre, collinear
 
     _KERNEL.append(kernel)

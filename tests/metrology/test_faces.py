@@ -161,3 +161,24 @@ def test_aggregate_over_acquisitions():
     assert (single.n_acquisitions == 1).all() and single.repeatability_mm.isna().all()
     with pytest.raises(StatsError, match="acquisition"):
         aggregate(rows[0].drop(columns="acquisition"))
+
+
+def test_numba_and_numpy_paths_agree(monkeypatch):
+    from metrology import stats
+    from metrology.align import apply_transform, rigid_transform, rot_x
+    from metrology.faces import face_grid
+    from metrology.pipeline import _label_cloud
+
+    rng = np.random.default_rng(9)
+    pts = sample_board_surface(TRUTH, 30_000, rng=9) + rng.normal(0, 0.2, (30_000, 3))
+    cam = apply_transform(rigid_transform(rot_x(np.pi + 0.1), [-100, 100, 450]), pts)
+    t = np.linalg.inv(rigid_transform(rot_x(np.pi + 0.1), [-100, 100, 450]))
+    grid = face_grid(TRUTH)
+    la, za, _ = _label_cloud(cam, t, TRUTH, grid, "footprint", 0.7, None, None, use_numba=True)
+    lb, zb, _ = _label_cloud(cam, t, TRUTH, grid, "footprint", 0.7, None, None, use_numba=False)
+    np.testing.assert_array_equal(la, lb)
+    np.testing.assert_allclose(za, zb, rtol=0, atol=1e-12)
+    fast = stats.face_statistics(cam, la, TRUTH, z_board_mm=za)
+    monkeypatch.setattr(stats, "_USE_NUMBA", False)
+    slow = stats.face_statistics(cam, la, TRUTH, z_board_mm=za)
+    pd.testing.assert_frame_equal(fast, slow, rtol=1e-9, atol=1e-9)  # same estimators, summation order differs

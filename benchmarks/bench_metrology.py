@@ -1,0 +1,174 @@
+"""Speed and speed-vs-accuracy of the metrology pipeline (issue 5).
+
+On a synthetic 5-million-point cloud of the default board (seen at 450 mm, tilted, Gaussian
+noise σ = 0.3 mm along every axis), all in the same run:
+
+- baseline: one ``points.sum(axis=0)`` pass over the (N, 3) float64 array;
+- anchor: Open3D ``segment_plane`` with 1000 iterations alone (conversion to an Open3D cloud
+  timed separately);
+- ``assess(method="tls")`` with its defaults (minimum-zone flatness per face included) and with
+  ``minimum_zone=False``.
+
+Where the time goes: the plane, pose and segmentation parameters are fitted on a subsample
+(``max_fit_points``, default 60 000), then the full cloud is transformed and labelled in one
+fused pass and the per-face statistics come from one O(N) counting sort.
+
+Speed vs accuracy (CSV ``benchmarks/results/metrology_tradeoff.csv``): per-face error against
+the CAD truth (the noise averages out, so the error is the shortcut's cost) and time for
+``max_fit_points`` (the fitting subsample), subsampling the whole cloud, Open3D voxel
+down-sampling before the assessment, and the number of RANSAC iterations when the board normal
+is taken from Open3D's dominant plane instead of the TLS fit.
+"""
+
+from __future__ import annotations
+
+import csv
+import statistics
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from metrology.align import apply_transform, rigid_transform, rot_x, rot_y, rot_z, rotation_to_z  # noqa: E402
+from metrology.faces import sample_board_surface, segment_faces  # noqa: E402
+from metrology.pipeline import assess  # noqa: E402
+from metrology.stats import face_statistics  # noqa: E402
+from targets import board_truth  # noqa: E402
+
+N_POINTS = 5_000_000
+SIGMA_MM = 0.3
+RESULTS = ROOT / "benchmarks" / "results"
+
+
+def _timed(fn, repeat: int):
+    times, out = [], None
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        out = fn()
+        times.append(time.perf_counter() - t0)
+    return statistics.median(times), out
+
+
+def _errors(faces):
+    ok = faces[faces.status == "ok"]
+    e = ok.error_mm.to_numpy()
+    return float(np.abs(e).max()), float(np.sqrt(np.mean(e * e))), int(len(ok))
+
+
+def main() -> int:
+    truth = board_truth()
+    rng = np.random.default_rng(0)
+    r = rot_x(np.pi + 0.15) @ rot_y(-0.1) @ rot_z(0.3)
+    cam_from_board = rigid_transform(r, np.array([0, 0, 450.0]) - r @ np.array([105.0, 105.0, 3.0]))
+    board = sample_board_surface(truth, N_POINTS, rng=1)
+    cloud = apply_transform(cam_from_board, board)
+    cloud += rng.normal(0.0, SIGMA_MM, cloud.shape)
+    del board
+    true_normal_cam = cam_from_board[:3, 2]
+
+    # warm-up: imports, numba compilation / cache load
+    assess(cloud[:200_000], truth, "tls")
+
+    t_sum, _ = _timed(lambda: cloud.sum(axis=0), 7)
+    t_full, a_full = _timed(lambda: assess(cloud, truth, "tls"), 3)
+    t_fast, a_fast = _timed(lambda: assess(cloud, truth, "tls", minimum_zone=False), 3)
+
+    import open3d as o3d
+
+    t_conv, pcd = _timed(lambda: o3d.geometry.PointCloud(o3d.utility.Vector3dVector(cloud)), 1)
+    o3d.utility.random.seed(0)
+    t_ransac, (model, inl) = _timed(lambda: pcd.segment_plane(3 * SIGMA_MM, 3, 1000), 1)
+
+    rows = []
+
+    def row(knob, value, t, faces=None, n=None, normal_err=None):
+        mx, rms, nok = _errors(faces) if faces is not None else (np.nan, np.nan, 0)
+        rows.append({
+            "knob": knob, "value": value, "time_s": round(t, 4), "ratio_to_numpy_sum": round(t / t_sum, 2),
+            "n_points": n, "faces_ok": nok, "max_abs_error_mm": mx, "rms_error_mm": rms,
+            "normal_error_urad": normal_err,
+        })
+
+    def normal_err(a):
+        n_cam = a.board_from_camera[2, :3]
+        return float(np.arccos(min(1.0, abs(n_cam @ true_normal_cam))) * 1e6)
+
+    row("baseline", "numpy sum(axis=0)", t_sum, n=N_POINTS)
+    row("baseline", "open3d Vector3dVector", t_conv, n=N_POINTS)
+    row("baseline", "open3d segment_plane 1000 it", t_ransac, n=N_POINTS)
+    row("assess_tls", "defaults (minimum zone on)", t_full, a_full.faces, N_POINTS, normal_err(a_full))
+    row("assess_tls", "minimum_zone=False", t_fast, a_fast.faces, N_POINTS, normal_err(a_fast))
+
+    # fitting subsample (the statistics still use every point)
+    for m in (5_000, 20_000, 60_000, 200_000, 1_000_000):
+        t, a = _timed(lambda: assess(cloud, truth, "tls", minimum_zone=False, max_fit_points=m), 1)
+        row("max_fit_points", m, t, a.faces, N_POINTS, normal_err(a))
+
+    # subsampling the whole cloud
+    for frac in (0.5, 0.2, 0.05, 0.01, 0.002):
+        idx = np.sort(rng.choice(N_POINTS, int(frac * N_POINTS), replace=False))
+        sub = cloud[idx]
+        t, a = _timed(lambda: assess(sub, truth, "tls", minimum_zone=False), 1)
+        row("subsample_fraction", frac, t, a.faces, len(sub), normal_err(a))
+
+    # voxel down-sampling (Open3D) before the assessment; time includes the down-sampling
+    for voxel in (0.5, 1.0, 2.0, 4.0):
+        def run(v=voxel):
+            down = np.asarray(pcd.voxel_down_sample(v).points)
+            return down, assess(down, truth, "tls", minimum_zone=False)
+
+        t, (down, a) = _timed(run, 1)
+        row("voxel_mm", voxel, t, a.faces, len(down), normal_err(a))
+
+    # RANSAC iterations: the board normal from Open3D's dominant plane (on a 200k subsample)
+    # instead of the TLS fit; x, y, z datum as in the TLS pose. Cost = the tilt it leaves.
+    sub = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(cloud[rng.choice(N_POINTS, 200_000, replace=False)]))
+    t_ref = a_fast.board_from_camera
+    labels_ref = segment_faces(apply_transform(t_ref, cloud), truth).labels
+    for it in (10, 100, 1000):
+        o3d.utility.random.seed(1)
+        t, (mdl, _) = _timed(lambda: sub.segment_plane(3 * SIGMA_MM, 3, it), 1)
+        n_r = np.asarray(mdl[:3]) / np.linalg.norm(mdl[:3])
+        n_b = t_ref[:3, :3] @ n_r
+        n_b = n_b if n_b[2] > 0 else -n_b
+        centre = np.array([105.0, 105.0, 3.0])
+        fix = rigid_transform(rotation_to_z(n_b), [0, 0, 0])
+        tt = rigid_transform(np.eye(3), centre) @ fix @ rigid_transform(np.eye(3), -centre) @ t_ref
+        bb = apply_transform(tt, cloud)
+        faces = face_statistics(cloud, labels_ref, truth, minimum_zone=False, z_board_mm=bb[:, 2])
+        row("ransac_iterations_normal", it, t, faces, 200_000,
+            float(np.arccos(min(1.0, abs(n_r @ true_normal_cam))) * 1e6))
+
+    RESULTS.mkdir(parents=True, exist_ok=True)
+    out = RESULTS / "metrology_tradeoff.csv"
+    tmp = out.with_suffix(".csv.tmp")
+    with tmp.open("w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=list(rows[0]))
+        w.writeheader()
+        w.writerows(rows)
+    tmp.replace(out)
+
+    print(f"cloud: {N_POINTS:,} points, noise σ = {SIGMA_MM} mm; numpy sum pass {t_sum * 1e3:.1f} ms")
+    print(f"assess(tls) defaults          : {t_full:6.2f} s = {t_full / t_sum:5.1f} × numpy pass, "
+          f"{t_full / t_ransac:4.2f} × open3d segment_plane(1000)")
+    print(f"assess(tls) minimum_zone=False: {t_fast:6.2f} s = {t_fast / t_sum:5.1f} × numpy pass, "
+          f"{t_fast / t_ransac:4.2f} × open3d segment_plane(1000)")
+    print(f"open3d segment_plane(1000) alone: {t_ransac:.2f} s = {t_ransac / t_sum:.1f} × numpy pass "
+          f"(+ {t_conv:.2f} s to build the open3d cloud)")
+    mx, rms, _ = _errors(a_full.faces)
+    print(f"accuracy (defaults): max |face error| {mx * 1e3:.2f} µm, rms {rms * 1e3:.2f} µm, "
+          f"normal {normal_err(a_full):.1f} µrad")
+    print(f"{'knob':26s} {'value':>28s} {'time s':>8s} {'x sum':>7s} {'max err µm':>11s} {'normal µrad':>12s}")
+    for r_ in rows:
+        print(f"{r_['knob']:26s} {str(r_['value']):>28s} {r_['time_s']:8.3f} {r_['ratio_to_numpy_sum']:7.1f} "
+              f"{r_['max_abs_error_mm'] * 1e3:11.2f} {r_['normal_error_urad'] if r_['normal_error_urad'] is not None else float('nan'):12.1f}")
+    print(f"wrote {out}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
