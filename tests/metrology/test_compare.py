@@ -536,7 +536,11 @@ def test_table_problems_are_clear_errors(tmp_path):
         compare_runs(a, a)  # two tables as two arguments
     with pytest.raises(CompareError, match="unique"):
         load_runs([a, a], ["A", "A"])
-    assert isinstance(load_run(a, "A"), Run)
+    ra, rb = load_run(a, "A"), load_run(synth_faces(3, rng=2), "B")
+    assert isinstance(ra, Run)
+    assert compare_runs([ra, rb], ["x", "y"], n_resamples=99).labels == ["x", "y"]  # labels relabel runs
+    with pytest.raises(CompareError, match="distinct labels"):
+        compare_runs([ra, rb], ["x", "x"], n_resamples=99)
 
 
 # ------------------------------------------------------------------- one real pipeline run
