@@ -371,28 +371,25 @@ def test_prediction_with_plenoptic_depth_if_available():
     depth = pytest.importorskip("plenoptic.depth")
     if not hasattr(depth, "DepthAccuracy"):
         pytest.skip("plenoptic.depth.DepthAccuracy not there yet")
-    acc = _default_accuracy(depth)
+    from plenoptic.projection import default_camera
+
+    cam = default_camera()
+    acc = depth.DepthAccuracy.from_focus(cam.focal_length_mm, cam.focus_distance_mm, cam.mla_sensor_distance_mm,
+                                         23.0, 0.1)
     runs = [synth_faces(rng=140 + i, distance_mm=d) for i, d in enumerate((450.0, 750.0))]
     res = compare_runs(runs, ["45 cm", "75 cm"], predictor=acc, n_resamples=99)
     pr = res.prediction
     assert len(pr) == 98 and np.all(pr["predicted_sigma_mm"] > 0)
+    np.testing.assert_allclose(pr["predicted_sigma_mm"], acc.sigma_distance_mm(pr["distance_mm"].to_numpy()))
     dep = res.distance_dependence.iloc[0]
     assert dep["predicted_ratio"] > 1.0  # the theory: precision worsens with distance (eq. 2.10)
     assert dep["measured_ratio"] == pytest.approx(1.0, abs=0.05)  # synthetic sigma is distance-free
-
-
-def _default_accuracy(depth):
-    from plenoptic.projection import default_camera
-
-    cam = default_camera()
-    b_l0 = cam.image_distance_mm - 2.0 * cam.mla_sensor_distance_mm
-    fields = {f for f in depth.DepthAccuracy.__dataclass_fields__}
-    kw = dict(focal_length_mm=cam.focal_length_mm, mla_sensor_distance_mm=cam.mla_sensor_distance_mm, b_l0_mm=b_l0)
-    if "micro_lens_diameter_px" in fields:
-        kw["micro_lens_diameter_px"] = 23.0
-    if "sigma_px" in fields:
-        kw["sigma_px"] = 0.1
-    return depth.DepthAccuracy(**kw)
+    # beyond the camera's range (v below its minimum) the prediction is undefined: flagged, not NaN
+    far = synth_faces(3, rng=150, distance_mm=acc.max_distance_mm + 50.0)
+    res = compare_runs([runs[0], far], ["near", "beyond"], predictor=acc, n_resamples=99)
+    assert set(res.prediction["group"]) == {"near"}
+    left = res.skipped[(res.skipped["table"] == "prediction") & (res.skipped["group_a"] == "beyond")]
+    assert len(left) == 49 and left["reason"].str.contains("prediction undefined").all()
 
 
 # ----------------------------------------------------------------------- loading / inputs
