@@ -32,9 +32,10 @@ Defaults and what they produce (the thesis experiment, seed 001 §4): :data:`THE
 - **Per-face standard deviation** (thesis: 0.85–0.95 mm at both 45 and 75 cm). Eq. (2.8) with
   the stepping baseline (micro-lens diameter 23 px) and eq. (2.10) give, for ``sigma_px =
   0.026`` px on the default camera, 0.38 mm at 450 mm and 0.52 mm at 750 mm: the theory grows
-  with distance much faster than the thesis' numbers do. The rest is ``noise_floor_mm = 0.79``
-  (what the theory leaves out: texture, micro-image matching, lighting), in quadrature:
-  0.87 mm at 450 mm and 0.95 mm at 750 mm.
+  with distance much faster than the thesis' numbers do. The rest is what the theory leaves
+  out (texture, micro-image matching, lighting), in quadrature: ``noise_floor_mm = 0.72``
+  independent per point and ``correlated_noise_mm = 0.4`` correlated over a micro-lens
+  footprint (23 px). Within-face std: ≈ 0.86 mm at 450 mm and ≈ 0.93 mm at 750 mm.
 - **Mean height errors** (thesis: 0.9–1.2 mm at 45 cm, 1.3–1.7 mm at 75 cm) come from the lens:
   the true camera has a radial *depth* distortion (seed 001 eq. 2.15; ``depth_distortion_d1 =
   2.4e-4`` mm⁻¹, ``depth_distortion_dd = -0.039``), a bowl of about a millimetre over the board,
@@ -49,8 +50,10 @@ Defaults and what they produce (the thesis experiment, seed 001 §4): :data:`THE
   ≈ 0.4 mm, max ≈ 1.1–1.7 mm) resemble the thesis' (0.26 / 2.0 mm, §3.3). With
   ``calibration_terms = "auto"`` the calibration detects ``d1`` and the errors drop to ~0.1 mm:
   the case for a richer calibration model.
-- **Repeatability between acquisitions** (thesis: range ≈ 0.5 mm) comes from the per-shot
-  noise, the ``lighting_flicker`` of the contrast field (``dropout = 0.1``) and, when asked,
+- **Repeatability between acquisitions** (thesis: range ≈ 0.5 mm over 30 shots) comes from
+  the correlated part of the noise (face-mean scatter ≈ 0.10 mm at 450 mm, 0.17 mm at 750 mm;
+  independent per-point noise averages away over ~10⁴ points per face), the
+  ``lighting_flicker`` of the contrast field (``dropout = 0.1``) and, when asked,
   ``pose_jitter_mm`` / ``pose_jitter_rad``.
 """
 
@@ -129,7 +132,16 @@ class SimulatedCamera:
     sigma_px : float
         Standard deviation of the estimated parallax, px (seed 001 eq. 2.8). 0 = noise free.
     noise_floor_mm : float
-        Extra Gaussian noise along the viewing ray, mm, independent of distance. Default 0.
+        Extra Gaussian noise along the viewing ray, mm, independent of distance and of the
+        neighbouring points. Default 0.
+    correlated_noise_mm : float
+        Standard deviation of a spatially correlated depth error along the ray, mm: a smooth
+        random field over the sensor, fresh for every acquisition. A plenoptic camera estimates
+        depth per micro image, so its errors are correlated over a micro lens's footprint; this
+        is what makes the face means scatter between acquisitions (seed 001 §4: a range of
+        ≈ 0.5 mm), which independent per-point noise averages away. Default 0.
+    correlation_px : float, optional
+        Correlation length of that field on the sensor, px; default the micro-lens diameter.
     dropout : float
         Fraction in [0, 1) of the visible surface that finds no depth (low contrast). Default 0.
     dropout_scale_mm : float
@@ -148,6 +160,8 @@ class SimulatedCamera:
     micro_lens_diameter_px: float = 23.0
     sigma_px: float = 0.0
     noise_floor_mm: float = 0.0
+    correlated_noise_mm: float = 0.0
+    correlation_px: float | None = None
     dropout: float = 0.0
     dropout_scale_mm: float = 8.0
     lighting_flicker: float = 0.0
@@ -156,7 +170,8 @@ class SimulatedCamera:
     pixel_stride: int = 1
 
     def __post_init__(self) -> None:
-        for name in ("sigma_px", "noise_floor_mm", "lighting_flicker", "pose_jitter_mm", "pose_jitter_rad"):
+        for name in ("sigma_px", "noise_floor_mm", "correlated_noise_mm", "lighting_flicker", "pose_jitter_mm",
+                     "pose_jitter_rad"):
             _check_nonneg(name, getattr(self, name))
         d = _check_nonneg("micro_lens_diameter_px", self.micro_lens_diameter_px)
         if d <= 0:
@@ -166,6 +181,8 @@ class SimulatedCamera:
             raise SimulationError(f"dropout: expected a fraction in [0, 1), got {self.dropout!r}")
         if _check_nonneg("dropout_scale_mm", self.dropout_scale_mm) <= 0:
             raise SimulationError(f"dropout_scale_mm: expected > 0, got {self.dropout_scale_mm!r}")
+        if self.correlation_px is not None and _check_nonneg("correlation_px", self.correlation_px) <= 0:
+            raise SimulationError(f"correlation_px: expected > 0 px, got {self.correlation_px!r}")
         if not isinstance(self.pixel_stride, (int, np.integer)) or self.pixel_stride < 1:
             raise SimulationError(f"pixel_stride: expected an integer >= 1, got {self.pixel_stride!r}")
         for attr in ("to_metric", "to_virtual", "sensor_size_px"):
@@ -601,6 +618,27 @@ def _contrast_field(xy: np.ndarray, scale_mm: float, seed: int) -> np.ndarray:
     return np.cos(arg).sum(axis=1) * math.sqrt(2.0 / k)
 
 
+def _correlated_field(x_px: np.ndarray, y_px: np.ndarray, size_px: tuple[int, int], corr_px: float,
+                      g: np.random.Generator) -> np.ndarray:
+    """A smooth, zero-mean, unit-variance random field over the sensor sampled at (x, y).
+
+    White noise on a grid of spacing ``corr_px / 4`` is smoothed by a Gaussian of ``corr_px / 2``
+    and interpolated bilinearly (O(points), whatever the correlation length). Interpolation
+    lowers the variance a little between grid nodes, so the field is scaled by the RMS of the
+    field sampled at the grid's cell centres and nodes (the two extremes of that loss).
+    """
+    from scipy.ndimage import gaussian_filter, map_coordinates
+
+    step = max(float(corr_px) / 4.0, 1e-6)
+    w, h = size_px
+    grid = g.standard_normal((int(h / step) + 6, int(w / step) + 6))
+    grid = gaussian_filter(grid, sigma=2.0, mode="wrap")
+    centres = 0.25 * (grid[:-1, :-1] + grid[1:, :-1] + grid[:-1, 1:] + grid[1:, 1:])
+    scale = math.sqrt(0.5 * (float(np.mean(grid**2)) + float(np.mean(centres**2))))
+    coords = np.vstack([np.asarray(y_px) / step + 2.0, np.asarray(x_px) / step + 2.0])
+    return map_coordinates(grid, coords, order=1, mode="nearest") / scale
+
+
 def acquire(
     camera: SimulatedCamera,
     view: TrueView,
@@ -652,9 +690,17 @@ def acquire(
     pts = np.asarray(conv.to_metric(view.x_px[keep], view.y_px[keep], v[keep]), dtype=np.float64)
     flagged = ~np.all(np.isfinite(pts), axis=1)
     pts = pts[~flagged]
-    if camera.noise_floor_mm > 0 and len(pts):
+    if (camera.noise_floor_mm > 0 or camera.correlated_noise_mm > 0) and len(pts):
         dirs = view.ray_dirs[keep][~flagged]
-        pts = pts + dirs * (g.standard_normal(len(pts)) * camera.noise_floor_mm)[:, None]
+        along = np.zeros(len(pts))
+        if camera.noise_floor_mm > 0:
+            along += g.standard_normal(len(pts)) * camera.noise_floor_mm
+        if camera.correlated_noise_mm > 0:
+            corr = camera.correlation_px or camera.micro_lens_diameter_px
+            sel = np.flatnonzero(keep)[~flagged]
+            along += camera.correlated_noise_mm * _correlated_field(
+                view.x_px[sel], view.y_px[sel], tuple(camera.model.sensor_size_px), corr, g)
+        pts = pts + dirs * along[:, None]
     counts = {
         "n_rays": view.n_rays,
         "n_hits": n_hits + view.n_unmappable,
@@ -887,7 +933,8 @@ THESIS_SCENE: dict[str, Any] = {
     "acquisitions": 30,
     "micro_lens_diameter_px": 23.0,
     "sigma_px": 0.026,
-    "noise_floor_mm": 0.79,
+    "noise_floor_mm": 0.72,
+    "correlated_noise_mm": 0.4,
     "dropout": 0.1,
     "lighting_flicker": 0.3,
     "tilt_x_rad": math.radians(2.0),
@@ -916,6 +963,7 @@ def thesis_camera(model: Any = None, **changes: Any) -> SimulatedCamera:
         "micro_lens_diameter_px": THESIS_SCENE["micro_lens_diameter_px"],
         "sigma_px": THESIS_SCENE["sigma_px"],
         "noise_floor_mm": THESIS_SCENE["noise_floor_mm"],
+        "correlated_noise_mm": THESIS_SCENE["correlated_noise_mm"],
         "dropout": THESIS_SCENE["dropout"],
         "lighting_flicker": THESIS_SCENE["lighting_flicker"],
     }
@@ -924,10 +972,10 @@ def thesis_camera(model: Any = None, **changes: Any) -> SimulatedCamera:
 
 
 def expected_sigma_mm(camera: SimulatedCamera, distance_mm: Iterable[float] | float) -> np.ndarray:
-    """Theoretical depth std at object distance(s), mm: eq. (2.10) on σ_v(v), plus the floor.
+    """Theoretical depth std at object distance(s), mm: eq. (2.10) on σ_v(v), plus the floors.
 
     Uses the true model's thin-lens mapping: ``σ_a = (a − f)² / f² · B · σ_v(v(a))`` combined in
-    quadrature with ``noise_floor_mm``.
+    quadrature with ``noise_floor_mm`` and ``correlated_noise_mm``.
     """
     a = np.atleast_1d(np.asarray(distance_mm, dtype=np.float64))
     m = camera.model
@@ -936,4 +984,4 @@ def expected_sigma_mm(camera: SimulatedCamera, distance_mm: Iterable[float] | fl
     pts = np.column_stack([np.zeros_like(a), np.zeros_like(a), a])
     v = np.asarray(m.to_virtual(pts)[2], dtype=np.float64).ravel()
     sig = (a - f) ** 2 / f**2 * b * camera.sigma_v(v)  # seed 001 eq. (2.10)
-    return np.sqrt(sig**2 + camera.noise_floor_mm**2)
+    return np.sqrt(sig**2 + camera.noise_floor_mm**2 + camera.correlated_noise_mm**2)

@@ -112,7 +112,7 @@ def sigma_theory_table(camera: Any, distances_mm: np.ndarray | None = None) -> p
     """σ(a_L) of the depth-accuracy theory for a simulated camera (seed 001 eq. 2.8, 2.10).
 
     Columns ``distance_mm, virtual_depth, baseline_px, sigma_theory_mm`` (eq. 2.10 on σ_v) and
-    ``sigma_mm`` (with the camera's noise floor in quadrature: what the simulation adds).
+    ``sigma_mm`` (with the camera's noise floors in quadrature: what the simulation adds).
     """
     from plenoptic.depth import DepthAccuracy
 
@@ -133,7 +133,7 @@ def sigma_theory_table(camera: Any, distances_mm: np.ndarray | None = None) -> p
             "virtual_depth": acc.virtual_depth(a),
             "baseline_px": acc.baseline_px(a),
             "sigma_theory_mm": sig,
-            "sigma_mm": np.sqrt(sig**2 + float(camera.noise_floor_mm) ** 2),
+            "sigma_mm": np.sqrt(sig**2 + float(camera.noise_floor_mm) ** 2 + float(camera.correlated_noise_mm) ** 2),
         }
     )
 
@@ -236,6 +236,7 @@ def run_demo(
         micro_lens_diameter_px=float(sc["micro_lens_diameter_px"]),
         sigma_px=float(sc["sigma_px"]),
         noise_floor_mm=float(sc["noise_floor_mm"]),
+        correlated_noise_mm=float(sc["correlated_noise_mm"]),
         dropout=float(sc["dropout"]),
         lighting_flicker=float(sc["lighting_flicker"]),
         pixel_stride=int(config.pixel_stride),
@@ -309,8 +310,10 @@ def run_demo(
     notes = [
         "Simulated camera: the suite's default camera; per-face std comes from the parallax noise "
         f"sigma_px = {camera.sigma_px:g} px (seed 001 eq. 2.8, D = {camera.micro_lens_diameter_px:g} px) "
-        f"plus a {camera.noise_floor_mm:g} mm noise floor; the systematic part from the circle-grid "
-        "calibration at each distance and from the plane algorithms themselves.",
+        f"plus a {camera.noise_floor_mm:g} mm independent and a {camera.correlated_noise_mm:g} mm micro-lens-correlated "
+        "noise floor; the systematic height errors from the lens's radial depth distortion "
+        f"(d1 = {model.d1:g} /mm, dd = {model.dd:g}) that the core-only circle-grid calibration at each distance "
+        "leaves in place (see plenoptic.simulate for which parameter produces which part).",
     ]
     sections = _comparison_sections(batch.faces, camera, notes)
     if benchmark_dir is None:

@@ -32,6 +32,10 @@ def register(app: typer.Typer) -> None:
         noise_floor_mm: float | None = typer.Option(
             None, "--noise-floor-mm", help="Extra noise along the ray, mm; default: the thesis scene's (0 when --sigma-px 0)."
         ),
+        correlated_noise_mm: float | None = typer.Option(
+            None, "--correlated-noise-mm",
+            help="Depth noise correlated over a micro-lens footprint, mm; default: the thesis scene's (0 when --sigma-px 0).",
+        ),
         dropout: float | None = typer.Option(
             None, "--dropout", help="Fraction of the surface with no depth (low contrast), 0..1; default: the thesis scene's."
         ),
@@ -85,9 +89,11 @@ def register(app: typer.Typer) -> None:
             model = thesis_camera().model
         s_px = THESIS_SCENE["sigma_px"] if sigma_px is None else sigma_px
         floor = (THESIS_SCENE["noise_floor_mm"] if s_px > 0 else 0.0) if noise_floor_mm is None else noise_floor_mm
+        corr = (THESIS_SCENE["correlated_noise_mm"] if s_px > 0 else 0.0) if correlated_noise_mm is None else correlated_noise_mm
         drop = THESIS_SCENE["dropout"] if dropout is None else dropout
         cam = SimulatedCamera(
-            model=model, micro_lens_diameter_px=micro_lens_px, sigma_px=s_px, noise_floor_mm=floor, dropout=drop,
+            model=model, micro_lens_diameter_px=micro_lens_px, sigma_px=s_px, noise_floor_mm=floor,
+            correlated_noise_mm=corr, dropout=drop,
             lighting_flicker=THESIS_SCENE["lighting_flicker"] if drop > 0 else 0.0,
             pose_jitter_mm=pose_jitter_mm, pose_jitter_rad=math.radians(pose_jitter_deg), pixel_stride=pixel_stride,
         )

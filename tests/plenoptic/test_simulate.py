@@ -200,3 +200,27 @@ def test_writer_pcd_and_manifest_round_trip(truth, tmp_path):
     write_acquisitions(tmp_path, acqs[:1], camera=cam, prefix="d750mm", distance_mm=750.0)
     data = json.loads(manifest.read_text())
     assert len(data["acquisitions"]) == 3 and set(data["runs"]) == {"d450mm", "d750mm"}
+
+
+def test_correlated_noise_moves_face_means_between_shots(truth):
+    model = default_camera()
+    bfc = board_pose(truth, 450.0)
+
+    def face_means(cam, seed):
+        (acq,) = capture(cam, truth, bfc, calibration=model, rng=seed)
+        pb = _to_board(acq.points_mm, bfc)
+        faces = _face_points(pb, truth)
+        dev = np.concatenate([p[:, 2] - z for p, z in faces.values()])
+        return np.array([p[:, 2].mean() - z for p, z in faces.values()]), dev
+
+    corr = SimulatedCamera(model, correlated_noise_mm=0.5, pixel_stride=2)
+    iid = SimulatedCamera(model, noise_floor_mm=0.5, pixel_stride=2)
+    m_corr = np.array([face_means(corr, s)[0] for s in range(3)])
+    m_iid = np.array([face_means(iid, s)[0] for s in range(3)])
+    _, dev = face_means(corr, 9)
+    # the field has the configured spread over the board (smoothing and sampling: ~10 %)
+    assert np.std(dev) == pytest.approx(0.5, rel=0.12)
+    # ... and, unlike independent noise, it does not average away over a face
+    assert m_corr.std(axis=0, ddof=1).mean() > 5 * m_iid.std(axis=0, ddof=1).mean()
+    with pytest.raises(SimulationError, match="correlation_px"):
+        SimulatedCamera(model, correlated_noise_mm=0.5, correlation_px=0.0)
