@@ -532,9 +532,11 @@ class ComparisonResult:
     Attributes
     ----------
     runs : list of Run
+        The runs compared (those with at least 2 acquisitions).
     groups : DataFrame
-        ``label, source, method, distance_mm, distance_known, n_acquisitions, n_faces``
-        (``distance_mm`` is 0 where ``distance_known`` is False).
+        ``label, source, method, distance_mm, distance_known, n_acquisitions, n_faces, compared``
+        for every input run (``distance_mm`` is 0 where ``distance_known`` is False; a run with
+        one acquisition is not ``compared`` but keeps its acceptance figures).
     pairwise : DataFrame
         One row per pair × design × face, columns :data:`TEST_COLUMNS` (``scope == "face"``,
         ``item`` = face id). ``diff_mm = mean_b_mm - mean_a_mm`` with its bootstrap CI
@@ -804,22 +806,31 @@ def compare_runs(
     for r in runs:
         if metric not in r.faces.columns and not (metric == "abs_error_mm" and "error_mm" in r.faces.columns):
             raise CompareError(f"metric: run {r.label!r} has no column {metric!r}; it has {list(r.faces.columns)}")
-        if r.n_acquisitions < 2:
-            raise CompareError(
-                f"run {r.label!r} has {r.n_acquisitions} acquisition only; the spread between acquisitions, "
-                "and so every test and confidence interval, needs at least 2 acquisitions per run"
-            )
+    all_runs = runs
+    single = [r for r in runs if r.n_acquisitions < 2]
+    runs = [r for r in runs if r.n_acquisitions >= 2]
+    if len(runs) < 2:
+        raise CompareError(
+            f"run(s) {[r.label for r in single]} have 1 acquisition only; the spread between acquisitions, "
+            "and so every test and confidence interval, needs at least 2 acquisitions per run, and at least "
+            f"two such runs are needed (got {len(runs)})"
+        )
     gen = rng if isinstance(rng, np.random.Generator) else np.random.default_rng(rng)
     board, alias = runs[0].board_faces, {}
     for r in runs:
         alias.update({f: a for f, a in zip(r.faces["face"], r.faces["alias"]) if a})
     values = {r.label: _samples(r, metric) for r in runs}
-    skipped: list[dict] = []
+    skipped: list[dict] = [{"table": "runs", "group_a": r.label, "group_b": "", "item": "all",
+                            "reason": "1 acquisition only: no spread to test against (acceptance figures kept)"}
+                           for r in single]
     kw = dict(n_resamples=int(n_resamples), confidence=confidence, rng=gen)
 
     face_tables, overall_tables, ba_rows, ba_pts, paired_pairs = [], [], [], [], []
     pair_list, pair_note = _select_pairs(runs, pairs)
     notes = [pair_note] if pair_note else []
+    if single:
+        notes.insert(0, f"run(s) {[r.label for r in single]} left out of the tests: 1 acquisition only "
+                        "(their acceptance figures are reported)")
     for a, b in pair_list:
         is_paired = _is_paired(a, b, paired)
         if is_paired:
@@ -883,7 +894,8 @@ def compare_runs(
             "label": r.label, "source": r.source, "method": r.method,
             "distance_mm": float(r.distance_mm if r.distance_mm is not None else dist.get(r.label, 0.0)),
             "distance_known": r.distance_mm is not None or r.label in dist,
-            "n_acquisitions": r.n_acquisitions, "n_faces": int(r.faces["face"].nunique())} for r in runs]),
+            "n_acquisitions": r.n_acquisitions, "n_faces": int(r.faces["face"].nunique()),
+            "compared": r.n_acquisitions >= 2} for r in all_runs]),
         pairwise=pairwise,
         overall=pd.concat(overall_tables, ignore_index=True),
         omnibus=_omnibus(runs, values, board, alias, alpha, skipped),
@@ -894,7 +906,7 @@ def compare_runs(
         reproducibility=_reproducibility(runs, values, board, skipped),
         prediction=prediction, distance_dependence=dependence,
         skipped=pd.DataFrame(skipped, columns=list(SKIPPED_COLUMNS)),
-        acceptance=acceptance_figures(runs, mpe_mm=mpe_mm),
+        acceptance=acceptance_figures(all_runs, mpe_mm=mpe_mm),
         notes=notes, paired_pairs=paired_pairs, metric=metric, alpha=alpha, confidence=confidence,
         n_resamples=int(n_resamples), seed=rng if isinstance(rng, int) else None,
     )

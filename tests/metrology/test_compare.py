@@ -458,6 +458,18 @@ def test_assessment_objects_are_accepted():
 def test_one_acquisition_per_group_is_a_clear_error():
     with pytest.raises(CompareError, match=r"1 acquisition only.*at least 2"):
         compare_runs([synth_faces(1, rng=1), synth_faces(1, rng=2)], ["A", "B"])
+    with pytest.raises(CompareError, match=r"\['B'\] have 1 acquisition only"):
+        compare_runs([synth_faces(3, rng=1), synth_faces(1, rng=2)], ["A", "B"])
+
+
+def test_a_single_acquisition_run_among_others_is_left_out_and_said_so():
+    runs = [synth_faces(4, rng=1), synth_faces(1, rng=2), synth_faces(4, rng=3)]
+    res = compare_runs(runs, ["A", "one", "C"], n_resamples=99)
+    assert res.labels == ["A", "C"] and set(res.pairwise["group_b"]) == {"C"}
+    assert res.groups.set_index("label")["compared"].to_dict() == {"A": True, "one": False, "C": True}
+    assert "left out of the tests" in res.notes[0]
+    assert "one" in set(res.acceptance.summary["group"])  # its acceptance figures need no spread
+    _assert_no_nan(res)
 
 
 def test_face_missing_in_one_run_is_flagged_not_nan():
