@@ -574,7 +574,8 @@ class ComparisonResult:
     notes : list of str
     paired_pairs : list of (str, str)
         Pairs compared with the paired design.
-    metric, alpha, confidence, n_resamples, seed
+    metric, alpha, confidence, n_resamples, seed, holm_family
+        The settings used.
     """
 
     runs: list[Run]
@@ -597,6 +598,7 @@ class ComparisonResult:
     confidence: float = 0.95
     n_resamples: int = 9999
     seed: int | None = None
+    holm_family: str = "pair"
 
     @property
     def labels(self) -> list[str]:
@@ -908,7 +910,7 @@ def compare_runs(
         skipped=pd.DataFrame(skipped, columns=list(SKIPPED_COLUMNS)),
         acceptance=acceptance_figures(all_runs, mpe_mm=mpe_mm),
         notes=notes, paired_pairs=paired_pairs, metric=metric, alpha=alpha, confidence=confidence,
-        n_resamples=int(n_resamples), seed=rng if isinstance(rng, int) else None,
+        n_resamples=int(n_resamples), seed=rng if isinstance(rng, int) else None, holm_family=holm_family,
     )
 
 
