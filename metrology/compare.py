@@ -9,12 +9,17 @@ The points inside one face are not independent repeats and never enter as replic
 Per pair of runs (A, B) and per face, plus an ``overall`` family on per-acquisition averages
 over the faces complete in both runs:
 
-- ``diff_mm = mean(B) - mean(A)`` with a bootstrap CI over acquisitions (scipy BCa, seeded);
+- ``diff_mm = mean(B) - mean(A)`` with a bootstrap CI over acquisitions (scipy BCa, seeded),
+  the t-test's CI beside it, its standard error and the minimum detectable difference;
 - independent design: Welch's t-test and Mann–Whitney U; Cohen's d, Hedges' g, rank-biserial;
 - paired design (the same acquisitions processed twice, e.g. by two methods): paired t-test and
   Wilcoxon signed-rank; Cohen's d_z, Hedges' g_z, matched-pairs rank-biserial; Bland–Altman bias
   and limits of agreement;
-- Holm step-down correction across the faces of one pair and design (family-wise α).
+- Holm step-down correction across the faces of one pair and design (family-wise α), or across
+  every face of every pair (``holm_family="all"``).
+
+Which pairs: all of them, or (default for a distance × method table) only those differing in one
+factor, so that no "other distance *and* other method" difference is read as either effect.
 
 Across all runs: one-way ANOVA and Kruskal–Wallis per face (Holm across faces), repeatability
 (within-run SD of the per-acquisition values) and reproducibility (ISO 5725-2 components), and
