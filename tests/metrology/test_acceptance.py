@@ -154,7 +154,9 @@ def test_real_pipeline_noise_free_capture_has_exact_steps_and_flat_faces():
     from targets.board import board_truth
 
     truth = board_truth()
-    cam = sim.thesis_camera(sigma_px=0.0, noise_floor_mm=0.0, dropout=0.0, lighting_flicker=0.0, pixel_stride=8)
+    from plenoptic.projection import default_camera
+
+    cam = sim.SimulatedCamera(model=default_camera(), pixel_stride=8)  # every effect off: noise free
     acq = sim.capture(cam, truth, sim.board_pose(truth, 450.0), count=1,
                       calibration=sim.camera_calibration(cam, mode="true"), rng=1)[0]
     assessment = pipeline.assess(acq.points_mm, truth, method="cad")
