@@ -73,15 +73,32 @@ def main() -> int:
     # warm-up: imports, numba compilation / cache load
     assess(cloud[:200_000], truth, "tls")
 
-    t_sum, _ = _timed(lambda: cloud.sum(axis=0), 7)
-    t_full, a_full = _timed(lambda: assess(cloud, truth, "tls"), 3)
-    t_fast, a_fast = _timed(lambda: assess(cloud, truth, "tls", minimum_zone=False), 3)
+    # the machine is shared: interleave the baseline with each timed run and use the median of
+    # the per-run ratios, so a load change between measurements does not skew the ratio
+    def interleaved(fn, repeat):
+        ratios, times, sums, out = [], [], [], None
+        for _ in range(repeat):
+            ts, _ = _timed(lambda: cloud.sum(axis=0), 3)
+            t0 = time.perf_counter()
+            out = fn()
+            t = time.perf_counter() - t0
+            ratios.append(t / ts)
+            times.append(t)
+            sums.append(ts)
+        return statistics.median(times), statistics.median(ratios), statistics.median(sums), out
+
+    t_full, q_full, s1, a_full = interleaved(lambda: assess(cloud, truth, "tls"), 2)
+    t_fast, q_fast, s2, a_fast = interleaved(lambda: assess(cloud, truth, "tls", minimum_zone=False), 5)
+    t_sum = statistics.median([s1, s2])
 
     import open3d as o3d
 
     t_conv, pcd = _timed(lambda: o3d.geometry.PointCloud(o3d.utility.Vector3dVector(cloud)), 1)
     o3d.utility.random.seed(0)
+    ts_before, _ = _timed(lambda: cloud.sum(axis=0), 3)
     t_ransac, (model, inl) = _timed(lambda: pcd.segment_plane(3 * SIGMA_MM, 3, 1000), 1)
+    ts_after, _ = _timed(lambda: cloud.sum(axis=0), 3)
+    q_ransac = t_ransac / statistics.median([ts_before, ts_after])
 
     rows = []
 
@@ -100,11 +117,14 @@ def main() -> int:
     row("baseline", "numpy sum(axis=0)", t_sum, n=N_POINTS)
     row("baseline", "open3d Vector3dVector", t_conv, n=N_POINTS)
     row("baseline", "open3d segment_plane 1000 it", t_ransac, n=N_POINTS)
+    rows[-1]["ratio_to_numpy_sum"] = round(q_ransac, 2)
     row("assess_tls", "defaults (minimum zone on)", t_full, a_full.faces, N_POINTS, normal_err(a_full))
+    rows[-1]["ratio_to_numpy_sum"] = round(q_full, 2)
     row("assess_tls", "minimum_zone=False", t_fast, a_fast.faces, N_POINTS, normal_err(a_fast))
+    rows[-1]["ratio_to_numpy_sum"] = round(q_fast, 2)
 
     # fitting subsample (the statistics still use every point)
-    for m in (5_000, 20_000, 60_000, 200_000, 1_000_000):
+    for m in (5_000, 20_000, 60_000, 200_000):
         t, a = _timed(lambda: assess(cloud, truth, "tls", minimum_zone=False, max_fit_points=m), 1)
         row("max_fit_points", m, t, a.faces, N_POINTS, normal_err(a))
 
@@ -153,11 +173,11 @@ def main() -> int:
     tmp.replace(out)
 
     print(f"cloud: {N_POINTS:,} points, noise σ = {SIGMA_MM} mm; numpy sum pass {t_sum * 1e3:.1f} ms")
-    print(f"assess(tls) defaults          : {t_full:6.2f} s = {t_full / t_sum:5.1f} × numpy pass, "
-          f"{t_full / t_ransac:4.2f} × open3d segment_plane(1000)")
-    print(f"assess(tls) minimum_zone=False: {t_fast:6.2f} s = {t_fast / t_sum:5.1f} × numpy pass, "
-          f"{t_fast / t_ransac:4.2f} × open3d segment_plane(1000)")
-    print(f"open3d segment_plane(1000) alone: {t_ransac:.2f} s = {t_ransac / t_sum:.1f} × numpy pass "
+    print(f"assess(tls) defaults          : {t_full:6.2f} s = {q_full:5.1f} × numpy pass (interleaved), "
+          f"{q_full / q_ransac:5.3f} × open3d segment_plane(1000)")
+    print(f"assess(tls) minimum_zone=False: {t_fast:6.2f} s = {q_fast:5.1f} × numpy pass (interleaved), "
+          f"{q_fast / q_ransac:5.3f} × open3d segment_plane(1000)   [target: <= 8 × numpy, < 1 × RANSAC]")
+    print(f"open3d segment_plane(1000) alone: {t_ransac:.2f} s = {q_ransac:.1f} × numpy pass "
           f"(+ {t_conv:.2f} s to build the open3d cloud)")
     mx, rms, _ = _errors(a_full.faces)
     print(f"accuracy (defaults): max |face error| {mx * 1e3:.2f} µm, rms {rms * 1e3:.2f} µm, "

@@ -491,12 +491,18 @@ def _minimum_zone(q: np.ndarray, k: int = 64, max_rounds: int = 30) -> tuple[flo
             # residual (the zone's support points are extremes; violators are added below)
             gi = np.minimum((((xs - xs.min()) / max(float(np.ptp(xs)), 1e-300)) * 8).astype(np.int64), 7)
             gj = np.minimum((((ys - ys.min()) / max(float(np.ptp(ys)), 1e-300)) * 8).astype(np.int64), 7)
-            cell = gi * 8 + gj
-            order = np.argsort(z)
-            _, first_lo = np.unique(cell[order], return_index=True)
-            _, first_hi = np.unique(cell[order[::-1]], return_index=True)
-            act = set(order[first_lo].tolist()) | set(order[::-1][first_hi].tolist())
-            act |= set(order[:k].tolist()) | set(order[-k:].tolist())
+            cell = (gi * 8 + gj).astype(np.int8)
+            by_cell = np.argsort(cell, kind="stable")  # radix sort of small integers: O(N)
+            bounds = np.concatenate([[0], np.cumsum(np.bincount(cell, minlength=64))])
+            zc = z[by_cell]
+            act = set()
+            for c0, c1 in zip(bounds[:-1], bounds[1:]):
+                if c1 > c0:
+                    seg = zc[c0:c1]
+                    act.add(int(by_cell[c0 + int(np.argmax(seg))]))
+                    act.add(int(by_cell[c0 + int(np.argmin(seg))]))
+            part = np.argpartition(z, [k, z.size - k - 1])
+            act |= set(part[:k].tolist()) | set(part[-k:].tolist())
         elif pts.shape[0] > 2 * k:
             try:
                 from scipy.spatial import ConvexHull
@@ -539,7 +545,9 @@ def _minimum_zone(q: np.ndarray, k: int = 64, max_rounds: int = 30) -> tuple[flo
         new_width = float(t * sz / np.linalg.norm(g))
         n_local = g / np.linalg.norm(g)
         n_input = frame.T @ n_local
-        converged = abs(new_width - width) <= 1e-10 * max(new_width, 1e-300) or np.hypot(a, b) * sz / sx < 1e-9
+        # the LP measures along the frame's z; for a zone tilted by τ from it the orthogonal width
+        # t/|g| is exact to O(τ²) — below 1e-8 relative once τ < 1e-4, so no second round then
+        converged = abs(new_width - width) <= 1e-10 * max(new_width, 1e-300) or np.hypot(a, b) * sz / sx < 1e-4
         width = new_width
         if converged:
             break
