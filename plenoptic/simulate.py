@@ -493,6 +493,14 @@ class TrueView:
     ray_dirs: np.ndarray
     n_rays: int
     n_unmappable: int = 0
+    _cache: dict = field(default_factory=dict, repr=False, compare=False)
+
+    def contrast(self, scale_mm: float, texture_seed: int) -> np.ndarray:
+        """The board's contrast field at the hits (cached: the print does not change per shot)."""
+        key = ("contrast", float(scale_mm), int(texture_seed))
+        if key not in self._cache:
+            self._cache[key] = _contrast_field(self.surface_xy_mm, scale_mm, texture_seed)
+        return self._cache[key]
 
 
 def _pixel_grid(model: Any, stride: int) -> tuple[np.ndarray, np.ndarray]:
@@ -680,7 +688,7 @@ def acquire(
     keep &= ~below
     n_drop = 0
     if camera.dropout > 0 and n_hits:
-        c = _contrast_field(view.surface_xy_mm, camera.dropout_scale_mm, texture_seed)
+        c = view.contrast(camera.dropout_scale_mm, texture_seed)
         if camera.lighting_flicker > 0:
             c = c + camera.lighting_flicker * g.standard_normal(n_hits)
         thr = np.quantile(c, camera.dropout)

@@ -65,8 +65,8 @@ class DemoConfig:
 
     @classmethod
     def quick(cls, **changes: Any) -> "DemoConfig":
-        """The ``--quick`` variant: 3 acquisitions per distance at a quarter of the rays."""
-        base = {"acquisitions": 3, "pixel_stride": 2}
+        """The ``--quick`` variant: 3 acquisitions per distance, one ray every 3 pixels (1/9 of the rays)."""
+        base = {"acquisitions": 3, "pixel_stride": 3}
         base.update(changes)
         return cls(**base)
 

@@ -53,6 +53,12 @@ def _plt():
     return plt
 
 
+def _int_locator():
+    from matplotlib.ticker import MaxNLocator
+
+    return MaxNLocator(integer=True)
+
+
 def _finish(fig: Any, name: str, title: str, caption: str) -> Figure:
     plt = _plt()
     png, svg = io.BytesIO(), io.BytesIO()
@@ -139,6 +145,7 @@ def face_means_figure(
         if np.isfinite(t).any():
             ax.axhline(float(np.nanmean(t)), color=color, ls="--", lw=0.8)
     ax.set_xlabel("acquisition")
+    ax.xaxis.set_major_locator(_int_locator())
     ax.set_ylabel(("relative height" if relative else "height above plate") + " [mm]")
     ax.set_title(title)
     ax.grid(alpha=0.3)
@@ -161,6 +168,7 @@ def face_std_figure(faces: pd.DataFrame, *, name: str, title: str, face_ids: Seq
         ax.plot(sub["acquisition"].map(order).to_numpy(), sub["std_mm"].to_numpy(dtype=float), "o-", ms=3, lw=1,
                 color=cmap(k % 10), label=fid)
     ax.set_xlabel("acquisition")
+    ax.xaxis.set_major_locator(_int_locator())
     ax.set_ylabel("std within face [mm]")
     ax.set_title(title)
     ax.grid(alpha=0.3)

@@ -19,7 +19,7 @@ def register(app: typer.Typer) -> None:
             None, "--acquisitions", help="Acquisitions per distance (default 30; 3 with --quick)."
         ),
         distances: str = typer.Option("450,750", "--distances", help="Comma-separated working distances, mm."),
-        quick: bool = typer.Option(False, "--quick", help="A fast run: 3 acquisitions per distance, a quarter of the rays."),
+        quick: bool = typer.Option(False, "--quick", help="A fast run: 3 acquisitions per distance, one ray every 3 pixels."),
         seed: int = typer.Option(2021, "--seed", help="Root seed of the whole simulation."),
         workers: int | None = typer.Option(None, "--workers", help="Assessment worker processes (default: one per core)."),
         calibration: str = typer.Option(
