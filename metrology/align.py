@@ -191,10 +191,11 @@ def _cell_moments(q: np.ndarray, cell_mm: float):
 def estimate_board_normal(points, *, max_points: int = 60_000, rng=0) -> np.ndarray:
     """Board normal (3,) from the planar cells of the cloud, pointing towards the origin.
 
-    Works for any tilt: a first PCA frame puts the board roughly in xy, cells of ~6 point
-    spacings get their own scatter matrix, cells that are not planar (their smallest eigenvalue
-    above twice the median) are dropped, and the smallest eigenvector of the summed scatter of
-    the remaining cells is the common normal (parallel-plane TLS). Two rounds.
+    Works for any tilt: a first PCA frame puts the board roughly in xy, cells (6 point spacings,
+    then 8 and 12 mm) get their own scatter matrix, cells that are not planar (smallest
+    eigenvalue above 3 × the lower quartile) are dropped, and the smallest eigenvector of the
+    summed scatter of the remaining cells is the common normal (parallel-plane TLS). A coarse
+    estimate (mrad under camera noise); the assessment methods refine it.
     """
     p = np.asarray(points, dtype=np.float64)
     if p.shape[0] < 10:
@@ -207,12 +208,14 @@ def estimate_board_normal(points, *, max_points: int = 60_000, rng=0) -> np.ndar
     if sv[1] <= 1e-9 * sv[0]:
         raise AlignmentError("points: the cloud is (nearly) collinear; no board plane")
     normal = vt[2]
-    for _ in range(2):
+    # growing cells: small ones find the planar patches of a stepped board, larger ones cut the
+    # bias that noise along the viewing rays gives a TLS normal (≈ σ² sin(ray, normal) / L²·12)
+    for k in range(3):
         frame = _frame(normal)
         q = apply_transform(rigid_transform(frame, [0, 0, 0]), q0)
         area = np.ptp(q[:, 0]) * np.ptp(q[:, 1])
         spacing = np.sqrt(max(area, 1e-12) / q.shape[0])
-        cell = max(6.0 * spacing, 1e-3 * np.sqrt(max(area, 1e-12)))
+        cell = max(6.0 * spacing, 1e-3 * np.sqrt(max(area, 1e-12)), (0.0, 8.0, 12.0)[k])
         inv, cnt, _, cov = _cell_moments(q, cell)
         good = cnt >= 8
         if good.sum() < 3:
@@ -224,8 +227,88 @@ def estimate_board_normal(points, *, max_points: int = 60_000, rng=0) -> np.ndar
         n_local = v[:, 0]
         normal = frame.T @ n_local
         normal /= np.linalg.norm(normal)
+    normal = _level_normal(q0, normal, rng)
     if normal @ c > 0:
         normal = -normal
+    return normal
+
+
+def _level_normal(q0: np.ndarray, normal: np.ndarray, rng, cell_mm: float = 6.0) -> np.ndarray:
+    """Refine a normal from the centroids of planar cells grouped into flat regions.
+
+    A TLS normal of noisy points is biased when the noise runs along the viewing rays rather
+    than isotropically (≈ σ² sin(ray, normal) / in-plane variance): small cells suffer most.
+    Cell *centroids* carry σ²/n instead of σ², and grouping neighbouring planar cells at the same
+    height into regions (a face, the plate border ring) gives long lever arms; the common normal
+    of the regions (parallel-plane TLS on the centroids, weighted by counts) is nearly unbiased.
+    """
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    for _ in range(3):
+        frame = _frame(normal)
+        q = apply_transform(rigid_transform(frame, [0, 0, 0]), q0)
+        area = np.ptp(q[:, 0]) * np.ptp(q[:, 1])
+        spacing = np.sqrt(max(area, 1e-12) / q.shape[0])
+        cell = max(cell_mm, 6.0 * spacing)
+        lo = q[:, :2].min(axis=0)
+        ij = np.floor((q[:, :2] - lo) / cell).astype(np.int64)
+        ny = int(ij[:, 1].max()) + 1
+        key = ij[:, 0] * ny + ij[:, 1]
+        ukey, inv, cnt = np.unique(key, return_inverse=True, return_counts=True)
+        k = cnt.size
+        mean = np.stack([np.bincount(inv, weights=q[:, j], minlength=k) for j in range(3)], axis=1) / cnt[:, None]
+        d = q - mean[inv]
+        cov = np.empty((k, 3, 3))
+        for a_ in range(3):
+            for b_ in range(a_, 3):
+                cov[:, a_, b_] = cov[:, b_, a_] = np.bincount(inv, weights=d[:, a_] * d[:, b_], minlength=k)
+        good = cnt >= 8
+        if good.sum() < 6:
+            return normal
+        lam = np.full(k, np.inf)
+        lam[good] = np.linalg.eigvalsh(cov[good] / cnt[good][:, None, None])[:, 0]
+        planar = good & (lam <= 3.0 * np.quantile(lam[good], 0.25) + 1e-24 * float(np.max(lam[good])))
+        noise = np.sqrt(np.maximum(lam[planar], 0.0) / cnt[planar])
+        thr = max(0.6, 4.0 * float(np.median(noise)))
+        # adjacency of planar cells (right and up neighbours) at the same height
+        pos = {int(kk): i for i, kk in enumerate(ukey)}
+        idx_pl = np.flatnonzero(planar)
+        rows, cols = [], []
+        for i in idx_pl:
+            kk = int(ukey[i])
+            for nb in (kk + ny, kk + 1):
+                j = pos.get(nb)
+                if j is not None and planar[j] and abs(mean[i, 2] - mean[j, 2]) <= thr:
+                    rows.append(i)
+                    cols.append(j)
+        if not rows:
+            return normal
+        graph = coo_matrix((np.ones(len(rows)), (rows, cols)), shape=(k, k))
+        _, comp = connected_components(graph, directed=False)
+        scatter = np.zeros((3, 3))
+        n_reg = 0
+        for c_id in np.unique(comp[idx_pl]):
+            sel = idx_pl[comp[idx_pl] == c_id]
+            if sel.size < 3:
+                continue
+            ck, wk = mean[sel], cnt[sel].astype(np.float64)
+            mu = (ck * wk[:, None]).sum(0) / wk.sum()
+            dd = (ck - mu) * np.sqrt(wk)[:, None]
+            scatter += dd.T @ dd
+            n_reg += 1
+        if n_reg == 0:
+            return normal
+        ev, vv = np.linalg.eigh(scatter)
+        if ev[1] <= 1e-20 * max(ev[2], 1e-300):
+            return normal
+        nl = vv[:, 0] if vv[2, 0] > 0 else -vv[:, 0]
+        new = frame.T @ nl
+        new /= np.linalg.norm(new)
+        done = np.arccos(min(1.0, abs(float(new @ normal)))) < 1e-7
+        normal = new
+        if done:
+            break
     return normal
 
 
@@ -269,7 +352,7 @@ def _profile_sharpness(xy: np.ndarray, z: np.ndarray, theta: float, bin_mm: floa
     return total
 
 
-def _edge_cells(xy: np.ndarray, z: np.ndarray, cell: float, step_mm: float) -> np.ndarray:
+def _edge_cells(xy: np.ndarray, z: np.ndarray, cell: float, step_mm: float, adaptive: bool = False) -> np.ndarray:
     """Centres (K, 2) of raster cells where the mean height jumps by more than ``step_mm``."""
     lo = xy.min(axis=0)
     ij = np.floor((xy - lo) / cell).astype(np.int64)
@@ -280,8 +363,16 @@ def _edge_cells(xy: np.ndarray, z: np.ndarray, cell: float, step_mm: float) -> n
     valid = cnt > 0
     m = np.where(valid, sz / np.maximum(cnt, 1), 0.0)
     edge = np.zeros(shape, dtype=bool)
-    jx = valid[1:, :] & valid[:-1, :] & (np.abs(m[1:, :] - m[:-1, :]) > step_mm)
-    jy = valid[:, 1:] & valid[:, :-1] & (np.abs(m[:, 1:] - m[:, :-1]) > step_mm)
+    ax = np.abs(m[1:, :] - m[:-1, :])
+    ay = np.abs(m[:, 1:] - m[:, :-1])
+    vx = valid[1:, :] & valid[:-1, :]
+    vy = valid[:, 1:] & valid[:, :-1]
+    if adaptive:
+        d = np.concatenate([ax[vx], ay[vy]])
+        if d.size:
+            step_mm = max(step_mm, 4.0 * 1.4826 * float(np.median(d)))
+    jx = vx & (ax > step_mm)
+    jy = vy & (ay > step_mm)
     edge[1:, :] |= jx
     edge[:-1, :] |= jx
     edge[:, 1:] |= jy
@@ -309,7 +400,9 @@ def _edge_angle_mod90(xy: np.ndarray, z: np.ndarray, cell: float, step_mm: float
     for a partial view with a few blocks. Falls back to the profile-sharpness criterion when
     there are too few edge cells.
     """
-    e = _edge_cells(xy, z, cell, step_mm)
+    # noise-adaptive jump threshold: 4 robust σ of the neighbour differences (most are on flat
+    # patches), at least ``step_mm``
+    e = _edge_cells(xy, z, cell, step_mm, adaptive=True)
     if e.shape[0] >= 20:
         score = lambda t: _peakiness(e, t, cell)  # noqa: E731
     else:
@@ -392,8 +485,7 @@ def coarse_pose(points, truth, *, max_points: int = 60_000, cell_mm: float | Non
     q = apply_transform(rigid_transform(r0, -r0 @ c), s)
     area = np.ptp(q[:, 0]) * np.ptp(q[:, 1])
     spacing = float(np.sqrt(max(area, 1e-12) / q.shape[0]))
-    it = subsample(q.shape[0], 20_000, rng)
-    theta = _edge_angle_mod90(q[it, :2], q[it, 2], max(1.0, 1.5 * float(np.sqrt(max(area, 1e-12) / it.size))))
+    theta = _edge_angle_mod90(q[:, :2], q[:, 2], max(1.0, 2.0 * spacing))
     q = apply_transform(rigid_transform(rot_z(-theta), [0, 0, 0]), q)
     cell = float(cell_mm) if cell_mm is not None else max(3.0, 2.0 * spacing)
     extent = float(np.sqrt(np.ptp(q[:, 0]) ** 2 + np.ptp(q[:, 1]) ** 2))

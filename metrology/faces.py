@@ -16,9 +16,10 @@ Two selections:
     of two centres goes to the nearer one.
 
 Defaults: ``margin_mm`` = max(0.5 mm, 3 × point spacing), the spacing estimated as
-sqrt(occupied area / N) on a 1 mm raster; ``height_gate_mm`` = 3 mm (wider than any camera bias we
-expect to measure, narrower than the 3 mm minimum step to the plate of the thesis board; a board
-with smaller steps should pass a smaller gate).
+sqrt(occupied area / N) on a 1 mm raster; ``height_gate_mm`` = 3 mm around the CAD top (or around
+``gate_centres_mm``). :func:`metrology.pipeline.assess` centres the gate on each face's measured
+median and widens it to max(3 mm, 5 robust σ), so neither a camera bias nor the noise is cut
+one-sidedly; the footprint margin — not the gate — keeps neighbouring faces and walls out.
 
 Differences from CloudCompare / PolyWorks practice: those tools segment by hand-drawn polylines
 or by best-fit-to-CAD "feature" extraction with a user tolerance; here segmentation is purely
@@ -176,6 +177,8 @@ def segment_faces(
     height_gate_mm: float | None = None,
     radius_mm: float | None = None,
     grid: FaceGrid | None = None,
+    gate_centres_mm: np.ndarray | None = None,
+    plate_centre_mm: float | None = None,
 ) -> Segmentation:
     """Label every point of a board-frame cloud with its CAD face.
 
@@ -193,6 +196,13 @@ def segment_faces(
         ``radius`` selection: sphere radius (default: half the block side minus the margin).
     grid : FaceGrid, optional
         Precomputed :func:`face_grid` of ``truth``.
+    gate_centres_mm : ndarray (F,), optional
+        Board-frame z the height gate of each face is centred on (default: the CAD tops). The
+        pipeline passes the measured per-face medians, so a camera bias of the order of the
+        gate does not truncate one side of a face's distribution (which would pull its mean
+        towards the CAD value).
+    plate_centre_mm : float, optional
+        Same for the plate top.
 
     Returns
     -------
@@ -228,7 +238,10 @@ def segment_faces(
     if selection == "footprint":
         inside = inb & (lx >= margin) & (lx <= g.block_mm - margin) & (ly >= margin) & (ly <= g.block_mm - margin)
         fid = np.where(inside, row * g.n_cols + col, 0)
-        zf = g.face_z_mm.ravel()[fid]
+        centres = g.face_z_mm.ravel() if gate_centres_mm is None else np.asarray(gate_centres_mm, dtype=np.float64)
+        if centres.shape != (g.n_faces,):
+            raise SegmentationError(f"gate_centres_mm: expected shape ({g.n_faces},), got {centres.shape}")
+        zf = centres[fid]
         ok = inside & (np.abs(z - zf) <= gate)
         labels[ok] = fid[ok].astype(np.int32)
         # plate: farther than the margin (Chebyshev) from the nearest block footprint
@@ -238,7 +251,8 @@ def segment_faces(
         dy = np.abs(y - (g.y0_mm + rn * g.pitch_y_mm + g.block_mm / 2)) - g.block_mm / 2
         plate_zone = np.maximum(dx, dy) > margin
         on_plate = (x >= margin) & (x <= g.plate_x_mm - margin) & (y >= margin) & (y <= g.plate_y_mm - margin)
-        is_plate = plate_zone & on_plate & (np.abs(z - g.plate_top_z_mm) <= gate) & (labels == UNASSIGNED)
+        pz = g.plate_top_z_mm if plate_centre_mm is None else float(plate_centre_mm)
+        is_plate = plate_zone & on_plate & (np.abs(z - pz) <= gate) & (labels == UNASSIGNED)
         labels[is_plate] = PLATE
         radius = np.nan
     else:

@@ -8,7 +8,10 @@ Methods of :func:`assess` (how the board plane — and so the rotation — is fo
     the face planes. The z datum is the best fit of the whole board (not the plate alone).
 ``"tls"``
     One common normal for all faces and the plate top by parallel-plane orthogonal least
-    squares over every segmented point (each face centred on its own centroid).
+    squares over every segmented point, one plane per CAD height level (the faces of equal
+    height share a plane, the plate top is one). Centring face by face instead would shorten
+    the lever arm to one face and let along-ray camera noise bias the normal
+    (≈ σ² sin(ray, normal) / in-plane variance, ~1 mrad for σ = 1 mm on a 28 mm face).
 ``"three_point"``
     The thesis' algorithm 1 with automatic points: the plane through the means of the three
     faces of equal CAD height that span the largest triangle (seed 001 eq. (3.2)).
@@ -144,7 +147,40 @@ def check_cloud(points_mm) -> tuple[np.ndarray, int]:
 _CHUNK = 1 << 20
 
 
-def _label_cloud(p, t, truth, grid, selection, margin, gate, radius, use_numba=True):
+def _gate_centres(s: np.ndarray, t: np.ndarray, truth, grid, margin: float, gate):
+    """Per-face gate centres (measured medians on the fit subsample) and a gate width.
+
+    Returns (centres (F,), plate_centre, gate_mm, robust_sigma_mm).
+    """
+    b = apply_transform(t, s)
+    wide = max(DEFAULT_HEIGHT_GATE_MM, 2.0 * float(gate)) if gate is not None else 2.0 * DEFAULT_HEIGHT_GATE_MM
+    seg = segment_faces(b, truth, margin_mm=margin, height_gate_mm=wide, grid=grid)
+    centres = grid.face_z_mm.ravel().copy()
+    dev = []
+    lab = seg.labels
+    order = np.argsort(lab, kind="stable")
+    bounds = np.searchsorted(lab[order], np.arange(-2, grid.n_faces + 1))
+    plate_centre = grid.plate_top_z_mm
+    for f in range(-2, grid.n_faces):
+        if f == -1:
+            continue
+        idx = order[bounds[f + 2]: bounds[f + 3]]
+        if idx.size < 10:
+            continue
+        z = b[idx, 2]
+        med = float(np.median(z))
+        dev.append(np.abs(z - med))
+        if f == PLATE:
+            plate_centre = med
+        else:
+            centres[f] = med
+    sigma = 1.4826 * float(np.median(np.concatenate(dev))) if dev else 0.0
+    gate_mm = float(gate) if gate is not None else max(DEFAULT_HEIGHT_GATE_MM, 5.0 * sigma)
+    return centres, plate_centre, gate_mm, sigma
+
+
+def _label_cloud(p, t, truth, grid, selection, margin, gate, radius, use_numba=True,
+                 centres=None, plate_centre=None):
     """Transform and label the full cloud (one fused numba pass, or numpy chunk by chunk).
 
     Returns (labels (N,) int32, z_board (N,) float64, info).
@@ -160,14 +196,15 @@ def _label_cloud(p, t, truth, grid, selection, margin, gate, radius, use_numba=T
         segment_faces(p[:2].astype(np.float64), truth, margin_mm=margin, height_gate_mm=g, grid=grid)  # validates
         _fused(np.ascontiguousarray(p), np.ascontiguousarray(t, dtype=np.float64), grid.x0_mm, grid.y0_mm,
                grid.pitch_x_mm, grid.pitch_y_mm, grid.block_mm, grid.n_rows, grid.n_cols,
-               np.ascontiguousarray(grid.face_z_mm.ravel()), grid.plate_top_z_mm, grid.plate_x_mm,
+               np.ascontiguousarray(grid.face_z_mm.ravel() if centres is None else centres, dtype=np.float64),
+               grid.plate_top_z_mm if plate_centre is None else float(plate_centre), grid.plate_x_mm,
                grid.plate_y_mm, float(margin), g, labels, z)
         return labels, z, {"height_gate_mm": g, "radius_mm": float("nan")}
     info = {}
     for a in range(0, n, _CHUNK):
         bf = apply_transform(t, p[a: a + _CHUNK])
         seg = segment_faces(bf, truth, selection=selection, margin_mm=margin, height_gate_mm=gate,
-                            radius_mm=radius, grid=grid)
+                            radius_mm=radius, grid=grid, gate_centres_mm=centres, plate_centre_mm=plate_centre)
         labels[a: a + _CHUNK] = seg.labels
         z[a: a + _CHUNK] = bf[:, 2]
         info = {"height_gate_mm": seg.height_gate_mm, "radius_mm": seg.radius_mm}
@@ -243,7 +280,14 @@ def _method_normal(method: str, b: np.ndarray, labels: np.ndarray, truth, diag: 
         sel = (labels >= 0) | (labels == PLATE)
         if np.count_nonzero(sel) < 3:
             raise AssessmentError("method 'tls': fewer than 3 points on faces or plate")
-        pl = fit_plane(b[sel], "tls", orient="+z", groups=labels[sel])
+        # one plane per CAD height level (faces of equal height share it; the plate is one):
+        # levels spread over the board give a long lever arm, which keeps the TLS normal free of
+        # the bias that along-ray camera noise gives a fit centred face by face
+        h = truth.faces["height_mm"].to_numpy(dtype=np.float64)
+        _, level_of_face = np.unique(np.round(h, 9), return_inverse=True)
+        lab = labels[sel]
+        groups = np.where(lab >= 0, level_of_face[np.maximum(lab, 0)], -1)
+        pl = fit_plane(b[sel], "tls", orient="+z", groups=groups)
         diag["plane_rms_mm"] = pl.rms_mm
         diag["plane_condition_number"] = pl.condition_number
         return pl.normal
@@ -409,7 +453,10 @@ def assess(
         t = t.copy()
         t[:3, :3] = rot_z(gamma) @ r_el
     diag["t_pose_s"] = time.perf_counter() - t_start
-    labels, z_board, seg_info = _label_cloud(p, t, truth, grid, selection, margin, height_gate_mm, radius_mm)
+    centres, plate_centre, gate_mm, sigma = _gate_centres(s, t, truth, grid, margin, height_gate_mm)
+    diag.update(robust_sigma_mm=sigma, gate_centre="measured_median")
+    labels, z_board, seg_info = _label_cloud(p, t, truth, grid, selection, margin, gate_mm, radius_mm,
+                                             centres=centres, plate_centre=plate_centre)
     diag.update(seg_info, selection=selection)
     counts = np.bincount(labels[labels >= 0], minlength=grid.n_faces)
     n_plate = int(np.count_nonzero(labels == PLATE))
