@@ -185,3 +185,46 @@ def test_ten_million_points_memory_light():
     assert res.n_points == n and (res.faces.status == "ok").all()
     assert res.faces.n.sum() > 0.6 * n
     assert np.abs(res.faces.error_mm).max() <= 1e-4  # float32 input rounding, averaged
+
+
+def _ray_noise(cloud, sigma, rng):
+    """Noise along the viewing rays (what a depth camera has), not isotropic."""
+    d = cloud / np.linalg.norm(cloud, axis=1)[:, None]
+    return cloud + d * np.random.default_rng(rng).normal(0.0, sigma, (len(cloud), 1))
+
+
+def test_along_ray_noise_tls_normal_and_heights_unbiased():
+    cloud, cfb = capture(TRUTH, n=200_000, rng=12, tilt=(0.25, -0.2))
+    noisy = _ray_noise(cloud, 1.0, 13)
+    a = assess(noisy, TRUTH, "tls")
+    err = a.board_from_camera @ cfb
+    tilt = float(np.hypot(err[0, 2], err[1, 2]))
+    # one plane per height level: lever arm ~ the board, bias ≈ σ² sinθ / var ~ 1e-4 rad;
+    # face-by-face centring would give ~1e-3 rad here
+    assert tilt < 3e-4
+    f = a.faces
+    assert (np.abs(f.error_mm) <= 5 * 1.0 / np.sqrt(f.n) + 0.03).all()  # 5σ of the mean + tilt × lever
+
+
+def test_tls_beats_the_thesis_three_point_method_under_noise():
+    cloud, cfb = capture(TRUTH, n=150_000, rng=14)
+    noisy = _ray_noise(cloud, 1.0, 15)
+    tilt = {}
+    for m in ("tls", "three_point"):
+        err = assess(noisy, TRUTH, m, minimum_zone=False).board_from_camera @ cfb
+        tilt[m] = float(np.hypot(err[0, 2], err[1, 2]))
+    assert tilt["tls"] < tilt["three_point"]  # all points vs three face means
+
+
+def test_gate_follows_a_biased_face_instead_of_truncating_it():
+    cloud, cfb = capture(TRUTH, n=150_000, rng=16)
+    board = apply_transform(np.linalg.inv(cfb), cloud)
+    r = TRUTH.faces.set_index("face").loc["r3c3"]
+    on = (board[:, 0] > r.x_min_mm) & (board[:, 0] < r.x_max_mm) & (board[:, 1] > r.y_min_mm) & (board[:, 1] < r.y_max_mm)
+    board[on, 2] += 2.5  # a camera bias on one face, close to the 3 mm default gate
+    board[:, 2] += np.random.default_rng(17).normal(0, 0.9, len(board))
+    a = assess(apply_transform(cfb, board), TRUTH, "cad", minimum_zone=False)
+    out = a.faces.set_index("face")
+    # a gate centred on the CAD top would cut the upper tail and pull the mean towards 0
+    assert out.loc["r3c3", "error_mm"] == pytest.approx(2.5, abs=0.1)
+    assert out.loc["r3c3", "std_mm"] == pytest.approx(0.9, rel=0.05)
