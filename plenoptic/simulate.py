@@ -33,18 +33,20 @@ Defaults and what they produce (the thesis experiment, seed 001 §4): :data:`THE
   the stepping baseline (micro-lens diameter 23 px) and eq. (2.10) give, for ``sigma_px =
   0.026`` px on the default camera, 0.38 mm at 450 mm and 0.52 mm at 750 mm: the theory grows
   with distance much faster than the thesis' numbers do. The rest is what the theory leaves
-  out (texture, micro-image matching, lighting), in quadrature: ``noise_floor_mm = 0.72``
+  out (texture, micro-image matching, lighting), in quadrature: ``noise_floor_mm = 0.75``
   independent per point and ``correlated_noise_mm = 0.4`` correlated over a micro-lens
-  footprint (23 px). Within-face std: ≈ 0.86 mm at 450 mm and ≈ 0.93 mm at 750 mm.
+  footprint (23 px). Within-face std, as :mod:`metrology` segments the faces: ≈ 0.90 mm
+  (``cad``) / 0.85 mm (plane methods) at 450 mm, ≈ 0.95 / 0.85 mm at 750 mm.
 - **Mean height errors** (thesis: 0.9–1.2 mm at 45 cm, 1.3–1.7 mm at 75 cm) come from the lens:
   the true camera has a radial *depth* distortion (seed 001 eq. 2.15; ``depth_distortion_d1 =
   2.4e-4`` mm⁻¹, ``depth_distortion_dd = -0.039``), a bowl of about a millimetre over the board,
   deeper at 75 cm because ``(1 + dd v)`` is 0.60 at v ≈ 10.3 (450 mm) and 0.84 at v ≈ 4.2
   (750 mm). The camera's own calibration (circle-grid observations at 8 poses around the working
   distance, ``calibration_terms = "none"``: the thin-lens core ``f_L, T_L, B`` only) cannot
-  remove it, so it propagates: the thesis' plane algorithms (plate datum) then read about
-  1.2 mm at 450 mm and 1.4 mm at 750 mm; the CAD best fit (``method="cad"``) about 0.5 and
-  0.7 mm. The dot-detection noise of the calibration (``calibration_sigma_px`` 0.2 px at 450 mm,
+  remove it, so it propagates. Heights relative to the reference face (the thesis' tables)
+  are then off by ≈ 1.15 mm at 450 mm and ≈ 1.5 mm at 750 mm (mean over faces), whichever
+  method; heights above the plate top by ≈ 1.0 / 1.35 mm with the thesis' plane algorithms and
+  ≈ 0.5 / 0.7 mm with the CAD best fit (``method="cad"``, which spreads the bowl over the board). The dot-detection noise of the calibration (``calibration_sigma_px`` 0.2 px at 450 mm,
   0.4 px at 750 mm — "worse calibration at 75 cm", §4.3) moves mostly the absolute distance,
   which heights above the plate do not see; its Raytrix-style figures (mean Euclidean distance
   ≈ 0.4 mm, max ≈ 1.1–1.7 mm) resemble the thesis' (0.26 / 2.0 mm, §3.3). With
@@ -941,7 +943,7 @@ THESIS_SCENE: dict[str, Any] = {
     "acquisitions": 30,
     "micro_lens_diameter_px": 23.0,
     "sigma_px": 0.026,
-    "noise_floor_mm": 0.72,
+    "noise_floor_mm": 0.75,
     "correlated_noise_mm": 0.4,
     "dropout": 0.1,
     "lighting_flicker": 0.3,

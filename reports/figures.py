@@ -199,10 +199,11 @@ def error_vs_distance_figure(
     if sigma_curve is not None and len(sigma_curve):
         ax.plot(sigma_curve["distance_mm"], sigma_curve["sigma_mm"], "k-", lw=1.5, label="theory σ(a_L)")
     markers = "osD^v<>"
+    col = "mean_abs_relative_error_mm" if "mean_abs_relative_error_mm" in summary else "mean_abs_error_mm"
     for k, (method, sub) in enumerate(summary.groupby("method", sort=False)):
         sub = sub.sort_values("distance_mm")
         m = markers[k % len(markers)]
-        ax.plot(sub["distance_mm"], sub["mean_abs_error_mm"], m + "-", label=f"mean |error| {method}")
+        ax.plot(sub["distance_mm"], sub[col], m + "-", label=f"mean |rel. error| {method}")
         ax.plot(sub["distance_mm"], sub["std_mm"], m + ":", mfc="none", label=f"std {method}")
     if thesis is not None and len(thesis):
         ax.plot(thesis["distance_mm"], thesis["mean_abs_error_mm"], "*", ms=11, color="crimson", label="thesis error")
@@ -213,8 +214,10 @@ def error_vs_distance_figure(
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7, loc="best")
     return _finish(fig, name, "Error and spread vs distance",
-                   "Measured mean |height error| (solid) and mean within-face std (dotted) per method, "
-                   "the depth-accuracy theory σ(a_L) (black) and the thesis' numbers (red).")
+                   "Measured mean |error| of the heights relative to the reference face (solid; the "
+                   "thesis' tables are relative heights) and mean within-face std (dotted) per method, the "
+                   "depth-accuracy theory σ(a_L) with the simulation's noise floors (black) and the "
+                   "thesis' numbers (red).")
 
 
 def deviation_map_figure(points_board_mm: np.ndarray, deviation_mm: np.ndarray, *, name: str, title: str,

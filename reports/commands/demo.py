@@ -57,8 +57,8 @@ def register(app: typer.Typer) -> None:
             for r in s.itertuples(index=False):
                 thesis = "" if r.thesis_error_mm != r.thesis_error_mm else f"  (thesis {r.thesis_error_mm:.1f} / std {r.thesis_std_mm:.2f})"
                 typer.echo(
-                    f"{r.distance_mm:6g} mm  {r.method:<12} mean |error| {r.mean_abs_error_mm:6.3f} mm  "
-                    f"std {r.std_mm:5.3f} mm  repeatability {r.repeatability_mm:6.3f} mm{thesis}"
+                    f"{r.distance_mm:6g} mm  {r.method:<12} mean |rel. error| {r.mean_abs_relative_error_mm:6.3f} mm "
+                    f"(abs {r.mean_abs_error_mm:5.3f})  std {r.std_mm:5.3f} mm  range {r.range_mm:5.3f} mm{thesis}"
                 )
             t = result.timings_s
             typer.echo(
