@@ -305,7 +305,9 @@ def fused_footprint_kernel():
 
     ``kernel(points (N,3) f4/f8, board_from_camera (4,4), x0, y0, pitch_x, pitch_y, block,
     n_rows, n_cols, face_z (F,), plate_z, plate_x, plate_y, margin, gate, labels_out (N,) i4,
-    z_out (N,) f8)`` — the same rules as :func:`segment_faces` with ``selection="footprint"``.
+    z_out (N,) f8, counts (F,) i8, ref (F,3), sd (F,3), sz (F,)) -> n_plate`` — the same rules
+    as :func:`segment_faces` with ``selection="footprint"``; the last four outputs (zeroed by the
+    caller) are the first moments the face statistics start from.
     numba is optional: without it the pipeline uses the chunked numpy path (same result).
     """
     if _FUSED_KERNEL:
@@ -318,8 +320,11 @@ def fused_footprint_kernel():
 
     @numba.njit(cache=True, nogil=True)
     def kernel(p, t, x0, y0, px, py, block, nr, nc, face_z, plate_z, plate_x, plate_y, margin, gate,
-               labels, zout):
+               labels, zout, counts, ref, sd, sz):
+        # also accumulates the first pass of the face statistics (counts, a reference point,
+        # sums of offsets from it and of z) so the statistics need not re-read the cloud for it
         n = p.shape[0]
+        n_plate = 0
         for i in range(n):
             a = np.float64(p[i, 0])
             b = np.float64(p[i, 1])
@@ -347,6 +352,19 @@ def fused_footprint_kernel():
                         and y <= plate_y - margin and abs(z - plate_z) <= gate:
                     lab = -2
             labels[i] = lab
+            if lab >= 0:
+                if counts[lab] == 0:
+                    ref[lab, 0] = a
+                    ref[lab, 1] = b
+                    ref[lab, 2] = c
+                counts[lab] += 1
+                sd[lab, 0] += a - ref[lab, 0]
+                sd[lab, 1] += b - ref[lab, 1]
+                sd[lab, 2] += c - ref[lab, 2]
+                sz[lab] += z
+            elif lab == -2:
+                n_plate += 1
+        return n_plate
 
     _FUSED_KERNEL.append(kernel)
     return kernel

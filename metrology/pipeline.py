@@ -194,12 +194,15 @@ def _label_cloud(p, t, truth, grid, selection, margin, gate, radius, use_numba=T
         if not np.isfinite(g) or g <= 0:
             raise AssessmentError(f"height_gate_mm: expected a finite number > 0, got {gate!r}")
         segment_faces(p[:2].astype(np.float64), truth, margin_mm=margin, height_gate_mm=g, grid=grid)  # validates
-        _fused(np.ascontiguousarray(p), np.ascontiguousarray(t, dtype=np.float64), grid.x0_mm, grid.y0_mm,
+        nf = grid.n_faces
+        pass1 = (np.zeros(nf, dtype=np.int64), np.zeros((nf, 3)), np.zeros((nf, 3)), np.zeros(nf))
+        n_plate = _fused(np.ascontiguousarray(p), np.ascontiguousarray(t, dtype=np.float64), grid.x0_mm, grid.y0_mm,
                grid.pitch_x_mm, grid.pitch_y_mm, grid.block_mm, grid.n_rows, grid.n_cols,
                np.ascontiguousarray(grid.face_z_mm.ravel() if centres is None else centres, dtype=np.float64),
                grid.plate_top_z_mm if plate_centre is None else float(plate_centre), grid.plate_x_mm,
-               grid.plate_y_mm, float(margin), g, labels, z)
-        return labels, z, {"height_gate_mm": g, "radius_mm": float("nan")}
+               grid.plate_y_mm, float(margin), g, labels, z, *pass1)
+        return labels, z, {"height_gate_mm": g, "radius_mm": float("nan"), "n_plate": int(n_plate),
+                           "pass1": pass1}
     info = {}
     for a in range(0, n, _CHUNK):
         bf = apply_transform(t, p[a: a + _CHUNK])
@@ -346,7 +349,7 @@ def assess(
     height_gate_mm: float | None = None,
     radius_mm: float | None = None,
     minimum_zone: bool = True,
-    max_fit_points: int = 60_000,
+    max_fit_points: int = 40_000,
     init: np.ndarray | None = None,
     rng=0,
 ) -> Assessment:
@@ -458,11 +461,16 @@ def assess(
     labels, z_board, seg_info = _label_cloud(p, t, truth, grid, selection, margin, gate_mm, radius_mm,
                                              centres=centres, plate_centre=plate_centre)
     diag.update(seg_info, selection=selection)
-    counts = np.bincount(labels[labels >= 0], minlength=grid.n_faces)
-    n_plate = int(np.count_nonzero(labels == PLATE))
+    pass1 = seg_info.pop("pass1", None)
+    if pass1 is not None:
+        counts, n_plate = pass1[0], seg_info.pop("n_plate")
+    else:
+        counts = np.bincount(labels[labels >= 0], minlength=grid.n_faces)
+        n_plate = int(np.count_nonzero(labels == PLATE))
     n_unassigned = int(n - n_plate - counts.sum())
     # flatness is invariant under the rigid motion: it is computed from the input points per face
     faces = face_statistics(p, labels, truth, reference_face=reference_face, minimum_zone=minimum_zone,
+                            _pass1=pass1,
                             z_board_mm=z_board)
     diag["reference_face"] = faces.attrs.get("reference_face")
     diag["t_total_s"] = time.perf_counter() - t_start

@@ -66,6 +66,7 @@ def face_statistics(
     minimum_zone: bool = True,
     min_points: int = 3,
     z_board_mm: np.ndarray | None = None,
+    _pass1: tuple | None = None,
 ) -> pd.DataFrame:
     """Statistics of every CAD face for one acquisition.
 
@@ -110,8 +111,13 @@ def face_statistics(
     kernel = _face_kernel() if _USE_NUMBA else None
     if kernel is not None and p.dtype in (np.float32, np.float64) and zb.dtype == np.float64:
         lab32 = np.ascontiguousarray(lab, dtype=np.int32)
+        if _pass1 is None:  # first moments not supplied by the labelling pass: compute them
+            _pass1 = (np.zeros(nf, dtype=np.int64), np.zeros((nf, 3)), np.zeros((nf, 3)), np.zeros(nf))
+            have = False
+        else:
+            have = True
         res = kernel(np.ascontiguousarray(p), np.ascontiguousarray(zb, dtype=np.float64), lab32, nf, plate,
-                     int(min_points), bool(minimum_zone))
+                     int(min_points), bool(minimum_zone), *_pass1, have)
         order, starts, n, mean, std, med, mad, mn, mx, flat, normal, centre, collinear = res
         cols.update(mean_mm=mean, std_mm=std, median_mm=med, mad_mm=mad, min_mm=mn, max_mm=mx, flatness_mm=flat)
         status = np.where(n == 0, "empty", np.where((n < int(min_points)) | collinear, "too_few", "ok")).astype(object)
@@ -180,15 +186,11 @@ def _face_kernel():
         return None
 
     @numba.njit(cache=True, nogil=True)
-    def kernel(p, zb, lab, nf, plate, min_points, want_order):
+    def kernel(p, zb, lab, nf, plate, min_points, want_order, counts, ref, sd, sz, have_pass1):
         # three sequential passes over the cloud (cache friendly whatever the point order) and
-        # per-face work on contiguous copies of the heights
+        # per-face work on contiguous copies of the heights; pass 1 may come from the labelling
         n_all = lab.shape[0]
-        counts = np.zeros(nf, dtype=np.int64)
-        ref = np.zeros((nf, 3))
-        sd = np.zeros((nf, 3))
-        sz = np.zeros(nf)
-        for i in range(n_all):  # pass 1: counts, reference point, first moments
+        for i in range(0 if have_pass1 else n_all):  # pass 1: counts, reference point, first moments
             f = lab[i]
             if f < 0:
                 continue
