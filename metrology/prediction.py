@@ -1,0 +1,132 @@
+"""Predicted versus measured depth precision: within-face spread against σ(a_L).
+
+The measured within-face spread ``std_mm`` of each run is set against the depth-accuracy
+prediction σ(a_L) (seed 001 eq. 2.10–2.11, :class:`plenoptic.depth.DepthAccuracy`) at each face's
+object distance, and pairs of runs of one method at different distances give the measured and
+predicted distance dependence. Used by :func:`metrology.compare.compare_runs`, which re-exports
+:func:`predicted_vs_measured`.
+"""
+
+from __future__ import annotations
+
+import functools
+import inspect
+import itertools
+import math
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from .runs import CompareError, Run
+
+__all__ = ["DEPENDENCE_COLUMNS", "PREDICTION_COLUMNS", "predicted_vs_measured"]
+
+PREDICTION_COLUMNS = ("group", "face", "distance_mm", "n_acquisitions", "measured_std_mm",
+                      "measured_std_sd_mm", "predicted_sigma_mm", "ratio")
+DEPENDENCE_COLUMNS = ("group_a", "group_b", "distance_a_mm", "distance_b_mm", "measured_ratio",
+                      "predicted_ratio", "measured_exponent", "predicted_exponent")
+
+
+def _sigma_fn(predictor: Any):
+    if hasattr(predictor, "sigma_distance_mm"):
+        fn = predictor.sigma_distance_mm
+        try:  # DepthAccuracy raises beyond its range unless asked for NaN; NaN rows are flagged here
+            accepts = "out_of_range" in inspect.signature(fn).parameters
+        except (TypeError, ValueError):
+            accepts = False
+        return functools.partial(fn, out_of_range="nan") if accepts else fn
+    if callable(predictor):
+        return predictor
+    raise CompareError(
+        "predictor: expected an object with sigma_distance_mm(distance_mm) (plenoptic.depth.DepthAccuracy) "
+        f"or a callable distance_mm -> sigma_mm, got {type(predictor).__name__}"
+    )
+
+
+def predicted_vs_measured(runs: Sequence[Run], predictor: Any, distances_mm: Mapping[str, float] | None = None,
+                          *, skipped: list | None = None) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """Measured within-face spread against the predicted depth precision σ(a_L).
+
+    The measured value is the mean over acquisitions of ``std_mm`` (the SD of the points of a
+    face about its mean height). The prediction is ``predictor`` at the face's object distance:
+    ``face_distance_mm`` when the table has it, else the run's camera-to-board distance minus the
+    face's CAD height (the block top is that much nearer the camera than the plate top, the
+    board facing the camera). ``distance_mm`` is the nominal distance to the plate top.
+
+    Parameters
+    ----------
+    runs : sequence of Run
+    predictor : DepthAccuracy-like or callable or None
+        ``sigma_distance_mm(distance_mm) -> sigma_mm`` (seed 001 eq. 2.10–2.11); None gives
+        empty tables.
+    distances_mm : mapping of label to float, optional
+        Distance per run label, overriding the run's own ``distance_mm``.
+    skipped : list, optional
+        Receives ``{"table": "prediction", ...}`` rows for runs or faces left out.
+
+    Returns
+    -------
+    prediction : DataFrame
+        :data:`PREDICTION_COLUMNS`, ``ratio = measured_std_mm / predicted_sigma_mm``.
+    distance_dependence : DataFrame
+        :data:`DEPENDENCE_COLUMNS` for every pair of runs of one method at different nominal
+        distances: medians over the faces of measured and predicted σ as ratios (b over a) and as
+        exponents
+        ``log(σ_b/σ_a) / log(a_b/a_a)`` (eq. 2.11 predicts about 2 away from baseline steps).
+    """
+    skipped = [] if skipped is None else skipped
+    empty = (pd.DataFrame(columns=list(PREDICTION_COLUMNS)), pd.DataFrame(columns=list(DEPENDENCE_COLUMNS)))
+    if predictor is None:
+        return empty
+    sigma = _sigma_fn(predictor)
+    rows, per_run = [], {}
+    for r in runs:
+        dist = (distances_mm or {}).get(r.label, r.distance_mm)
+        if "std_mm" not in r.faces.columns:
+            skipped.append({"table": "prediction", "group_a": r.label, "group_b": "", "item": "all",
+                            "reason": "the faces table has no std_mm column"})
+            continue
+        if dist is None and "face_distance_mm" not in r.faces.columns:
+            skipped.append({"table": "prediction", "group_a": r.label, "group_b": "", "item": "all",
+                            "reason": "distance unknown: no distance_mm column and none given"})
+            continue
+        g = r.faces.groupby("face", sort=False)
+        std = g["std_mm"].agg(["mean", "std", "count"])
+        if "face_distance_mm" in r.faces.columns and (distances_mm is None or r.label not in distances_mm):
+            a_l = g["face_distance_mm"].mean()
+        else:
+            a_l = pd.Series({f: float(dist) - r.truth_mm[f] for f in std.index})
+        pred = np.asarray(sigma(a_l.loc[std.index].to_numpy(np.float64)), dtype=np.float64)
+        for (f, s), a, p in zip(std.iterrows(), a_l.loc[std.index], pred):
+            if not (np.isfinite(p) and p > 0 and np.isfinite(s["mean"])):
+                skipped.append({"table": "prediction", "group_a": r.label, "group_b": "", "item": f,
+                                "reason": f"prediction undefined at {a:g} mm (got {p!r})"})
+                continue
+            rows.append({"group": r.label, "face": f, "distance_mm": float(a), "n_acquisitions": int(s["count"]),
+                         "measured_std_mm": float(s["mean"]),
+                         "measured_std_sd_mm": float(s["std"]) if s["count"] > 1 else 0.0,
+                         "predicted_sigma_mm": float(p), "ratio": float(s["mean"] / p)})
+        if rows and rows[-1]["group"] == r.label:
+            sub = [x for x in rows if x["group"] == r.label]
+            per_run[r.label] = tuple(float(np.median([x[k] for x in sub]))
+                                     for k in ("distance_mm", "measured_std_mm", "predicted_sigma_mm"))
+    dep = []
+    by_label = {r.label: r for r in runs}
+    for la, lb in itertools.combinations(per_run, 2):
+        (da, ma, pa), (db, mb, pb) = per_run[la], per_run[lb]
+        ra, rb = by_label[la], by_label[lb]
+        nominal = [(distances_mm or {}).get(r.label, r.distance_mm) for r in (ra, rb)]
+        if ra.method != rb.method:  # distance only: another method is a second, confounded factor
+            continue
+        if None not in nominal and abs(nominal[0] - nominal[1]) <= 1e-9 * max(nominal):
+            continue  # one nominal distance: median face distances differ only by which faces were seen
+        if abs(math.log(db / da)) < 1e-6 or ma <= 0 or mb <= 0:
+            continue
+        dep.append({"group_a": la, "group_b": lb, "distance_a_mm": da, "distance_b_mm": db,
+                    "measured_ratio": mb / ma, "predicted_ratio": pb / pa,
+                    "measured_exponent": math.log(mb / ma) / math.log(db / da),
+                    "predicted_exponent": math.log(pb / pa) / math.log(db / da)})
+    return (pd.DataFrame(rows, columns=list(PREDICTION_COLUMNS)) if rows else empty[0],
+            pd.DataFrame(dep, columns=list(DEPENDENCE_COLUMNS)))
