@@ -10,7 +10,7 @@ noise σ = 0.3 mm along every axis), all in the same run:
   ``minimum_zone=False``.
 
 Where the time goes: the plane, pose and segmentation parameters are fitted on a subsample
-(``max_fit_points``, default 60 000), then the full cloud is transformed and labelled in one
+(``max_fit_points``, default 40 000; the automatic initial pose always uses ≥ 40 000), then the full cloud is transformed and labelled in one
 fused pass and the per-face statistics come from one O(N) counting sort.
 
 Speed vs accuracy (CSV ``benchmarks/results/metrology_tradeoff.csv``): per-face error against

@@ -593,7 +593,7 @@ def face_centres_measured(points_board: np.ndarray, grid: FaceGrid, *, grow_mm: 
         qx = np.partition(xs[a:b], [kk, b - a - 1 - kk])[[kk, b - a - 1 - kk]]
         qy = np.partition(ys[a:b], [kk, b - a - 1 - kk])[[kk, b - a - 1 - kk]]
         ex, ey = qx[1] - qx[0], qy[1] - qy[0]
-        if ex < need or ey < need or ex > grid.block_mm + 2 * grow_mm or ey > grid.block_mm + 2 * grow_mm:
+        if ex < need or ey < need:  # clipped by the view (or a hole): its mid-range is biased
             continue
         faces.append(int(fid[a]))
         centres.append([0.5 * (qx[0] + qx[1]), 0.5 * (qy[0] + qy[1])])

@@ -28,7 +28,8 @@ the mean offset of the faces to their CAD heights (``"faces_best_fit"``, which b
 hides a common height bias).
 
 Speed: the plane, the pose and the segmentation parameters are found on a subsample of
-``max_fit_points`` points; the full cloud is then transformed and labelled once and the
+``max_fit_points`` points (the initial pose on at least 40 000); the full cloud is then transformed
+and labelled once (numba, one fused pass) and the
 statistics are computed per face from one stable counting sort.
 
 Differences from CloudCompare/PolyWorks practice: a CloudCompare user would best-fit the cloud
@@ -42,6 +43,7 @@ from __future__ import annotations
 
 import itertools
 import time
+import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -71,13 +73,18 @@ from .faces import (
 from .planes import PlaneFitError, fit_plane
 from .stats import face_statistics
 
-__all__ = ["ASSESS_METHODS", "Assessment", "AssessmentError", "assess", "possible_methods", "check_cloud"]
+__all__ = ["ASSESS_METHODS", "Assessment", "AssessmentError", "PoseWarning", "assess", "possible_methods",
+           "check_cloud"]
 
 ASSESS_METHODS = ("cad", "tls", "three_point", "height_lsq")
 
 
 class AssessmentError(ValueError):
     """The assessment cannot be done as asked (method impossible for the view, bad input)."""
+
+
+class PoseWarning(UserWarning):
+    """The found pose puts few points on the board: the result is probably wrong."""
 
 
 @dataclass(frozen=True)
@@ -398,9 +405,11 @@ def assess(
     diag: dict = {"n_nonfinite_dropped": n_bad, "n_fit_points": int(s.shape[0])}
     try:
         if init is None:
-            t, info = coarse_pose(s, truth, rng=gen)
+            # the automatic initial pose needs enough points whatever the fitting subsample is
+            s_coarse = s if s.shape[0] >= min(n, 40_000) else p[subsample(n, 40_000, gen)].astype(np.float64)
+            t, info = coarse_pose(s_coarse, truth, rng=gen)
             diag.update({f"coarse_{k}": v for k, v in info.items()})
-            t, _ = refine_in_plane(s, truth, t)
+            t, _ = refine_in_plane(s_coarse, truth, t)
         else:
             t = np.asarray(init, dtype=np.float64)
             if t.shape != (4, 4):
@@ -473,6 +482,14 @@ def assess(
                             _pass1=pass1,
                             z_board_mm=z_board)
     diag["reference_face"] = faces.attrs.get("reference_face")
+    n_in_view = int(np.count_nonzero(counts >= 3))
+    frac = float(counts.sum() + n_plate) / max(n, 1)
+    if n_in_view == 0 or frac < 0.2:
+        msg = (f"only {frac:.0%} of the points fall on a CAD face or the plate ({n_in_view} faces with >= 3 "
+               "points): the pose is probably wrong (or the cloud is mostly background); check "
+               "diagnostics and consider init= or a larger max_fit_points")
+        diag["pose_warning"] = msg
+        warnings.warn(msg, PoseWarning, stacklevel=2)
     diag["t_total_s"] = time.perf_counter() - t_start
     return Assessment(
         faces=faces,

@@ -228,3 +228,17 @@ def test_gate_follows_a_biased_face_instead_of_truncating_it():
     # a gate centred on the CAD top would cut the upper tail and pull the mean towards 0
     assert out.loc["r3c3", "error_mm"] == pytest.approx(2.5, abs=0.1)
     assert out.loc["r3c3", "std_mm"] == pytest.approx(0.9, rel=0.05)
+
+
+def test_a_cloud_that_is_not_the_board_is_flagged_not_silently_measured():
+    from metrology.pipeline import PoseWarning
+
+    blob = np.random.default_rng(18).uniform(-100, 100, (30_000, 3)) + [0, 0, 450]
+    with pytest.raises(AssessmentError, match="no face has enough points"):
+        assess(blob, TRUTH, "tls", minimum_zone=False)
+    # a board capture drowned in background: measured, but flagged
+    cloud, _ = capture(TRUTH, n=20_000, rng=19)
+    bg = np.random.default_rng(20).uniform(-400, 400, (200_000, 3)) + [0, 0, 900]
+    with pytest.warns(PoseWarning, match="fall on a CAD face"):
+        a = assess(np.vstack([cloud, bg]), TRUTH, "cad", minimum_zone=False)
+    assert "pose_warning" in a.diagnostics
