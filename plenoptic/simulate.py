@@ -29,34 +29,37 @@ dropouts, pose jitter, calibration error here) are off unless asked for.
 
 Defaults and what they produce (the thesis experiment, seed 001 §4): :data:`THESIS_SCENE`
 -------------------------------------------------------------------------------------------
-- **Per-face standard deviation** (thesis: 0.85–0.95 mm at both 45 and 75 cm). Eq. (2.8) with
-  the stepping baseline (micro-lens diameter 23 px) and eq. (2.10) give, for ``sigma_px =
-  0.026`` px on the default camera, 0.38 mm at 450 mm and 0.52 mm at 750 mm: the theory grows
-  with distance much faster than the thesis' numbers do. The rest is what the theory leaves
-  out (texture, micro-image matching, lighting), in quadrature: ``noise_floor_mm = 0.75``
-  independent per point and ``correlated_noise_mm = 0.4`` correlated over a micro-lens
-  footprint (23 px). Within-face std, as :mod:`metrology` segments the faces: ≈ 0.90 mm
-  (``cad``) / 0.85 mm (plane methods) at 450 mm, ≈ 0.95 / 0.85 mm at 750 mm.
-- **Mean height errors** (thesis: 0.9–1.2 mm at 45 cm, 1.3–1.7 mm at 75 cm) come from the lens:
-  the true camera has a radial *depth* distortion (seed 001 eq. 2.15; ``depth_distortion_d1 =
-  2.4e-4`` mm⁻¹, ``depth_distortion_dd = -0.039``), a bowl of about a millimetre over the board,
-  deeper at 75 cm because ``(1 + dd v)`` is 0.60 at v ≈ 10.3 (450 mm) and 0.84 at v ≈ 4.2
-  (750 mm). The camera's own calibration (circle-grid observations at 8 poses around the working
-  distance, ``calibration_terms = "none"``: the thin-lens core ``f_L, T_L, B`` only) cannot
-  remove it, so it propagates. Heights relative to the reference face (the thesis' tables)
-  are then off by ≈ 1.15 mm at 450 mm and ≈ 1.5 mm at 750 mm (mean over faces), whichever
-  method; heights above the plate top by ≈ 1.0 / 1.35 mm with the thesis' plane algorithms and
-  ≈ 0.5 / 0.7 mm with the CAD best fit (``method="cad"``, which spreads the bowl over the board). The dot-detection noise of the calibration (``calibration_sigma_px`` 0.2 px at 450 mm,
-  0.4 px at 750 mm — "worse calibration at 75 cm", §4.3) moves mostly the absolute distance,
-  which heights above the plate do not see; its Raytrix-style figures (mean Euclidean distance
-  ≈ 0.4 mm, max ≈ 1.1–1.7 mm) resemble the thesis' (0.26 / 2.0 mm, §3.3). With
+- **Per-face standard deviation** (thesis: 0.865–0.9 mm at 45 cm, 0.87–0.95 mm at 75 cm).
+  Eq. (2.8) with the stepping baseline (micro-lens diameter 23 px) and eq. (2.10) give, for
+  ``sigma_px = 0.0175`` px on the default camera, 0.26 mm at 450 mm and 0.35 mm at 750 mm: the
+  theory grows with distance much faster than the thesis' numbers do. The rest is what the
+  theory leaves out (texture, micro-image matching, lighting), in quadrature:
+  ``noise_floor_mm = 0.79`` independent per point and ``correlated_noise_mm = 0.33``
+  correlated over a micro-lens footprint (23 px). Measured by the default demo (30 shots):
+  0.88 mm at 450 mm and 0.93 mm at 750 mm, every method.
+- **Mean height errors** (thesis: 0.9 / 1.2 mm at 45 cm, 1.3 / 1.7 mm at 75 cm for its two
+  algorithms; 1 and 1.8 mm in its conclusions) come from the lens: the true camera has a radial
+  *depth* distortion (seed 001 eq. 2.15; ``depth_distortion_d1 = 2.2e-4`` mm⁻¹,
+  ``depth_distortion_dd = -0.039``), a bowl of about a millimetre over the board, deeper at
+  75 cm because ``(1 + dd v)`` is 0.60 at v ≈ 10.3 (450 mm) and 0.84 at v ≈ 4.2 (750 mm). The
+  camera's own calibration (circle-grid observations at 8 poses around the working distance,
+  ``calibration_terms = "none"``: the thin-lens core ``f_L, T_L, B`` only) cannot remove it, so
+  it propagates. Measured by the default demo, heights relative to the reference face (the
+  thesis' tables) are off by 1.11–1.13 mm at 450 mm and 1.59–1.60 mm at 750 mm (mean over
+  faces), whichever method; heights above the plate top by 1.02 / 1.45 mm with the thesis'
+  plane algorithms and 0.46 / 0.66 mm with the CAD best fit (``method="cad"``, which spreads the
+  bowl over the board). The dot-detection noise of the calibration (``calibration_sigma_px``
+  0.2 px at 450 mm, 0.4 px at 750 mm — "worse calibration at 75 cm", §4.3) moves mostly the
+  absolute distance (1.6 mm / 8 mm error in ``T_L``), which heights above the plate do not
+  see; its Raytrix-style figures (mean / std / max Euclidean distance 0.40 / 0.29 / 1.4 mm at
+  450 mm) resemble the thesis' (0.26 / 0.35 / 2.0 mm, §3.3). With
   ``calibration_terms = "auto"`` the calibration detects ``d1`` and the errors drop to ~0.1 mm:
   the case for a richer calibration model.
-- **Repeatability between acquisitions** (thesis: range ≈ 0.5 mm over 30 shots) comes from
-  the correlated part of the noise (face-mean scatter ≈ 0.10 mm at 450 mm, 0.17 mm at 750 mm;
-  independent per-point noise averages away over ~10⁴ points per face), the
-  ``lighting_flicker`` of the contrast field (``dropout = 0.1``) and, when asked,
-  ``pose_jitter_mm`` / ``pose_jitter_rad``.
+- **Repeatability between acquisitions** (thesis: range of the face means ≤ 0.5 mm over 30
+  shots) comes from the correlated part of the noise (independent per-point noise averages
+  away over ~10⁴ points per face): the demo's mean range is 0.36–0.46 mm at 450 mm and
+  0.59–0.73 mm at 750 mm (a micro lens covers more of a face there). ``lighting_flicker``
+  (with ``dropout = 0.1``) and, when asked, ``pose_jitter_mm`` / ``pose_jitter_rad`` add to it.
 """
 
 from __future__ import annotations
@@ -942,9 +945,9 @@ THESIS_SCENE: dict[str, Any] = {
     "distances_mm": (450.0, 750.0),
     "acquisitions": 30,
     "micro_lens_diameter_px": 23.0,
-    "sigma_px": 0.026,
-    "noise_floor_mm": 0.75,
-    "correlated_noise_mm": 0.4,
+    "sigma_px": 0.0175,
+    "noise_floor_mm": 0.79,
+    "correlated_noise_mm": 0.33,
     "dropout": 0.1,
     "lighting_flicker": 0.3,
     "tilt_x_rad": math.radians(2.0),
@@ -953,7 +956,7 @@ THESIS_SCENE: dict[str, Any] = {
     "calibration_poses": 8,
     "calibration_sigma_v": 0.0005,
     "calibration_terms": "none",
-    "depth_distortion_d1": 2.4e-4,
+    "depth_distortion_d1": 2.2e-4,
     "depth_distortion_dd": -0.039,
 }
 
