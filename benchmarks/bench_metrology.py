@@ -60,6 +60,11 @@ def _errors(faces):
 
 
 def main() -> int:
+    import warnings
+
+    from metrology.pipeline import PoseWarning
+
+    warnings.simplefilter("ignore", PoseWarning)  # recorded per row in the CSV instead
     truth = board_truth()
     rng = np.random.default_rng(0)
     r = rot_x(np.pi + 0.15) @ rot_y(-0.1) @ rot_z(0.3)
@@ -102,12 +107,13 @@ def main() -> int:
 
     rows = []
 
-    def row(knob, value, t, faces=None, n=None, normal_err=None):
+    def row(knob, value, t, faces=None, n=None, normal_err=None, a=None):
         mx, rms, nok = _errors(faces) if faces is not None else (np.nan, np.nan, 0)
         rows.append({
             "knob": knob, "value": value, "time_s": round(t, 4), "ratio_to_numpy_sum": round(t / t_sum, 2),
             "n_points": n, "faces_ok": nok, "max_abs_error_mm": mx, "rms_error_mm": rms,
             "normal_error_urad": normal_err,
+            "pose_warning": bool(a is not None and "pose_warning" in a.diagnostics),
         })
 
     def normal_err(a):
@@ -126,14 +132,14 @@ def main() -> int:
     # fitting subsample (the statistics still use every point)
     for m in (5_000, 20_000, 60_000, 200_000):
         t, a = _timed(lambda: assess(cloud, truth, "tls", minimum_zone=False, max_fit_points=m), 1)
-        row("max_fit_points", m, t, a.faces, N_POINTS, normal_err(a))
+        row("max_fit_points", m, t, a.faces, N_POINTS, normal_err(a), a)
 
     # subsampling the whole cloud
     for frac in (0.5, 0.2, 0.05, 0.01, 0.002):
         idx = np.sort(rng.choice(N_POINTS, int(frac * N_POINTS), replace=False))
         sub = cloud[idx]
         t, a = _timed(lambda: assess(sub, truth, "tls", minimum_zone=False), 1)
-        row("subsample_fraction", frac, t, a.faces, len(sub), normal_err(a))
+        row("subsample_fraction", frac, t, a.faces, len(sub), normal_err(a), a)
 
     # voxel down-sampling (Open3D) before the assessment; time includes the down-sampling
     for voxel in (0.5, 1.0, 2.0, 4.0):
@@ -142,7 +148,7 @@ def main() -> int:
             return down, assess(down, truth, "tls", minimum_zone=False)
 
         t, (down, a) = _timed(run, 1)
-        row("voxel_mm", voxel, t, a.faces, len(down), normal_err(a))
+        row("voxel_mm", voxel, t, a.faces, len(down), normal_err(a), a)
 
     # RANSAC iterations: the board normal from Open3D's dominant plane (on a 200k subsample)
     # instead of the TLS fit; x, y, z datum as in the TLS pose. Cost = the tilt it leaves.
@@ -182,10 +188,11 @@ def main() -> int:
     mx, rms, _ = _errors(a_full.faces)
     print(f"accuracy (defaults): max |face error| {mx * 1e3:.2f} µm, rms {rms * 1e3:.2f} µm, "
           f"normal {normal_err(a_full):.1f} µrad")
-    print(f"{'knob':26s} {'value':>28s} {'time s':>8s} {'x sum':>7s} {'max err µm':>11s} {'normal µrad':>12s}")
+    print(f"{'knob':26s} {'value':>28s} {'time s':>8s} {'x sum':>7s} {'max err µm':>11s} {'normal µrad':>12s} flag")
     for r_ in rows:
         print(f"{r_['knob']:26s} {str(r_['value']):>28s} {r_['time_s']:8.3f} {r_['ratio_to_numpy_sum']:7.1f} "
-              f"{r_['max_abs_error_mm'] * 1e3:11.2f} {r_['normal_error_urad'] if r_['normal_error_urad'] is not None else float('nan'):12.1f}")
+              f"{r_['max_abs_error_mm'] * 1e3:11.2f} {r_['normal_error_urad'] if r_['normal_error_urad'] is not None else float('nan'):12.1f}"
+              f" {'POSE WARNING' if r_['pose_warning'] else ''}")
     print(f"wrote {out}")
     return 0
 

@@ -305,7 +305,8 @@ def fused_footprint_kernel():
 
     ``kernel(points (N,3) f4/f8, board_from_camera (4,4), x0, y0, pitch_x, pitch_y, block,
     n_rows, n_cols, face_z (F,), plate_z, plate_x, plate_y, margin, gate, labels_out (N,) i4,
-    z_out (N,) f8, counts (F,) i8, ref (F,3), sd (F,3), sz (F,)) -> n_plate`` — the same rules
+    z_out (N,) f8, counts (F,) i8, ref (F,3), sd (F,3), sz (F,), plate_sz (1,)) -> n_plate`` —
+    the same rules
     as :func:`segment_faces` with ``selection="footprint"``; the last four outputs (zeroed by the
     caller) are the first moments the face statistics start from.
     numba is optional: without it the pipeline uses the chunked numpy path (same result).
@@ -320,7 +321,7 @@ def fused_footprint_kernel():
 
     @numba.njit(cache=True, nogil=True)
     def kernel(p, t, x0, y0, px, py, block, nr, nc, face_z, plate_z, plate_x, plate_y, margin, gate,
-               labels, zout, counts, ref, sd, sz):
+               labels, zout, counts, ref, sd, sz, plate_sz):
         # also accumulates the first pass of the face statistics (counts, a reference point,
         # sums of offsets from it and of z) so the statistics need not re-read the cloud for it
         n = p.shape[0]
@@ -364,6 +365,7 @@ def fused_footprint_kernel():
                 sz[lab] += z
             elif lab == -2:
                 n_plate += 1
+                plate_sz[0] += z
         return n_plate
 
     _FUSED_KERNEL.append(kernel)

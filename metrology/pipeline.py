@@ -203,13 +203,14 @@ def _label_cloud(p, t, truth, grid, selection, margin, gate, radius, use_numba=T
         segment_faces(p[:2].astype(np.float64), truth, margin_mm=margin, height_gate_mm=g, grid=grid)  # validates
         nf = grid.n_faces
         pass1 = (np.zeros(nf, dtype=np.int64), np.zeros((nf, 3)), np.zeros((nf, 3)), np.zeros(nf))
+        plate_sz = np.zeros(1)
         n_plate = _fused(np.ascontiguousarray(p), np.ascontiguousarray(t, dtype=np.float64), grid.x0_mm, grid.y0_mm,
                grid.pitch_x_mm, grid.pitch_y_mm, grid.block_mm, grid.n_rows, grid.n_cols,
                np.ascontiguousarray(grid.face_z_mm.ravel() if centres is None else centres, dtype=np.float64),
                grid.plate_top_z_mm if plate_centre is None else float(plate_centre), grid.plate_x_mm,
-               grid.plate_y_mm, float(margin), g, labels, z, *pass1)
+               grid.plate_y_mm, float(margin), g, labels, z, *pass1, plate_sz)
         return labels, z, {"height_gate_mm": g, "radius_mm": float("nan"), "n_plate": int(n_plate),
-                           "pass1": pass1}
+                           "pass1": pass1, "plate_sum_z": float(plate_sz[0])}
     info = {}
     for a in range(0, n, _CHUNK):
         bf = apply_transform(t, p[a: a + _CHUNK])
@@ -471,11 +472,21 @@ def assess(
                                              centres=centres, plate_centre=plate_centre)
     diag.update(seg_info, selection=selection)
     pass1 = seg_info.pop("pass1", None)
+    plate_sum = seg_info.pop("plate_sum_z", None)
     if pass1 is not None:
         counts, n_plate = pass1[0], seg_info.pop("n_plate")
     else:
         counts = np.bincount(labels[labels >= 0], minlength=grid.n_faces)
         n_plate = int(np.count_nonzero(labels == PLATE))
+        plate_sum = float(z_board[labels == PLATE].sum())
+    if diag.get("z_datum") == "plate" and n_plate > 0:
+        # the datum from every plate point (the fit subsample only estimated it): a pure z shift
+        dz = grid.plate_top_z_mm - plate_sum / n_plate
+        t = rigid_transform(np.eye(3), [0, 0, dz]) @ t
+        z_board += dz
+        if pass1 is not None:
+            pass1[3][:] += counts * dz
+        diag["datum_correction_mm"] = dz
     n_unassigned = int(n - n_plate - counts.sum())
     # flatness is invariant under the rigid motion: it is computed from the input points per face
     faces = face_statistics(p, labels, truth, reference_face=reference_face, minimum_zone=minimum_zone,
