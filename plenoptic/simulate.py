@@ -53,8 +53,8 @@ Defaults and what they produce (the thesis experiment, seed 001 §4): :data:`THE
   absolute distance (1.6 mm / 8 mm error in ``T_L``), which heights above the plate do not
   see; its Raytrix-style figures (mean / std / max Euclidean distance 0.40 / 0.29 / 1.4 mm at
   450 mm) resemble the thesis' (0.26 / 0.35 / 2.0 mm, §3.3). With
-  ``calibration_terms = "auto"`` the calibration detects ``d1`` and the errors drop to ~0.1 mm:
-  the case for a richer calibration model.
+  ``calibration_terms = "auto"`` the calibration detects ``d1`` (and mostly ``dd``) and the
+  height errors drop to 0.1–0.2 mm: the case for a richer calibration model.
 - **Repeatability between acquisitions** (thesis: range of the face means ≤ 0.5 mm over 30
   shots) comes from the correlated part of the noise (independent per-point noise averages
   away over ~10⁴ points per face): the demo's mean range is 0.36–0.46 mm at 450 mm and

@@ -25,6 +25,14 @@ def register(app: typer.Typer) -> None:
         calibration: str = typer.Option(
             "calibrated", "--calibration", help="calibrated (circle-grid calibration per distance) | true | perturbed."
         ),
+        calibration_terms: str | None = typer.Option(
+            None, "--calibration-terms",
+            help="Model terms the camera's calibration may fit: none (the thesis scene: the lens's depth distortion "
+            "stays), auto (selected from the data), all, or a list such as d1,dd.",
+        ),
+        pixel_stride: int | None = typer.Option(
+            None, "--pixel-stride", help="Simulation resolution: one ray every N pixels (default 1; 3 with --quick)."
+        ),
         quiet: bool = typer.Option(False, "--quiet", help="No progress bars; print only the report path."),
     ) -> None:
         """Simulate the thesis experiment (30 shots at 450 and 750 mm), assess it and write the report."""
@@ -37,6 +45,10 @@ def register(app: typer.Typer) -> None:
         kw = {"distances_mm": dists, "seed": seed, "workers": workers, "calibration": calibration}
         if acquisitions is not None:
             kw["acquisitions"] = acquisitions
+        if pixel_stride is not None:
+            kw["pixel_stride"] = pixel_stride
+        if calibration_terms is not None:
+            kw["scene"] = {"calibration_terms": calibration_terms}
         config = DemoConfig.quick(**kw) if quick else DemoConfig(**kw)
         config.validate()
         console = Console(stderr=True)
