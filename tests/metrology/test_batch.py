@@ -94,3 +94,23 @@ def test_methods_and_inputs_are_validated(exports, truth, tmp_path):
         assess_files([exports], truth, workers=0)
     files, missing = expand_inputs([exports, exports / "d450mm_001.pcd", str(exports / "*.pcd")])
     assert len(files) == N_GOOD + 1 and not missing  # duplicates collapse, the corrupt file is an input
+
+
+def test_noisy_export_std_matches_the_configured_theory_through_the_pipeline(truth, tmp_path):
+    """Through read_cloud + assess: within-face std within 20 % of eq. (2.8)+(2.10) (+ floor)."""
+    from plenoptic.simulate import expected_sigma_mm
+
+    cam = SimulatedCamera(default_camera(), sigma_px=0.05, noise_floor_mm=0.3, pixel_stride=6)
+    bfc = board_pose(truth, 600.0)
+    acqs = capture(cam, truth, bfc, count=1, calibration=cam.model, rng=4)
+    write_acquisitions(tmp_path, acqs, camera=cam, prefix="noisy")
+    res = assess_files([tmp_path], truth, methods="cad", workers=1, assess_options=FAST)
+    faces = res.faces.set_index("face")
+    cfb = np.linalg.inv(bfc)
+    ratios = []
+    for f in truth.faces.itertuples(index=False):
+        a = float((cfb @ [f.centroid_x_mm, f.centroid_y_mm, f.z_mm, 1.0])[2])  # face distance from the lens
+        ratios.append(faces.loc[f.face, "std_mm"] / expected_sigma_mm(cam, a)[0])
+    ratios = np.array(ratios)
+    assert np.all(np.abs(ratios - 1.0) < 0.2), ratios  # the brief's bar, every face
+    assert abs(np.median(ratios) - 1.0) < 0.08  # and centred (a few hundred points per face)
