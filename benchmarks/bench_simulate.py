@@ -6,8 +6,10 @@ Figures are printed as ratios to baselines measured in the same run (the machine
 The issue's bar: a 2-megapixel capture (default camera, 1920 x 1200, every pixel) in <= 3 s.
 
 The speed/accuracy curve: for each ``pixel_stride`` the capture time and the RMS error of the
-per-face mean heights (thesis noise, true pose, no metrology in the loop: the simulation's own
-resolution effect). Writes ``benchmarks/results/simulate_speed.csv`` and
+per-face mean heights (true pose and true model, no metrology in the loop: the simulation's own
+resolution effect), with the thesis noise and with the same noise all independent per point.
+With the thesis noise the micro-lens-correlated part dominates the face means, so resolution
+beyond a few 10^4 points buys little; with independent noise the error falls as 1/sqrt(points). Writes ``benchmarks/results/simulate_speed.csv`` and
 ``benchmarks/results/simulate_tradeoff.csv``.
 """
 
@@ -82,17 +84,21 @@ def main() -> int:
         for name, t in (("numpy_pass", t_numpy), ("open3d_cast_rays", t_o3d), ("render_truth", t_render), ("capture", t_cap)):
             wr.writerow([name, f"{t:.4f}", f"{t / t_numpy:.3f}", f"{t / t_o3d:.3f}"])
     rows = []
-    for stride in (1, 2, 3, 4, 6, 8):
-        c = cam.replace(pixel_stride=stride)
-        t = _best(lambda: capture(c, truth, bfc, calibration=model, rng=1), repeat=2)
-        (acq,) = capture(c, truth, bfc, calibration=model, rng=1)
-        rms = _face_mean_rms(acq.points_mm, bfc, truth)
-        rows.append({"knob": "pixel_stride", "setting": stride, "time_s": t, "n_points": len(acq.points_mm),
-                     "face_mean_error_mm": rms, "time_ratio_to_stride1": None})
-    for r in rows:
-        r["time_ratio_to_stride1"] = r["time_s"] / rows[0]["time_s"]
-        print(f"  pixel_stride {r['setting']}: {r['time_s']:.3f} s ({r['time_ratio_to_stride1']:.2f} x stride 1), "
-              f"{r['n_points']} points, RMS face-mean error {r['face_mean_error_mm'] * 1000:.1f} um")
+    # thesis noise (with the micro-lens-correlated part) and the same std all independent per point
+    iid_floor = math.sqrt(cam.noise_floor_mm**2 + cam.correlated_noise_mm**2)
+    for label, base in (("pixel_stride, thesis noise", cam),
+                        ("pixel_stride, independent noise only", cam.replace(correlated_noise_mm=0.0, noise_floor_mm=iid_floor))):
+        first = None
+        for stride in (1, 2, 3, 4, 6, 8):
+            c = base.replace(pixel_stride=stride)
+            t = _best(lambda: capture(c, truth, bfc, calibration=model, rng=1), repeat=2)
+            (acq,) = capture(c, truth, bfc, calibration=model, rng=1)
+            rms = _face_mean_rms(acq.points_mm, bfc, truth)
+            first = first or t
+            rows.append({"knob": label, "setting": stride, "time_s": t, "n_points": len(acq.points_mm),
+                         "face_mean_error_mm": rms, "time_ratio_to_stride1": t / first})
+            print(f"  {label}: stride {stride}: {t:.3f} s ({t / first:.2f} x stride 1), {len(acq.points_mm)} points, "
+                  f"RMS face-mean error {rms * 1000:.1f} um")
     with open(RESULTS / "simulate_tradeoff.csv", "w", newline="") as fh:
         wr = csv.DictWriter(fh, fieldnames=list(rows[0]))
         wr.writeheader()
