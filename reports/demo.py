@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import asdict, dataclass, field, replace
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any, Callable
 
@@ -215,7 +215,7 @@ def run_demo(
     from targets import BoardSpec, board_truth
 
     from .render import vertical_deviation_mm
-    from .report import ReportSection, write_report
+    from .report import write_report
 
     config = config or DemoConfig()
     config.validate()
