@@ -242,3 +242,10 @@ def test_a_cloud_that_is_not_the_board_is_flagged_not_silently_measured():
     with pytest.warns(PoseWarning, match="fall on a CAD face"):
         a = assess(np.vstack([cloud, bg]), TRUTH, "cad", minimum_zone=False)
     assert "pose_warning" in a.diagnostics
+
+
+def test_thesis_radius_selection_through_assess(default_capture):
+    cloud, _ = default_capture
+    a = assess(cloud, TRUTH, "height_lsq", selection="radius", radius_mm=12.0, minimum_zone=False)
+    assert a.diagnostics["selection"] == "radius" and (a.faces.status == "ok").all()
+    assert np.abs(a.faces.error_mm).max() <= 1e-3  # a 12 mm sphere stays on the 28 mm face: exact
