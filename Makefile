@@ -24,9 +24,11 @@ $(STAMP): pyproject.toml
 
 install: $(STAMP) sysdeps
 
-# open3d needs libusb-1.0 at import time.
+# open3d needs libusb-1.0 at import time; pyvista's off-screen renders use VTK's EGL window
+# through Mesa when there is no display.
 sysdeps:
-	@bash scripts/ensure_debian.sh libusb-1.0-0:libusb-1.0.so.0
+	@bash scripts/ensure_debian.sh libusb-1.0-0:libusb-1.0.so.0 libegl1:libEGL.so.1 \
+		libegl-mesa0:libEGL_mesa.so.0 libgl1-mesa-dri libgbm1:libgbm.so.1
 
 # The report test drives a real headless Chromium through chromedriver.
 browser:

@@ -1,13 +1,16 @@
 #!/usr/bin/env bash
 # Ensure Debian packages are present. Each argument is PACKAGE:EVIDENCE where EVIDENCE is either
-# an absolute path that must exist or a shared-library soname that ldconfig must know.
+# an absolute path that must exist or a shared-library soname that ldconfig must know; a bare
+# PACKAGE is checked with dpkg-query.
 # As root, missing packages are installed with apt-get; otherwise we stop and say what to run.
 set -euo pipefail
 missing=()
 for spec in "$@"; do
     pkg="${spec%%:*}"
     evidence="${spec#*:}"
-    if [[ "$evidence" == /* ]]; then
+    if [[ "$spec" != *:* ]]; then
+        dpkg-query -W -f='${Status}' "$pkg" 2>/dev/null | grep -q "ok installed" && continue
+    elif [[ "$evidence" == /* ]]; then
         [[ -e "$evidence" ]] && continue
     else
         /sbin/ldconfig -p 2>/dev/null | grep -q "$evidence" && continue
