@@ -60,21 +60,39 @@ Defaults and what they produce (the thesis experiment, seed 001 §4): :data:`THE
   away over ~10⁴ points per face): the demo's mean range is 0.36–0.46 mm at 450 mm and
   0.59–0.73 mm at 750 mm (a micro lens covers more of a face there). ``lighting_flicker``
   (with ``dropout = 0.1``) and, when asked, ``pose_jitter_mm`` / ``pose_jitter_rad`` add to it.
+
+Layout: this module holds poses, ray casting and acquisition; the camera description and the
+thesis defaults live in :mod:`plenoptic.simulate_camera`, the camera's calibration in
+:mod:`plenoptic.simulate_calibration` and the PCD/manifest output in
+:mod:`plenoptic.simulate_export`. Every public name is re-exported here.
 """
 
 from __future__ import annotations
 
-import dataclasses
-import hashlib
-import json
 import math
-import os
-import tempfile
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any, Iterable, Iterator
 
 import numpy as np
+
+# the module is split by concept; every moved name is re-exported here (the public API is unchanged)
+from plenoptic.simulate_calibration import (  # noqa: F401  (re-exports)
+    CALIBRATION_MODES,
+    CameraCalibration,
+    _call_target_poses,
+    camera_calibration,
+)
+from plenoptic.simulate_camera import (  # noqa: F401  (re-exports)
+    THESIS_SCENE,
+    SimulatedCamera,
+    SimulationError,
+    _check_nonneg,
+    _jsonable,
+    _rng,
+    model_to_dict,
+    thesis_camera,
+)
+from plenoptic.simulate_export import _atomic_write_bytes, _umask, write_acquisitions, write_pcd  # noqa: F401
 
 __all__ = [
     "SimulationError",
@@ -94,143 +112,6 @@ __all__ = [
     "thesis_camera",
     "THESIS_SCENE",
 ]
-
-CALIBRATION_MODES = ("calibrated", "true", "perturbed")
-
-
-class SimulationError(ValueError):
-    """Invalid simulation parameters; the message names the parameter."""
-
-
-def _rng(rng: np.random.Generator | int | None) -> np.random.Generator:
-    if isinstance(rng, np.random.Generator):
-        return rng
-    if rng is None:
-        return np.random.default_rng(0)
-    if isinstance(rng, (int, np.integer)) and not isinstance(rng, bool):
-        return np.random.default_rng(int(rng))
-    raise SimulationError(f"rng: expected a numpy Generator or an int seed, got {rng!r}")
-
-
-def _check_nonneg(name: str, value: float) -> float:
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise SimulationError(f"{name}: expected a finite number >= 0, got {value!r}") from None
-    if not math.isfinite(v) or v < 0:
-        raise SimulationError(f"{name}: expected a finite number >= 0, got {value!r}")
-    return v
-
-
-# ---------------------------------------------------------------------------- the camera
-@dataclass(frozen=True)
-class SimulatedCamera:
-    """A virtual plenoptic camera: optics + depth-noise and dropout effects.
-
-    Parameters
-    ----------
-    model : ProjectionModel
-        The *true* optics (sensor size, pixel size, focal length, tilt, distortion ...).
-    micro_lens_diameter_px : float
-        Micro-lens diameter D in pixels; the triangulation baseline ``d(v)`` steps in multiples
-        of it (seed 001 §2.3). Default 23 px (Raytrix-like).
-    sigma_px : float
-        Standard deviation of the estimated parallax, px (seed 001 eq. 2.8). 0 = noise free.
-    noise_floor_mm : float
-        Extra Gaussian noise along the viewing ray, mm, independent of distance and of the
-        neighbouring points. Default 0.
-    correlated_noise_mm : float
-        Standard deviation of a spatially correlated depth error along the ray, mm: a smooth
-        random field over the sensor, fresh for every acquisition. A plenoptic camera estimates
-        depth per micro image, so its errors are correlated over a micro lens's footprint; this
-        is what makes the face means scatter between acquisitions (seed 001 §4: a range of
-        ≈ 0.5 mm), which independent per-point noise averages away. Default 0.
-    correlation_px : float, optional
-        Correlation length of that field on the sensor, px; default the micro-lens diameter.
-    dropout : float
-        Fraction in [0, 1) of the visible surface that finds no depth (low contrast). Default 0.
-    dropout_scale_mm : float
-        Correlation length of the texture/contrast field on the surface, mm. Default 8.
-    lighting_flicker : float
-        Per-acquisition change of the contrast field (fraction of its spread). Default 0.
-    pose_jitter_mm, pose_jitter_rad : float
-        Per-acquisition random translation (mm, per axis) and rotation (rad, per axis) of the
-        board between shots. Default 0 (the board stays put, the ray casting is reused).
-    pixel_stride : int
-        Cast one ray every ``pixel_stride`` pixels along x and y (simulation resolution, a
-        speed/accuracy knob). Default 1: every pixel.
-    """
-
-    model: Any
-    micro_lens_diameter_px: float = 23.0
-    sigma_px: float = 0.0
-    noise_floor_mm: float = 0.0
-    correlated_noise_mm: float = 0.0
-    correlation_px: float | None = None
-    dropout: float = 0.0
-    dropout_scale_mm: float = 8.0
-    lighting_flicker: float = 0.0
-    pose_jitter_mm: float = 0.0
-    pose_jitter_rad: float = 0.0
-    pixel_stride: int = 1
-
-    def __post_init__(self) -> None:
-        for name in ("sigma_px", "noise_floor_mm", "correlated_noise_mm", "lighting_flicker", "pose_jitter_mm",
-                     "pose_jitter_rad"):
-            _check_nonneg(name, getattr(self, name))
-        d = _check_nonneg("micro_lens_diameter_px", self.micro_lens_diameter_px)
-        if d <= 0:
-            raise SimulationError(f"micro_lens_diameter_px: expected > 0, got {self.micro_lens_diameter_px!r}")
-        p = _check_nonneg("dropout", self.dropout)
-        if p >= 1:
-            raise SimulationError(f"dropout: expected a fraction in [0, 1), got {self.dropout!r}")
-        if _check_nonneg("dropout_scale_mm", self.dropout_scale_mm) <= 0:
-            raise SimulationError(f"dropout_scale_mm: expected > 0, got {self.dropout_scale_mm!r}")
-        if self.correlation_px is not None and _check_nonneg("correlation_px", self.correlation_px) <= 0:
-            raise SimulationError(f"correlation_px: expected > 0 px, got {self.correlation_px!r}")
-        if not isinstance(self.pixel_stride, (int, np.integer)) or self.pixel_stride < 1:
-            raise SimulationError(f"pixel_stride: expected an integer >= 1, got {self.pixel_stride!r}")
-        for attr in ("to_metric", "to_virtual", "sensor_size_px"):
-            if not hasattr(self.model, attr):
-                raise SimulationError(f"model: expected a ProjectionModel (needs .{attr}), got {type(self.model).__name__}")
-
-    def replace(self, **changes: Any) -> SimulatedCamera:
-        """A copy with some fields changed."""
-        return dataclasses.replace(self, **changes)
-
-    def sigma_v(self, v: np.ndarray) -> np.ndarray:
-        """σ_v(v) of the theory, seed 001 eq. (2.8) with the stepping baseline (§2.3)."""
-        from plenoptic.depth import sigma_virtual_depth
-
-        v = np.asarray(v, dtype=np.float64)
-        if self.sigma_px == 0:
-            return np.zeros_like(v)
-        # below="nan": a v too small for any pairable micro images has no depth (dropped later)
-        return np.asarray(
-            sigma_virtual_depth(v, self.sigma_px, self.micro_lens_diameter_px, below="nan"), dtype=np.float64
-        )
-
-    def to_dict(self) -> dict[str, Any]:
-        """JSON-friendly description (the model as a plain dict)."""
-        out = {f.name: getattr(self, f.name) for f in dataclasses.fields(self) if f.name != "model"}
-        out["model"] = model_to_dict(self.model)
-        return out
-
-
-def model_to_dict(model: Any) -> dict[str, Any]:
-    """A ProjectionModel as a JSON-friendly dict (tuples become lists)."""
-    if dataclasses.is_dataclass(model):
-        raw = {f.name: getattr(model, f.name) for f in dataclasses.fields(model)}
-    else:  # pragma: no cover - any object with the attributes
-        raw = dict(vars(model))
-    out: dict[str, Any] = {}
-    for k, v in raw.items():
-        if isinstance(v, (tuple, list, np.ndarray)):
-            v = [float(x) if isinstance(x, (float, np.floating)) else x for x in np.asarray(v).tolist()]
-        elif isinstance(v, np.generic):
-            v = v.item()
-        out[k] = v
-    return out
 
 
 # ---------------------------------------------------------------------------- poses
@@ -304,166 +185,6 @@ def _jitter_pose(board_from_camera: np.ndarray, cam: SimulatedCamera, rng: np.ra
     delta[:3, 3] = t
     # jitter the board in the camera frame: camera_from_board' = delta @ camera_from_board
     return np.linalg.inv(delta @ np.linalg.inv(board_from_camera))
-
-
-# ---------------------------------------------------------------------------- calibration
-@dataclass(frozen=True)
-class CameraCalibration:
-    """The model the camera converts virtual depth with, and how it was obtained.
-
-    Attributes
-    ----------
-    model : ProjectionModel
-        The camera's calibrated (or true, or perturbed) model.
-    mode : str
-        ``"calibrated"``, ``"true"`` or ``"perturbed"``.
-    quality : dict
-        Calibration figures (mean/std/max Euclidean distance, mm) when calibrated.
-    parameters : dict
-        How it was obtained (poses, noise, seed, perturbation).
-    """
-
-    model: Any
-    mode: str
-    quality: dict = field(default_factory=dict)
-    parameters: dict = field(default_factory=dict)
-
-    def to_dict(self) -> dict[str, Any]:
-        return {
-            "mode": self.mode,
-            "model": model_to_dict(self.model),
-            "quality": _jsonable(self.quality),
-            "parameters": _jsonable(self.parameters),
-        }
-
-
-def camera_calibration(
-    camera: SimulatedCamera,
-    *,
-    mode: str = "calibrated",
-    distance_mm: float = 600.0,
-    n_poses: int = 8,
-    sigma_px: float = 0.3,
-    sigma_v: float | None = None,
-    grid_spec: Any = None,
-    perturbation: dict[str, float] | None = None,
-    terms: Any = "auto",
-    rng: np.random.Generator | int | None = 0,
-) -> CameraCalibration:
-    """Give the simulated camera its calibration.
-
-    Parameters
-    ----------
-    camera : SimulatedCamera
-    mode : {"calibrated", "true", "perturbed"}
-        ``"calibrated"`` (default): simulate circle-grid observations of a
-        :func:`targets.circle_grid_truth` target at ``n_poses`` poses around ``distance_mm`` with
-        the true model, then :func:`plenoptic.calibration.calibrate` them starting from the true
-        model (seed 001 §2.5, §3.3). ``"true"``: use the true model (no calibration error).
-        ``"perturbed"``: the true model with ``perturbation`` (``{field: relative change}``,
-        e.g. ``{"mla_sensor_distance_mm": 0.01}``) applied.
-    distance_mm : float
-        Working distance the target poses are centred on, mm.
-    n_poses : int
-        Number of target poses (>= 3).
-    sigma_px : float
-        Dot-centre detection noise of the calibration images, px.
-    sigma_v : float, optional
-        Virtual-depth noise of a dot centre at ``v = 2`` (scaled by ``(v/2)²`` by
-        :func:`plenoptic.calibration.simulate_observations`, eq. 2.8). Default:
-        ``THESIS_SCENE["calibration_sigma_v"]``.
-    grid_spec : CircleGridSpec, optional
-        The target; default :class:`targets.CircleGridSpec` defaults.
-    perturbation : dict, optional
-        Relative changes of model fields for ``mode="perturbed"``.
-    terms : passed to :func:`plenoptic.calibration.calibrate`.
-    rng : Generator or int
-
-    Returns
-    -------
-    CameraCalibration
-    """
-    if mode not in CALIBRATION_MODES:
-        raise SimulationError(f"mode: expected one of {CALIBRATION_MODES}, got {mode!r}")
-    true_model = camera.model
-    if mode == "true":
-        return CameraCalibration(model=true_model, mode="true", parameters={})
-    if mode == "perturbed":
-        pert = dict(perturbation or {})
-        changes = {}
-        for name, rel in pert.items():
-            if not hasattr(true_model, name):
-                raise SimulationError(f"perturbation: {name!r} is not a ProjectionModel field")
-            value = getattr(true_model, name)
-            if not isinstance(value, (int, float)):
-                raise SimulationError(f"perturbation: field {name!r} is not a scalar, cannot scale it")
-            changes[name] = float(value) * (1.0 + float(rel)) if value != 0 else float(rel)
-        model = dataclasses.replace(true_model, **changes)
-        return CameraCalibration(model=model, mode="perturbed", parameters={"perturbation": pert})
-    # mode == "calibrated"
-    from plenoptic.calibration import calibrate, simulate_observations, target_poses
-    from targets import CircleGridSpec, circle_grid_truth
-
-    gen = _rng(rng)
-    seed = int(gen.integers(0, 2**31 - 1))
-    if int(n_poses) < 3:
-        raise SimulationError(f"n_poses: expected >= 3 target poses, got {n_poses!r}")
-    spec = CircleGridSpec() if grid_spec is None else grid_spec
-    grid = circle_grid_truth(spec)
-    poses = np.asarray(_call_target_poses(target_poses, true_model, distance_mm, int(n_poses), seed), dtype=np.float64)
-    if sigma_v is None:
-        sigma_v = float(THESIS_SCENE["calibration_sigma_v"])
-    obs = simulate_observations(
-        true_model, grid.centres_mm, poses, sigma_px=float(sigma_px), sigma_v=float(sigma_v), rng=seed
-    )
-    # start from the lens's nominal data, not from the truth: a few per cent off, as a datasheet is
-    # and with an ideal lens: every optional term (tilt, shift, distortions) starts at zero
-    ideal = {name: 0.0 for name in ("tilt_theta_rad", "tilt_sigma_rad", "shift_x_mm", "shift_y_mm",
-                                    "k1", "k2", "d1", "d2", "dd") if hasattr(true_model, name)}
-    nominal = dataclasses.replace(
-        true_model,
-        focal_length_mm=true_model.focal_length_mm * 1.02,
-        mla_sensor_distance_mm=true_model.mla_sensor_distance_mm * 1.05,
-        focus_distance_mm=true_model.focus_distance_mm * 1.03,
-        **ideal,
-    )
-    # weights need a positive noise level even for a noise-free calibration
-    result = calibrate(obs, nominal, terms=terms, sigma_px=max(float(sigma_px), 1e-3), sigma_v=max(float(sigma_v), 1e-5))
-    quality = {}
-    for key in ("mean_distance_mm", "std_distance_mm", "max_distance_mm"):
-        if hasattr(result, key):
-            quality[key] = float(getattr(result, key))
-    return CameraCalibration(
-        model=result.model,
-        mode="calibrated",
-        quality=quality,
-        parameters={
-            "distance_mm": float(distance_mm),
-            "n_poses": int(n_poses),
-            "sigma_px": float(sigma_px),
-            "sigma_v": float(sigma_v),
-            "seed": seed,
-            "n_observations": int(len(obs)),
-        },
-    )
-
-
-def _call_target_poses(fn: Any, model: Any, distance_mm: float, n_poses: int, seed: int) -> np.ndarray:
-    """Call the calibration's pose helper with the keywords it accepts."""
-    import inspect
-
-    params = inspect.signature(fn).parameters
-    kwargs: dict[str, Any] = {}
-    for name, value in (
-        ("model", model),
-        ("distance_mm", distance_mm),
-        ("n_poses", n_poses),
-        ("count", n_poses),
-        ("rng", seed),
-    ):
-        if name in params:
-            kwargs[name] = value
-    return fn(**kwargs)
 
 
 # ---------------------------------------------------------------------------- ray casting
@@ -790,200 +511,7 @@ def capture(
     )
 
 
-# ---------------------------------------------------------------------------- output
-def _atomic_write_bytes(path: Path, data: bytes) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=str(path.parent))
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
-        os.chmod(tmp, 0o666 & ~_umask())
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-
-
-def write_pcd(path: str | Path, points_mm: np.ndarray, *, overwrite: bool = False) -> str:
-    """Write a binary PCD (v0.7, float32 x y z, mm) atomically; returns its SHA-256.
-
-    Raises
-    ------
-    FileExistsError
-        When ``path`` exists and ``overwrite`` is False.
-    """
-    path = Path(path)
-    if path.exists() and not overwrite:
-        raise FileExistsError(f"{path}: exists; pass overwrite=True to replace it")
-    pts = np.ascontiguousarray(np.asarray(points_mm, dtype=np.float32).reshape(-1, 3))
-    n = len(pts)
-    header = (
-        "# .PCD v0.7 - Point Cloud Data file format\n"
-        "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\n"
-        f"WIDTH {n}\nHEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS {n}\nDATA binary\n"
-    ).encode("ascii")
-    data = header + pts.tobytes()
-    _atomic_write_bytes(path, data)
-    return hashlib.sha256(data).hexdigest()
-
-
-def _umask() -> int:
-    mask = os.umask(0)
-    os.umask(mask)
-    return mask
-
-
-def _jsonable(obj: Any) -> Any:
-    if isinstance(obj, dict):
-        return {str(k): _jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_jsonable(v) for v in obj]
-    if isinstance(obj, np.ndarray):
-        return _jsonable(obj.tolist())
-    if isinstance(obj, np.generic):
-        return obj.item()
-    if isinstance(obj, float) and not math.isfinite(obj):
-        return None
-    if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
-        return _jsonable({f.name: getattr(obj, f.name) for f in dataclasses.fields(obj)})
-    return obj
-
-
-def write_acquisitions(
-    out_dir: str | Path,
-    acquisitions: Iterable[Acquisition],
-    *,
-    camera: SimulatedCamera,
-    calibration: CameraCalibration | None = None,
-    board_spec: Any = None,
-    distance_mm: float | None = None,
-    prefix: str = "acq",
-    seeds: dict | None = None,
-    extra: dict | None = None,
-    overwrite: bool = False,
-    progress: Any = None,
-) -> Path:
-    """Write one PCD per acquisition (camera frame, mm) plus ``manifest.json``.
-
-    The manifest holds, per file, the true ``board_from_camera`` pose, the seed and the counts;
-    and once the camera (true model and effects), its calibration, the board spec and the seeds.
-    When a manifest exists already, entries are merged by file name, so several runs (e.g. one
-    per distance, each with its own ``prefix``) can share one directory. ``acquisitions`` may be
-    a generator (:func:`iter_capture`): each cloud is written as it comes. Files are named
-    ``{prefix}_001.pcd, ...``; existing ones are refused unless ``overwrite``.
-    ``progress(i, file_name)`` is called after each file.
-
-    Returns
-    -------
-    Path
-        The manifest path.
-    """
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    manifest_path = out / "manifest.json"
-    manifest: dict[str, Any] = {"format": "plenometry-simulation/1", "acquisitions": []}
-    if manifest_path.exists():
-        try:
-            manifest = json.loads(manifest_path.read_text())
-        except (OSError, json.JSONDecodeError) as exc:
-            raise SimulationError(f"out_dir: existing {manifest_path} is not readable JSON ({exc})") from None
-    entries = {e["file"]: e for e in manifest.get("acquisitions", [])}
-    if not overwrite:
-        clash = sorted(out.glob(f"{prefix}_[0-9][0-9][0-9].pcd"))
-        if clash:
-            raise FileExistsError(f"{clash[0]}: exists; pass overwrite=True (CLI: --overwrite) to replace it")
-    for i, acq in enumerate(acquisitions):
-        name = f"{prefix}_{i + 1:03d}.pcd"
-        sha = write_pcd(out / name, acq.points_mm, overwrite=overwrite)
-        if progress is not None:
-            progress(i + 1, name)
-        entries[name] = {
-            "file": name,
-            "sha256": sha,
-            "distance_mm": None if distance_mm is None else float(distance_mm),
-            "run": prefix,
-            "board_from_camera": np.asarray(acq.board_from_camera).tolist(),
-            "seed": acq.seed,
-            "counts": acq.counts,
-        }
-    try:
-        from importlib.metadata import version
-
-        suite_version = version("plenometry")
-    except Exception:  # noqa: BLE001 - metadata missing in a source tree
-        suite_version = "unknown"
-    runs = manifest.get("runs", {})
-    runs[prefix] = _jsonable(
-        {
-            "distance_mm": distance_mm,
-            "camera": camera.to_dict(),
-            "calibration": None if calibration is None else calibration.to_dict(),
-            "seeds": seeds or {},
-            **(extra or {}),
-        }
-    )
-    manifest.update(
-        {
-            "suite_version": suite_version,
-            "units": "mm",
-            "frame": "camera (origin main lens, +z to the scene)",
-            "board": None if board_spec is None else _jsonable(board_spec.to_dict()),
-            "runs": runs,
-            "acquisitions": [entries[k] for k in sorted(entries)],
-        }
-    )
-    _atomic_write_bytes(manifest_path, (json.dumps(_jsonable(manifest), indent=2) + "\n").encode())
-    return manifest_path
-
-
-# ---------------------------------------------------------------------------- thesis defaults
-#: The default scene of the demo (seed 001 §3–4); see the module docstring for what each
-#: parameter produces. ``calibration_sigma_px`` is per distance (the thesis' calibration was
-#: worse at 75 cm).
-THESIS_SCENE: dict[str, Any] = {
-    "distances_mm": (450.0, 750.0),
-    "acquisitions": 30,
-    "micro_lens_diameter_px": 23.0,
-    "sigma_px": 0.0175,
-    "noise_floor_mm": 0.79,
-    "correlated_noise_mm": 0.33,
-    "dropout": 0.1,
-    "lighting_flicker": 0.3,
-    "tilt_x_rad": math.radians(2.0),
-    "tilt_y_rad": math.radians(-1.5),
-    "calibration_sigma_px": {450.0: 0.2, 750.0: 0.4},
-    "calibration_poses": 8,
-    "calibration_sigma_v": 0.0005,
-    "calibration_terms": "none",
-    "depth_distortion_d1": 2.2e-4,
-    "depth_distortion_dd": -0.039,
-}
-
-
-def thesis_camera(model: Any = None, **changes: Any) -> SimulatedCamera:
-    """The demo's camera: the default camera with the scene's depth distortion + its noise.
-
-    ``model`` replaces the true optics (default: :func:`plenoptic.projection.default_camera`
-    with ``d1``/``dd`` from :data:`THESIS_SCENE`); ``changes`` override SimulatedCamera fields.
-    """
-    if model is None:
-        from plenoptic.projection import default_camera
-
-        # the lens of the thesis scene is not perfect: radial depth distortion (seed 001 eq. 2.15)
-        model = default_camera().replace(d1=THESIS_SCENE["depth_distortion_d1"], dd=THESIS_SCENE["depth_distortion_dd"])
-    kw = {
-        "micro_lens_diameter_px": THESIS_SCENE["micro_lens_diameter_px"],
-        "sigma_px": THESIS_SCENE["sigma_px"],
-        "noise_floor_mm": THESIS_SCENE["noise_floor_mm"],
-        "correlated_noise_mm": THESIS_SCENE["correlated_noise_mm"],
-        "dropout": THESIS_SCENE["dropout"],
-        "lighting_flicker": THESIS_SCENE["lighting_flicker"],
-    }
-    kw.update(changes)
-    return SimulatedCamera(model=model, **kw)
-
-
+# ---------------------------------------------------------------------------- theory
 def expected_sigma_mm(camera: SimulatedCamera, distance_mm: Iterable[float] | float) -> np.ndarray:
     """Theoretical depth std at object distance(s), mm: eq. (2.10) on σ_v(v), plus the floors.
 
