@@ -13,8 +13,12 @@ os.environ.setdefault("PYVISTA_OFF_SCREEN", "true")
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
 SHARED_DIR = REPO_ROOT.parent / "shared"
-REFERENCE_DIR = SHARED_DIR / "reference"
 SEEDS_DIR = SHARED_DIR / "seeds"
+# Outside reference data (NIST plane pairs). A verbatim copy ships in tests/data/reference so the
+# suite runs from any clone; tests/test_reference_copy.py checks it against ../shared when present.
+VENDORED_REFERENCE_DIR = REPO_ROOT / "tests" / "data" / "reference"
+SHARED_REFERENCE_DIR = SHARED_DIR / "reference"
+REFERENCE_DIR = VENDORED_REFERENCE_DIR
 
 
 class CliResult:
