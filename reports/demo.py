@@ -70,6 +70,25 @@ class DemoConfig:
         base.update(changes)
         return cls(**base)
 
+    def to_toml(self, path: str | Path, overwrite: bool = False) -> Path:
+        """Write the config as a commented ``[demo]`` TOML table (with ``[demo.scene]``), atomically.
+
+        Refuses to replace an existing file unless ``overwrite``; see :mod:`reports.run_config`.
+        """
+        from .run_config import demo_config_to_toml
+
+        return demo_config_to_toml(self, path, overwrite=overwrite)
+
+    @classmethod
+    def from_toml(cls, path: str | Path) -> "DemoConfig":
+        """Read a config from the ``[demo]`` table of a TOML file (left-out keys: the defaults).
+
+        Raises :class:`reports.run_config.RunConfigError` naming an unknown or invalid key.
+        """
+        from .run_config import demo_config_from_toml
+
+        return demo_config_from_toml(path)
+
     def validate(self) -> None:
         if not self.distances_mm:
             raise ValueError("distances_mm: expected at least one distance")

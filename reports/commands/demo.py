@@ -14,6 +14,7 @@ def register(app: typer.Typer) -> None:
 
     @app.command("demo")
     def demo_cmd(
+        ctx: typer.Context,
         out: Path = typer.Option(Path("demo-output"), "--out", help="Output directory (its earlier demo outputs are replaced)."),
         acquisitions: int | None = typer.Option(
             None, "--acquisitions", help="Acquisitions per distance (default 30; 3 with --quick)."
@@ -34,23 +35,44 @@ def register(app: typer.Typer) -> None:
             None, "--pixel-stride", help="Simulation resolution: one ray every N pixels (default 1; 3 with --quick)."
         ),
         quiet: bool = typer.Option(False, "--quiet", help="No progress bars; print only the report path."),
+        spec: Path | None = typer.Option(
+            None, "--spec", help="Run configuration TOML (\\[demo] table, see --write-spec); flags given explicitly "
+            "override it (--quick overrides its acquisitions and pixel_stride).",
+        ),
+        write_spec: Path | None = typer.Option(
+            None, "--write-spec", help="Write the effective run configuration (defaults or --quick, --spec, flags) as a "
+            "commented TOML file and exit.",
+        ),
+        overwrite: bool = typer.Option(False, "--overwrite", help="Replace an existing --write-spec file."),
     ) -> None:
         """Simulate the thesis experiment (30 shots at 450 and 750 mm), assess it and write the report."""
         from rich.console import Console
         from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
-        from reports.demo import DemoConfig, run_demo
+        from reports.demo import run_demo
+        from reports.run_config import effective_demo_config
 
-        dists = tuple(float(d) for d in parse_float_list(distances, "--distances"))
-        kw = {"distances_mm": dists, "seed": seed, "workers": workers, "calibration": calibration}
+        def _given(name: str) -> bool:  # set on the command line (not a default)
+            return ctx.get_parameter_source(name).name not in ("DEFAULT", "DEFAULT_MAP")
+
+        kw: dict = {}
+        if spec is None or _given("distances"):
+            kw["distances_mm"] = tuple(float(d) for d in parse_float_list(distances, "--distances"))
+        for name, value in (("seed", seed), ("workers", workers), ("calibration", calibration)):
+            if spec is None or _given(name):
+                kw[name] = value
         if acquisitions is not None:
             kw["acquisitions"] = acquisitions
         if pixel_stride is not None:
             kw["pixel_stride"] = pixel_stride
         if calibration_terms is not None:
             kw["scene"] = {"calibration_terms": calibration_terms}
-        config = DemoConfig.quick(**kw) if quick else DemoConfig(**kw)
-        config.validate()
+        config = effective_demo_config(spec, quick=quick, given=kw)
+        if write_spec is not None:
+            if spec is not None and Path(write_spec).resolve() == Path(spec).resolve():
+                raise ValueError(f"--write-spec: {write_spec} is the --spec input; refusing to overwrite an input")
+            typer.echo(f"wrote {config.to_toml(write_spec, overwrite=overwrite)}")
+            return
         console = Console(stderr=True)
         with Progress(
             TextColumn("{task.description:<18}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),

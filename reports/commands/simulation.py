@@ -17,8 +17,13 @@ def register(app: typer.Typer) -> None:
 
     @app.command("simulate")
     def simulate_cmd(
-        out: Path = typer.Option(..., "--out", help="Output directory for the PCD files and manifest.json."),
-        distance_mm: float = typer.Option(..., "--distance-mm", help="Main lens to board (plate-top centre) distance, mm."),
+        ctx: typer.Context,
+        out: Path | None = typer.Option(
+            None, "--out", help="Output directory for the PCD files and manifest.json (required unless --write-spec)."
+        ),
+        distance_mm: float | None = typer.Option(
+            None, "--distance-mm", help="Main lens to board (plate-top centre) distance, mm (required, here or in --spec)."
+        ),
         count: int = typer.Option(1, "--count", help="Number of acquisitions."),
         board: Path | None = typer.Option(None, "--board", help="Board spec TOML (\\[board] table); default: the thesis board."),
         camera: Path | None = typer.Option(
@@ -66,15 +71,47 @@ def register(app: typer.Typer) -> None:
         pixel_stride: int = typer.Option(1, "--pixel-stride", help="Cast one ray every N pixels (faster, fewer points)."),
         prefix: str = typer.Option("acq", "--prefix", help="File name prefix: PREFIX_001.pcd, ..."),
         seed: int = typer.Option(0, "--seed", help="Seed of all the simulation's randomness."),
-        overwrite: bool = typer.Option(False, "--overwrite", help="Replace existing PCD files of the same names."),
+        overwrite: bool = typer.Option(False, "--overwrite", help="Replace existing PCD files of the same names (and an existing --write-spec file)."),
         quiet: bool = typer.Option(False, "--quiet", help="No progress bar."),
+        spec: Path | None = typer.Option(
+            None, "--spec", help="Settings TOML (\\[simulate] table, see --write-spec); flags given explicitly override it."
+        ),
+        write_spec: Path | None = typer.Option(
+            None, "--write-spec", help="Write the effective settings (defaults, --spec, flags) as a commented TOML file "
+            "and exit (--overwrite replaces an existing one).",
+        ),
     ) -> None:
         """Simulate N acquisitions of the board at one distance; --sigma-px 0 --dropout 0 is noise free."""
         import numpy as np
 
         from plenoptic.simulate import THESIS_SCENE, SimulatedCamera, board_pose, camera_calibration, iter_capture, write_acquisitions
+        from reports.run_config import SimulateSettings
         from targets import BoardSpec, board_truth
 
+        given = {k: v for k, v in ctx.params.items() if k in SimulateSettings.__dataclass_fields__}
+        if spec is not None:  # the file fills what the command line left at its default
+            loaded = vars(SimulateSettings.from_toml(spec))
+            given = {k: (v if ctx.get_parameter_source(k).name not in ("DEFAULT", "DEFAULT_MAP") else loaded[k])
+                     for k, v in given.items()}
+        settings = SimulateSettings(**{k: (str(Path(v).resolve()) if k in ("board", "camera") and v is not None else v)
+                                       for k, v in given.items()})
+        if write_spec is not None:
+            if spec is not None and Path(write_spec).resolve() == Path(spec).resolve():
+                raise ValueError(f"--write-spec: {write_spec} is the --spec input; refusing to overwrite an input")
+            typer.echo(f"wrote {settings.to_toml(write_spec, overwrite=overwrite)}")
+            return
+        if out is None:
+            raise ValueError("--out: expected an output directory (required unless --write-spec)")
+        if settings.distance_mm is None:
+            raise ValueError("--distance-mm: required (give the flag or set distance_mm in the [simulate] --spec file)")
+        st = settings
+        distance_mm, count, seed, prefix, pixel_stride = st.distance_mm, st.count, st.seed, st.prefix, st.pixel_stride
+        board = None if st.board is None else Path(st.board)
+        camera = None if st.camera is None else Path(st.camera)
+        sigma_px, noise_floor_mm, correlated_noise_mm, dropout = st.sigma_px, st.noise_floor_mm, st.correlated_noise_mm, st.dropout
+        micro_lens_px, calibration, calibration_sigma_px = st.micro_lens_px, st.calibration, st.calibration_sigma_px
+        calibration_terms, perturb = st.calibration_terms, st.perturb
+        tilt_x_deg, tilt_y_deg, pose_jitter_mm, pose_jitter_deg = st.tilt_x_deg, st.tilt_y_deg, st.pose_jitter_mm, st.pose_jitter_deg
         if count < 1:
             raise ValueError(f"--count: expected an integer >= 1, got {count}")
         spec = BoardSpec.from_toml(board) if board is not None else BoardSpec()
