@@ -24,20 +24,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from plenoptic.projection import ProjectionError, ProjectionModel
+from plenoptic.projection import OPTIONAL_TERMS, ProjectionError, ProjectionModel
 
 # Internal parameter names: the focus distance is fitted as its inverse (a "vergence",
 # 1/mm), smooth through focus at infinity.
 CORE_PARAMETERS = ("focal_length_mm", "focus_vergence_per_mm", "mla_sensor_distance_mm")
-TERM_PARAMETERS = {
-    "tilt": ("tilt_theta_rad", "tilt_sigma_rad"),
-    "shift": ("shift_x_mm", "shift_y_mm"),
-    "k1": ("k1",),
-    "k2": ("k2",),
-    "d1": ("d1",),
-    "d2": ("d2",),
-    "dd": ("dd",),
-}
+TERM_PARAMETERS = OPTIONAL_TERMS  # optional term -> the ProjectionModel fields it switches on
 _INVALID_RESIDUAL = 1.0e3  # whitened residual assigned to a dot the trial model cannot map
 _FD_STEP = 1.0e-4  # central-difference step in scaled parameter units
 
