@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import math
 import os
-import tempfile
 from pathlib import Path
 from typing import Any, Callable, Sequence
 
@@ -17,6 +16,7 @@ import numpy as np
 import pandas as pd
 
 from plenoptic import calibration_solver as cs
+from plenoptic._io import atomic_write_bytes
 from plenoptic.projection import PointStatus, ProjectionModel
 
 __all__ = [
@@ -123,16 +123,7 @@ def write_observations(observations: pd.DataFrame, path: str | os.PathLike, *, o
     path = Path(path)
     if path.exists() and not overwrite:
         raise FileExistsError(f"{path}: output exists; pass overwrite=True to replace it")
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    os.close(fd)
-    try:
-        observations.to_csv(tmp, index=False, float_format="%.10g")
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+    atomic_write_bytes(path, observations.to_csv(index=False, float_format="%.10g").encode("utf-8"))
     return path
 
 

@@ -60,13 +60,14 @@ import dataclasses
 import enum
 import math
 import os
-import tempfile
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from plenoptic._io import atomic_write_bytes
 
 __all__ = [
     "ProjectionError",
@@ -646,16 +647,7 @@ class ProjectionModel:
                 raise CameraFileError(f"calibration_info: unknown key(s) {', '.join(bad)}; allowed: {', '.join(CALIBRATION_INFO_KEYS)}")
             doc["calibration"] = dict(calibration_info)
         text = _CAMERA_HEADER + tomli_w.dumps(doc)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-        try:
-            with os.fdopen(fd, "w", encoding="utf-8") as fh:
-                fh.write(text)
-            os.replace(tmp, path)
-        except BaseException:
-            if os.path.exists(tmp):
-                os.unlink(tmp)
-            raise
+        atomic_write_bytes(path, text.encode("utf-8"))
         return path
 
 

@@ -92,7 +92,7 @@ from plenoptic.simulate_camera import (  # noqa: F401  (re-exports)
     model_to_dict,
     thesis_camera,
 )
-from plenoptic.simulate_export import _atomic_write_bytes, _umask, write_acquisitions, write_pcd  # noqa: F401
+from plenoptic.simulate_export import write_acquisitions, write_pcd  # noqa: F401
 
 __all__ = [
     "SimulationError",

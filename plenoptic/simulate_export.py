@@ -9,13 +9,12 @@ from __future__ import annotations
 
 import hashlib
 import json
-import os
-import tempfile
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Iterable
 
 import numpy as np
 
+from plenoptic._io import atomic_write_bytes
 from plenoptic.simulate_calibration import CameraCalibration
 from plenoptic.simulate_camera import SimulatedCamera, SimulationError, _jsonable
 
@@ -26,20 +25,6 @@ __all__ = [
     "write_pcd",
     "write_acquisitions",
 ]
-
-
-def _atomic_write_bytes(path: Path, data: bytes) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=str(path.parent))
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
-        os.chmod(tmp, 0o666 & ~_umask())
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
 
 
 def write_pcd(path: str | Path, points_mm: np.ndarray, *, overwrite: bool = False) -> str:
@@ -61,14 +46,8 @@ def write_pcd(path: str | Path, points_mm: np.ndarray, *, overwrite: bool = Fals
         f"WIDTH {n}\nHEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS {n}\nDATA binary\n"
     ).encode("ascii")
     data = header + pts.tobytes()
-    _atomic_write_bytes(path, data)
+    atomic_write_bytes(path, data)
     return hashlib.sha256(data).hexdigest()
-
-
-def _umask() -> int:
-    mask = os.umask(0)
-    os.umask(mask)
-    return mask
 
 
 def write_acquisitions(
@@ -154,6 +133,6 @@ def write_acquisitions(
             "acquisitions": [entries[k] for k in sorted(entries)],
         }
     )
-    _atomic_write_bytes(manifest_path, (json.dumps(_jsonable(manifest), indent=2) + "\n").encode())
+    atomic_write_bytes(manifest_path, (json.dumps(_jsonable(manifest), indent=2) + "\n").encode())
     return manifest_path
 
