@@ -8,7 +8,6 @@ split into one run per distance × method. Writes ``comparison.html``, ``compari
 
 from __future__ import annotations
 
-import inspect
 from pathlib import Path
 
 import typer
@@ -26,13 +25,10 @@ def _predictor(camera: Path | None, sigma_px: float | None, micro_lens_diameter_
     from plenoptic.projection import ProjectionModel, default_camera
 
     model = ProjectionModel.from_toml(camera) if camera is not None else default_camera()
-    acc = DepthAccuracy.from_focus(model.focal_length_mm, model.focus_distance_mm, model.mla_sensor_distance_mm,
-                                   micro_lens_diameter_px, sigma_px,
-                                   min_virtual_depth=float(getattr(model, "min_virtual_depth", 2.0)))
-    kw = {"out_of_range": "nan"} if "out_of_range" in inspect.signature(acc.sigma_distance_mm).parameters else {}
+    acc = DepthAccuracy.from_projection_model(model, micro_lens_diameter_px, sigma_px)
 
     def sigma_mm(distance_mm):
-        s = np.asarray(acc.sigma_distance_mm(distance_mm, **kw), dtype=np.float64)
+        s = np.asarray(acc.sigma_distance_mm(distance_mm, out_of_range="nan"), dtype=np.float64)
         return np.sqrt(s**2 + float(noise_floor_mm) ** 2)
 
     return sigma_mm
