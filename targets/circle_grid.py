@@ -43,7 +43,6 @@ __all__ = [
     "CircleGridSpecError",
     "CircleGridTruth",
     "circle_grid_truth",
-    "circle_grid_solid",
     "CircleGridProposal",
     "RangeTooWideError",
     "propose_circle_grid",
@@ -432,17 +431,6 @@ def circle_grid_truth(spec: CircleGridSpec | None = None) -> CircleGridTruth:
         mark_row=spec.mark_row,
         mark_col=spec.mark_col,
     )
-
-
-def circle_grid_solid(spec: CircleGridSpec | None = None):
-    """The CadQuery compound of the target; see :func:`targets.cad.circle_grid_solid`.
-
-    Here so the grid's spec, truth and solid can be imported from one module; CadQuery is
-    imported only when this is called.
-    """
-    from .cad import circle_grid_solid as _solid
-
-    return _solid(spec)
 
 
 # ---------------------------------------------------------------------- proposal helper
