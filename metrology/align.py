@@ -43,6 +43,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from .faces import FaceGrid, face_grid
+from .planes import _local_frame
 
 __all__ = [
     "AlignmentError",
@@ -211,7 +212,7 @@ def estimate_board_normal(points, *, max_points: int = 60_000, rng=0) -> np.ndar
     # growing cells: small ones find the planar patches of a stepped board, larger ones cut the
     # bias that noise along the viewing rays gives a TLS normal (≈ σ² sin(ray, normal) / L²·12)
     for k in range(3):
-        frame = _frame(normal)
+        frame = _local_frame(normal)
         q = apply_transform(rigid_transform(frame, [0, 0, 0]), q0)
         area = np.ptp(q[:, 0]) * np.ptp(q[:, 1])
         spacing = np.sqrt(max(area, 1e-12) / q.shape[0])
@@ -246,7 +247,7 @@ def _level_normal(q0: np.ndarray, normal: np.ndarray, rng, cell_mm: float = 6.0)
     from scipy.sparse.csgraph import connected_components
 
     for _ in range(3):
-        frame = _frame(normal)
+        frame = _local_frame(normal)
         q = apply_transform(rigid_transform(frame, [0, 0, 0]), q0)
         area = np.ptp(q[:, 0]) * np.ptp(q[:, 1])
         spacing = np.sqrt(max(area, 1e-12) / q.shape[0])
@@ -310,14 +311,6 @@ def _level_normal(q0: np.ndarray, normal: np.ndarray, rng, cell_mm: float = 6.0)
         if done:
             break
     return normal
-
-
-def _frame(normal: np.ndarray) -> np.ndarray:
-    n = normal / np.linalg.norm(normal)
-    a = np.eye(3)[int(np.argmin(np.abs(n)))]
-    u = np.cross(a, n)
-    u /= np.linalg.norm(u)
-    return np.stack([u, np.cross(n, u), n])
 
 
 # ---------------------------------------------------------------------------- coarse pose
