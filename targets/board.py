@@ -88,7 +88,7 @@ class BoardSpec:
             value = getattr(self, name)
             if value is None and name in _OPTIONAL_FIELDS:
                 continue
-            object.__setattr__(self, name, _as_float(value, name))
+            object.__setattr__(self, name, as_float(value, name, BoardSpecError))
         for name in ("row_profile_mm", "column_profile_mm"):
             object.__setattr__(self, name, _as_float_tuple(getattr(self, name), name))
         if self.heights_mm is not None:
@@ -214,8 +214,7 @@ class BoardSpec:
             checks = {"plate_thickness_mm": np.array([self.plate_thickness_mm])}
             checks["heights"] = heights.ravel()
             for name, values in checks.items():
-                ratio = values / layer
-                off = np.abs(ratio - np.round(ratio)) > _LAYER_REL_TOL * np.maximum(1.0, np.abs(ratio))
+                off = off_layer(values, layer)
                 if np.any(off):
                     first = values[np.argmax(off)]
                     raise BoardSpecError(
@@ -246,14 +245,7 @@ class BoardSpec:
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> BoardSpec:
         """Build a spec from a dict; unknown keys are rejected by name."""
-        if not isinstance(data, dict):
-            raise BoardSpecError(f"board spec: expected a table of keys, got {type(data).__name__}")
-        known = {f.name for f in fields(cls)}
-        unknown = sorted(set(data) - known)
-        if unknown:
-            raise BoardSpecError(f"board spec: unknown key(s) {unknown}; known keys are {sorted(known)}")
-        # type conversion and checks happen in __post_init__, which names the offending field
-        return cls(**dict(data))
+        return spec_from_dict(cls, data, "board spec", BoardSpecError)
 
     # ------------------------------------------------------------------ TOML
     @classmethod
@@ -332,22 +324,45 @@ _BOARD_DOCS: dict[str, str | tuple[str, str]] = {
 }
 
 
-def _as_float(value: Any, name: str) -> float:
-    if isinstance(value, (bool, str, bytes)):
-        raise BoardSpecError(f"{name}: expected a number, got {value!r}")
-    try:
-        return float(value)
-    except (TypeError, ValueError):
-        raise BoardSpecError(f"{name}: expected a number, got {value!r}") from None
-
-
 def _as_float_tuple(values: Any, name: str) -> tuple[float, ...]:
     if isinstance(values, (str, bytes)) or not hasattr(values, "__iter__"):
         raise BoardSpecError(f"{name}: expected a list of numbers, got {values!r}")
-    return tuple(_as_float(v, name) for v in values)
+    return tuple(as_float(v, name, BoardSpecError) for v in values)
 
 
-# ---------------------------------------------------------------------- TOML helpers (shared)
+# ---------------------------------------------------------------------- spec helpers (shared)
+# Used by targets.circle_grid too; each takes the spec's error class so messages stay per spec.
+def as_float(value: Any, name: str, error: type[ValueError]) -> float:
+    """``float(value)``, raising ``error`` naming field ``name`` for non-numbers (bools, strings)."""
+    if isinstance(value, (bool, str, bytes)):
+        raise error(f"{name}: expected a number, got {value!r}")
+    try:
+        return float(value)
+    except (TypeError, ValueError):
+        raise error(f"{name}: expected a number, got {value!r}") from None
+
+
+def spec_from_dict(cls: type, data: Any, what: str, error: type[ValueError]) -> Any:
+    """``cls(**data)`` for a spec dataclass; a non-table or unknown keys raise ``error`` by name.
+
+    Type conversion and value checks happen in the spec's ``__post_init__``, which names the
+    offending field.
+    """
+    if not isinstance(data, dict):
+        raise error(f"{what}: expected a table of keys, got {type(data).__name__}")
+    known = {f.name for f in fields(cls)}
+    unknown = sorted(set(data) - known)
+    if unknown:
+        raise error(f"{what}: unknown key(s) {unknown}; known keys are {sorted(known)}")
+    return cls(**dict(data))
+
+
+def off_layer(values_mm: Any, layer_mm: float) -> np.ndarray:
+    """Boolean mask (shape of ``values_mm``) of values that are not a multiple of ``layer_mm``."""
+    ratio = np.asarray(values_mm, dtype=np.float64) / layer_mm
+    return np.abs(ratio - np.round(ratio)) > _LAYER_REL_TOL * np.maximum(1.0, np.abs(ratio))
+
+
 def read_toml_table(path: str | os.PathLike[str], table: str, error: type[ValueError]) -> dict[str, Any]:
     """Read one top-level table of a TOML file; errors are raised as ``error`` naming the file.
 

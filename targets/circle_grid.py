@@ -29,14 +29,14 @@ from __future__ import annotations
 
 import math
 import os
-from dataclasses import asdict, dataclass, fields
+from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pandas as pd
 
-from .board import read_toml_table, toml_table_string
+from .board import as_float, off_layer, read_toml_table, spec_from_dict, toml_table_string
 
 __all__ = [
     "CircleGridSpec",
@@ -53,10 +53,6 @@ __all__ = [
 
 DOT_STYLES = ("raised", "separate", "inlaid")
 MARK_STYLES = ("large", "missing")
-
-# Relative tolerance when checking multiples of the printer layer height (as for the board).
-_LAYER_REL_TOL = 1e-9
-
 
 class CircleGridSpecError(ValueError):
     """A circle-grid specification is invalid; the message names the field."""
@@ -129,7 +125,7 @@ class CircleGridSpec:
             value = getattr(self, name)
             if value is None and name in _OPTIONAL_FIELDS:
                 continue
-            object.__setattr__(self, name, _as_float(value, name))
+            object.__setattr__(self, name, as_float(value, name, CircleGridSpecError))
         for name in ("mark", "dot_style"):
             if not isinstance(getattr(self, name), str):
                 raise CircleGridSpecError(f"{name}: expected a string, got {getattr(self, name)!r}")
@@ -236,8 +232,7 @@ class CircleGridSpec:
             if not math.isfinite(layer) or layer <= 0:
                 raise CircleGridSpecError(f"layer_height_mm: must be a finite number > 0, got {layer!r}")
             for name in ("plate_thickness_mm", "dot_height_mm"):
-                ratio = getattr(self, name) / layer
-                if abs(ratio - round(ratio)) > _LAYER_REL_TOL * max(1.0, abs(ratio)):
+                if off_layer(getattr(self, name), layer):
                     raise CircleGridSpecError(
                         f"layer_height_mm: {name} {getattr(self, name):g} mm is not a multiple of "
                         f"the {layer:g} mm layer height (a printer cannot make it)"
@@ -251,15 +246,7 @@ class CircleGridSpec:
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> CircleGridSpec:
         """Build a spec from a dict; unknown keys are rejected by name."""
-        if not isinstance(data, dict):
-            raise CircleGridSpecError(f"circle grid spec: expected a table of keys, got {type(data).__name__}")
-        known = {f.name for f in fields(cls)}
-        unknown = sorted(set(data) - known)
-        if unknown:
-            raise CircleGridSpecError(
-                f"circle grid spec: unknown key(s) {unknown}; known keys are {sorted(known)}"
-            )
-        return cls(**dict(data))
+        return spec_from_dict(cls, data, "circle grid spec", CircleGridSpecError)
 
     @classmethod
     def from_toml(cls, path: str | os.PathLike[str]) -> CircleGridSpec:
@@ -321,15 +308,6 @@ def _as_int(value: Any, name: str) -> int:
     if not float(value).is_integer():
         raise CircleGridSpecError(f"{name}: expected an integer, got {value!r}")
     return int(value)
-
-
-def _as_float(value: Any, name: str) -> float:
-    if isinstance(value, (bool, str, bytes)):
-        raise CircleGridSpecError(f"{name}: expected a number, got {value!r}")
-    try:
-        return float(value)
-    except (TypeError, ValueError):
-        raise CircleGridSpecError(f"{name}: expected a number, got {value!r}") from None
 
 
 def _symmetries_fixing(rows: int, cols: int, r: int, c: int) -> list[str]:
