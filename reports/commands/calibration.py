@@ -15,6 +15,18 @@ def _camera(path: Optional[Path]):
     return default_camera() if path is None else ProjectionModel.from_toml(path)
 
 
+def _refuse_inputs_as_outputs(inputs: dict[str, Optional[Path]], outputs: dict[str, Optional[Path]]) -> None:
+    """Never write over an input file, nor write two outputs to one file (even with --overwrite)."""
+    seen = {Path(p).resolve(): f"{name} input" for name, p in inputs.items() if p is not None}
+    for name, p in outputs.items():
+        if p is None:
+            continue
+        key = Path(p).resolve()
+        if key in seen:
+            raise ValueError(f"{name}: {p} is also the {seen[key]}; refusing to write over it")
+        seen[key] = f"{name} output"
+
+
 def _format_table(df, float_format: str = "{:.6g}") -> str:
     return df.to_string(index=False, float_format=lambda x: float_format.format(x))
 
@@ -29,6 +41,7 @@ def register(app: typer.Typer) -> None:
         overwrite: bool = typer.Option(False, "--overwrite", help="Replace an existing --write-spec file."),
     ) -> None:
         """Describe a plenoptic camera model (or write a camera file to start from)."""
+        _refuse_inputs_as_outputs({"--camera": camera}, {"--write-spec": write_spec})
         model = _camera(camera)
         if write_spec is not None:
             model.to_toml(write_spec, overwrite=overwrite)
@@ -68,6 +81,7 @@ def register(app: typer.Typer) -> None:
 
         from ._common import parse_float_list
 
+        _refuse_inputs_as_outputs({"--camera": camera}, {"OUT": out})
         model = _camera(camera)
         rng = (None if distance_range is None else tuple(parse_float_list(distance_range, "--distance-range")))
         if rng is not None and len(rng) != 2:
@@ -99,6 +113,7 @@ def register(app: typer.Typer) -> None:
         from plenoptic.calibration import calibrate, write_observations
         from plenoptic.projection import ProjectionModel
 
+        _refuse_inputs_as_outputs({"OBSERVATIONS": observations, "--camera": camera}, {"--out": out, "--residuals": residuals})
         nominal = ProjectionModel.from_toml(camera)
         for p in (out, residuals):
             if p is not None and p.exists() and not overwrite:

@@ -61,3 +61,24 @@ def test_calibrate_user_errors_are_one_line(run_cli, tmp_path):
     res = run_cli("calibrate", obs, "--camera", tmp_path / "c.toml", "--out", tmp_path / "o.toml", "--terms", "k9")
     assert res.code == 2 and "k9" in res.err
     assert not (tmp_path / "o.toml").exists()
+
+
+def test_outputs_never_overwrite_inputs(run_cli, tmp_path):
+    cam = tmp_path / "c.toml"
+    obs = tmp_path / "obs.csv"
+    assert run_cli("camera", "--write-spec", cam).code == 0
+    assert run_cli("simulate-observations", obs, "--poses", "3").code == 0
+    cam_text, obs_text = cam.read_text(), obs.read_text()
+    attempts = [
+        ("camera", "--camera", cam, "--write-spec", cam, "--overwrite"),
+        ("simulate-observations", cam, "--camera", cam, "--overwrite"),
+        ("calibrate", obs, "--camera", cam, "--out", obs, "--overwrite"),
+        ("calibrate", obs, "--camera", cam, "--out", cam, "--overwrite"),
+        ("calibrate", obs, "--camera", cam, "--out", tmp_path / "o.toml", "--residuals", tmp_path / "o.toml",
+         "--overwrite"),
+    ]
+    for args in attempts:
+        res = run_cli(*args)
+        assert res.code == 2 and "refusing to write over" in res.err, (args, res)
+    assert cam.read_text() == cam_text and obs.read_text() == obs_text
+    assert not (tmp_path / "o.toml").exists()
