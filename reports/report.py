@@ -20,7 +20,6 @@ import json
 import math
 import os
 import platform
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Iterable, Sequence
@@ -175,23 +174,20 @@ def sha256_file(path: str | os.PathLike) -> str:
 
 
 def atomic_write_bytes(path: str | os.PathLike, data: bytes, *, protected: Iterable[Path] = ()) -> Path:
-    """Write ``data`` to ``path`` atomically; refuse when ``path`` is one of ``protected``."""
+    """Write ``data`` to ``path`` atomically (replacing it); refuse when ``path`` is one of ``protected``.
+
+    The parent directory is created; the write itself is :func:`targets.export.atomic_output`.
+    """
+    from targets.export import atomic_output
+
     p = Path(path)
     rp = p.resolve()
     for q in protected:
         if rp == Path(q).resolve():
             raise ReportError(f"output {p}: is one of the inputs; refusing to overwrite an input")
     p.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{p.name}.", suffix=".tmp", dir=str(p.parent))
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
-        os.chmod(tmp, 0o666 & ~_umask())
-        os.replace(tmp, p)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+    with atomic_output(p, overwrite=True) as tmp:
+        tmp.write_bytes(data)
     return p
 
 
@@ -249,12 +245,6 @@ def _table_view(df: pd.DataFrame, *, caption: str = "", csv_name: str = "") -> d
         "caption": caption,
         "csv": csv_name,
     }
-
-
-def _umask() -> int:
-    mask = os.umask(0)
-    os.umask(mask)
-    return mask
 
 
 def _jsonable(obj: Any) -> Any:
