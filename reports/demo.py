@@ -157,41 +157,14 @@ def sigma_theory_table(camera: Any, distances_mm: np.ndarray | None = None) -> p
     )
 
 
-def refocus_table() -> pd.DataFrame | None:
-    """Refocusing distance (and depth of field where given) for the paper presets (seed 000).
+def refocus_table() -> pd.DataFrame:
+    """Refocusing distance and depth of field of the paper presets (seed 000 Tables 1–2).
 
-    Returns None when :mod:`plenoptic.refocus` is not available.
+    See :func:`plenoptic.refocus.refocus_table`.
     """
-    try:
-        from plenoptic import refocus as R
-    except ImportError:
-        return None
-    for name in ("refocus_table", "preset_table", "presets_table"):
-        fn = getattr(R, name, None)
-        if callable(fn):
-            try:
-                out = fn()
-            except TypeError:
-                continue
-            if isinstance(out, pd.DataFrame):
-                return out
-    presets = getattr(R, "presets", None)
-    items = presets() if callable(presets) else presets
-    if not items:
-        return None
-    rows = []
-    for key, cam in (items.items() if isinstance(items, dict) else enumerate(items)):
-        fn = getattr(cam, "refocus_table", None) or getattr(cam, "table", None)
-        if callable(fn):
-            try:
-                df = fn()
-            except TypeError:
-                continue
-            if isinstance(df, pd.DataFrame):
-                df = df.copy()
-                df.insert(0, "preset", str(key))
-                rows.append(df)
-    return pd.concat(rows, ignore_index=True) if rows else None
+    from plenoptic.refocus import refocus_table as _refocus_table
+
+    return _refocus_table()
 
 
 def _scene(config: DemoConfig) -> dict:
@@ -313,9 +286,7 @@ def run_demo(
     prog("report", 0, 1)
     sigma = sigma_theory_table(camera)
     optics: dict[str, pd.DataFrame] = {}
-    ref = refocus_table()
-    if ref is not None:
-        optics["refocus"] = ref
+    optics["refocus"] = refocus_table()
     cal_rows = []
     for dist, cal in calibrations.items():
         row = {"distance_mm": dist, "mode": cal.mode, **cal.quality, **{k: v for k, v in cal.parameters.items() if k != "perturbation"}}
