@@ -35,14 +35,17 @@ def _prepare(path: Path, overwrite: bool) -> Path:
     return path
 
 
-def _refuse_input_as_output(spec: Path | None, outputs: list[Path]) -> None:
-    """Never overwrite an input: an output path that is the --spec file is an error."""
-    if spec is None:
-        return
-    src = Path(spec).resolve()
+def _check_outputs(spec: Path | None, outputs: list[Path]) -> None:
+    """Before anything is written: no output is the --spec input, and no two outputs are one file."""
+    src = None if spec is None else Path(spec).resolve()
+    seen: dict[Path, Path] = {}
     for out in outputs:
-        if Path(out).resolve() == src:
+        resolved = Path(out).resolve()
+        if resolved == src:
             raise ValueError(f"{out}: is the input --spec file; refusing to write over an input")
+        if resolved in seen:
+            raise ValueError(f"{seen[resolved]} and {out}: the same file given as two outputs; each needs its own file")
+        seen[resolved] = Path(out)
 
 
 def _check_suffixes(outputs: list[Path]) -> None:
@@ -99,8 +102,9 @@ def register(app: typer.Typer) -> None:
                 "--truth-csv FILE"
             )
         _check_suffixes(out)
-        _refuse_input_as_output(spec, [*out, *(p for p in (write_spec, truth_csv) if p is not None)])
-        for target in [*out, *(p for p in (write_spec, truth_csv) if p is not None)]:
+        outputs = [*out, *(p for p in (write_spec, truth_csv) if p is not None)]
+        _check_outputs(spec, outputs)
+        for target in outputs:
             _prepare(target, overwrite)  # refuse before spending time on the build
         if write_spec is not None:
             path = board.to_toml(_prepare(write_spec, overwrite), overwrite=overwrite)
@@ -225,11 +229,19 @@ def register(app: typer.Typer) -> None:
                 )
         solid_suffixes = (".step", ".stp", ".stl")
         _check_suffixes(out)
-        _refuse_input_as_output(spec, [*out, *(p for p in (write_spec, truth_csv) if p is not None)])
+        outputs = [*out, *(p for p in (write_spec, truth_csv) if p is not None)]
+        _check_outputs(spec, outputs)
+        # the 1:1 drawing is laid out once per grid and before any file is written, so a bad or
+        # too-small --page is refused up front
+        drawings = {}
         for tag, grid in specs:
             if split_bodies and grid.dot_style == "raised":
                 raise ValueError("--split-bodies: raised dots are fused into one body; use --dot-style separate or inlaid")
-            for target in [*out, *(p for p in (write_spec, truth_csv) if p is not None)]:
+            if any(Path(p).suffix.lower() in _DRAWING_SUFFIXES for p in out):
+                from targets import circle_grid_drawing
+
+                drawings[tag] = circle_grid_drawing(grid, page=page)
+            for target in outputs:
                 target = _tagged(target, tag)
                 if split_bodies and target.suffix.lower() in solid_suffixes:
                     _prepare(_tagged(target, "plate"), overwrite)
@@ -261,7 +273,8 @@ def register(app: typer.Typer) -> None:
                                       tolerance_mm=tolerance_mm)
                         typer.echo(f"wrote target {name:<5s} {path}")
                     continue
-                path = export(grid, _prepare(target, overwrite), overwrite=overwrite, tolerance_mm=tolerance_mm, page=page)
+                obj = drawings[tag] if target.suffix.lower() in _DRAWING_SUFFIXES else grid
+                path = export(obj, _prepare(target, overwrite), overwrite=overwrite, tolerance_mm=tolerance_mm)
                 typer.echo(f"wrote target       {path}")
 
 

@@ -55,6 +55,19 @@ def test_never_writes_over_the_input_spec(run_cli, tmp_path):
     assert r.code == 2 and "input" in r.err
 
 
+def test_mistakes_in_outputs_are_refused_before_anything_is_written(run_cli, tmp_path):
+    r = run_cli("board", "--out", tmp_path / "b.svg", "--truth-csv", tmp_path / "b.svg")
+    assert r.code == 2 and "same file" in r.err and not list(tmp_path.iterdir())
+    r = run_cli("target", "--write-spec", tmp_path / "t.svg", "--out", tmp_path / "t.svg")
+    assert r.code == 2 and "same file" in r.err and not list(tmp_path.iterdir())
+    # the drawing's page is checked before the (earlier listed) solid is written
+    r = run_cli("target", "--out", tmp_path / "t.step", "--out", tmp_path / "t.svg", "--page", "B5")
+    assert r.code == 2 and r.err.startswith("error: page") and not list(tmp_path.iterdir())
+    r = run_cli("target", "--out", tmp_path / "t.step", "--out", tmp_path / "t.svg", "--page", "A4",
+                "--rows", "15", "--cols", "20")
+    assert r.code == 2 and "does not fit" in r.err and not list(tmp_path.iterdir())
+
+
 def test_board_errors_are_one_line(run_cli, tmp_path):
     bad = tmp_path / "bad.toml"
     bad.write_text("[board]\ngap_mm = -1\n")
