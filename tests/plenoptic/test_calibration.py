@@ -67,7 +67,7 @@ def test_simulated_noise_follows_the_depth_accuracy_law():
     cam = default_camera()
     obs = scene(cam, n_poses=10, sigma_px=0.2, sigma_v=0.01)
     dx = obs["x_px"] - obs["x_true_px"]
-    # sample std of ~700 Gaussian values: 5% is > 3 standard errors
+    # sample std of ~770 Gaussian values has a relative standard error of 1/sqrt(2n) ~ 2.5 %: 8 % is ~3 of them
     assert dx.std() == pytest.approx(0.2, rel=0.08)
     zv = (obs["v"] - obs["v_true"]) / (0.01 * (obs["v_true"] / 2) ** 2)
     assert zv.std() == pytest.approx(1.0, rel=0.08)

@@ -36,8 +36,8 @@ def test_calibrate_end_to_end(run_cli, tmp_path):
     for text in ("mean distance", "std deviation", "max distance", "max < 10 x mean", "term decisions", "tilt", "k1"):
         assert text in res.out
     cal = ProjectionModel.from_toml(out)
-    assert cal.tilt_theta_rad == pytest.approx(0.004, abs=3e-4)  # ~8 standard errors of this scene
-    assert cal.k1 == pytest.approx(1e-4, rel=0.1)
+    assert cal.tilt_theta_rad == pytest.approx(0.004, abs=3e-4)  # ~6 standard errors (4.7e-5) of this scene
+    assert cal.k1 == pytest.approx(1e-4, rel=0.1)  # ~3 standard errors (3.4e-6); auto also keeps a k2, which k1 correlates with
     assert "[calibration]" in out.read_text()
     assert len(pd.read_csv(tmp_path / "res.csv")) == len(pd.read_csv(obs))
     # refuses to overwrite, then explicit term list works
