@@ -99,6 +99,17 @@ class DemoConfig:
             raise ValueError(f"distances_mm: distances must be distinct, got {self.distances_mm!r}")
         if not isinstance(self.acquisitions, (int, np.integer)) or self.acquisitions < 1:
             raise ValueError(f"acquisitions: expected an integer >= 1, got {self.acquisitions!r}")
+        # checked here, before anything is simulated, rather than minutes later where they are used
+        if not isinstance(self.pixel_stride, (int, np.integer)) or self.pixel_stride < 1:
+            raise ValueError(f"pixel_stride: expected an integer >= 1, got {self.pixel_stride!r}")
+        if self.workers is not None and (not isinstance(self.workers, (int, np.integer)) or self.workers < 1):
+            raise ValueError(f"workers: expected an integer >= 1 or None, got {self.workers!r}")
+        from metrology.batch import resolve_methods
+        from plenoptic.simulate_calibration import CALIBRATION_MODES
+
+        if self.calibration not in CALIBRATION_MODES:
+            raise ValueError(f"calibration: expected one of {CALIBRATION_MODES}, got {self.calibration!r}")
+        resolve_methods(self.methods)  # raises naming an unknown method
 
 
 @dataclass

@@ -62,3 +62,18 @@ def test_demo_report_opens_in_headless_chromium(demo_run):
 
     _, _, out = demo_run
     check_in_browser(out / "report.html")
+
+
+@pytest.mark.parametrize(
+    "change, name",
+    [({"calibration": "foo"}, "calibration"), ({"workers": 0}, "workers"), ({"pixel_stride": 0}, "pixel_stride"),
+     ({"methods": ("cad", "bogus")}, "methods")],
+)
+def test_demo_bad_config_is_refused_before_anything_is_written(tmp_path, change, name):
+    from reports.demo import DemoConfig, run_demo
+
+    with pytest.raises(ValueError, match=name):
+        DemoConfig(**change).validate()
+    with pytest.raises(ValueError, match=name):
+        run_demo(tmp_path / "out", DemoConfig.quick(**change))
+    assert not (tmp_path / "out").exists()
