@@ -79,6 +79,7 @@ def test_explicit_matrix_board_2x3():
     np.testing.assert_array_equal(truth.faces["height_mm"], [2, 4, 6, 8, 10, 12])
     expected = 100 * 70 * 3 + 28 * 28 * 42
     assert truth.volume_mm3 == expected
+    # divergence-theorem volume of an exact float64 mesh: equal to the closed form up to rounding
     assert mesh_volume_mm3(truth.vertices_mm, truth.triangles) == pytest.approx(expected, rel=1e-12)
     undirected, _ = edge_use_counts(truth.triangles)
     assert (undirected == 2).all()
@@ -89,6 +90,7 @@ def test_gapless_edge_to_edge_board_is_valid_and_closed():
     spec = BoardSpec(plate_size_x_mm=56.0, plate_size_y_mm=28.0, gap_mm=0.0, heights_mm=((1.0, 2.0),))
     assert spec.resolved_margin_x_mm == 0.0
     truth = board_truth(spec)
+    # divergence-theorem volume of an exact float64 mesh: equal to the closed form up to rounding
     assert mesh_volume_mm3(truth.vertices_mm, truth.triangles) == pytest.approx(56 * 28 * 3 + 28 * 28 * 3, rel=1e-12)
 
 

@@ -116,6 +116,7 @@ def test_matrix_board_solid_2x3():
     assert solid.Volume() == pytest.approx(100 * 70 * 3 + 28 * 28 * 42, rel=VOL_REL)
     faces = top_faces(solid, above_z=3.0 + 1e-9)
     truth = board_truth(spec).faces.sort_values(["centroid_x_mm", "centroid_y_mm"])
+    # planar B-rep faces sit at exactly the spec heights; 1e-9 mm only absorbs float64 sums
     np.testing.assert_allclose(np.array(faces)[:, 2], truth["z_mm"], atol=1e-9)
 
 
@@ -146,6 +147,7 @@ def test_circle_grid_solid_volume_and_frame(style):
     assert shape.Volume() == pytest.approx(expected, rel=1e-7)
     bb = shape.BoundingBox()
     assert bb.zmax == pytest.approx(0.0, abs=1e-6)  # dot faces on z = 0 (target frame)
+    # OCCT bounding boxes carry a small gap (~1e-7 mm) around the exact box
     assert (bb.xmin, bb.xmax) == pytest.approx((-sx / 2, sx / 2), abs=1e-6)
 
 
@@ -161,6 +163,7 @@ def test_circle_grid_solid_dot_faces_at_truth_centres():
     assert len(faces) == len(truth) == 12
     got = np.array(sorted(faces))
     exp = truth.sort_values(["x_mm", "y_mm"])
+    # centres were rounded to 6 decimals above (to sort them): 1e-6 mm covers that rounding
     np.testing.assert_allclose(got[:, :2], exp[["x_mm", "y_mm"]], atol=1e-6)
     np.testing.assert_allclose(got[:, 2], math.pi * exp["diameter_mm"] ** 2 / 4, rtol=1e-9)
     assert (exp["diameter_mm"] == 4.5).sum() == 1  # the 1.5× mark
@@ -198,6 +201,7 @@ def test_circle_grid_bodies_partition_the_target():
     dot_volume = float((math.pi * dots["diameter_mm"] ** 2 / 4).sum() * spec.dot_height_mm)
     sx, sy = spec.plate_size_mm
     assert len(bodies["dots"].Solids()) == 12
+    # exact cylinders: OCCT volume integration agrees with the closed form to ~1e-15 here
     assert bodies["dots"].Volume() == pytest.approx(dot_volume, rel=1e-9)
     # the pocketed plate is the slab minus exactly the dot volume
     assert bodies["plate"].Volume() == pytest.approx(sx * sy * spec.plate_thickness_mm - dot_volume, rel=1e-9)

@@ -37,6 +37,7 @@ def test_truth_dot_count_centres_and_indices():
     np.testing.assert_array_equal(truth.centres_mm, dots[["x_mm", "y_mm", "z_mm"]].to_numpy())
     # neighbours one pitch apart along both axes
     grid = truth.centres_mm.reshape(4, 6, 3)
+    # default rtol 1e-7: differences of float64 centres are exact to rounding
     np.testing.assert_allclose(np.diff(grid[..., 0], axis=1), 12.5)
     np.testing.assert_allclose(np.diff(grid[..., 1], axis=0), 12.5)
     # the mark: one dot, r0c1, 1.5× diameter
@@ -141,6 +142,7 @@ def test_proposal_meets_its_rules():
     m = 25.0 / (np.array([400.0, 1000.0]) - 25.0)  # thin-lens magnification
     eff_px = 0.012 / 0.5
     assert t["distance_mm"].iloc[0] == 400 and t["distance_mm"].iloc[-1] == 1000
+    # the same thin-lens formula evaluated twice: equal up to float64 rounding
     np.testing.assert_allclose(t["magnification"].iloc[[0, -1]], m, rtol=1e-12)
     # rule 1: dots >= 12 px at the far end, and the 0.5 mm rounding leaves < 0.5 mm of slack
     assert t["dot_px"].iloc[-1] >= 12.0
@@ -152,6 +154,7 @@ def test_proposal_meets_its_rules():
     extent = np.array([(s.cols - 1) * s.pitch_mm, (s.rows - 1) * s.pitch_mm]) + s.dot_diameter_mm
     assert np.all(extent <= 0.7 * fov)
     assert extent[0] + s.pitch_mm > 0.7 * fov[0]
+    # the same ratio computed in a different order: equal up to float64 rounding
     assert t["grid_width_fraction"].iloc[0] == pytest.approx(extent[0] / fov[0], rel=1e-12)
     # dot pixel size falls monotonically with distance
     assert np.all(np.diff(t["dot_px"].to_numpy()) < 0)
@@ -216,4 +219,5 @@ def test_proposal_set_propagates_bad_inputs():
 def test_proposal_passes_spec_options_through():
     p = propose_circle_grid(300.0, 600.0, **CAMERA, mark="missing", dot_style="separate")
     assert p.spec.mark == "missing" and p.spec.dot_style == "separate"
+    # default rel_tol 1e-9: a sum of float64 multiples of 15 mm, exact to rounding
     assert math.isclose(p.spec.plate_size_mm[0], 9 * 15 + 2 * 15)

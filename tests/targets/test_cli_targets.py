@@ -20,6 +20,7 @@ def test_board_end_to_end(run_cli, tmp_path):
     for name in ("board.step", "board.stl", "board.toml", "faces.csv"):
         assert str(out / name) in r.out
     assert "494508.0 mm^3" in r.out
+    # STEP keeps the planar B-rep exactly; the volume is exact up to float64 sums over faces
     assert cq.importers.importStep(str(out / "board.step")).val().Volume() == pytest.approx(494508.0, rel=1e-9)
     faces = pd.read_csv(out / "faces.csv")
     assert len(faces) == 49 and faces["height_mm"].sum() == 462.0
@@ -141,6 +142,7 @@ def test_target_split_bodies_and_board_sheet(run_cli, tmp_path):
     plate = cq.importers.importStep(str(tmp_path / "g_plate.step")).val()
     dots = cq.importers.importStep(str(tmp_path / "g_dots.step")).val()
     spec = CircleGridSpec()
+    # a plain box read back from STEP: exact up to float64 sums over faces
     assert plate.Volume() == pytest.approx(spec.plate_size_mm[0] * spec.plate_size_mm[1] * 3.0, rel=1e-9)
     assert len(dots.Solids()) == 60
     r = run_cli("target", "--split-bodies", "--out", tmp_path / "h.step")

@@ -47,6 +47,7 @@ def test_svg_scale_bar_measures_100_mm(svg_root):
     assert length_mm == pytest.approx(100.0, abs=1e-9)  # coordinates written with 4 decimals of mm
     # the 10 mm ticks sit at the bar's ends and every 10 mm between
     ticks = sorted(float(svg_root.find(f".//s:line[@id='scale-tick-{k}']", SVG_NS).get("x1")) for k in range(11))
+    # tick positions of this layout have <= 4 decimals of mm, which the writer keeps exactly
     np.testing.assert_allclose(np.diff(ticks) * sx, 10.0, atol=1e-9)
     text = " ".join(t.text or "" for t in svg_root.iter("{http://www.w3.org/2000/svg}text"))
     assert "SCALE 1:1" in text and "100 mm" in text
@@ -60,6 +61,7 @@ def test_svg_dots_match_truth(spec, svg_root):
     pts = []
     for row in truth.dots.itertuples():
         c = by_id[f"dot-r{row.row}c{row.col}"]
+        # the radii have <= 4 decimals of mm, which the writer keeps exactly
         assert 2 * float(c.get("r")) == pytest.approx(row.diameter_mm, abs=1e-9)
         assert (c.get("class") == "mark") == row.is_mark
         pts.append((float(c.get("cx")), -float(c.get("cy"))))  # SVG y grows downward
@@ -76,6 +78,7 @@ def test_pdf_page_is_true_size_with_a_100_mm_bar(spec, tmp_path):
     assert data.startswith(b"%PDF")
     box = [float(v) for v in re.search(rb"/MediaBox\s*\[([^\]]+)\]", data).group(1).split()]
     assert box[2] - box[0] == pytest.approx(210 * PT_PER_MM, abs=0.01)  # A4 in points
+    # 0.01 pt (3.5 µm) only absorbs mm -> inch -> pt float rounding of the page size
     assert box[3] - box[1] == pytest.approx(297 * PT_PER_MM, abs=0.01)
     # decompress the content streams and look for the check bar: a horizontal 283.46 pt stroke
     streams = []
@@ -139,6 +142,7 @@ def test_board_sheet_blocks_at_truth_footprints(tmp_path):
     assert svg_mm_per_unit(root) == (1.0, 1.0)
     assert (_mm(root.get("width")), _mm(root.get("height"))) == (297.0, 420.0)  # A3: 210 mm + notes
     bar = root.find(".//s:line[@id='scale-bar']", SVG_NS)
+    # the bar ends of this layout have <= 4 decimals of mm, which the writer keeps exactly
     assert float(bar.get("x2")) - float(bar.get("x1")) == pytest.approx(100.0, abs=1e-9)
     outline = [root.find(f".//s:line[@id='outline-{k}']", SVG_NS) for k in range(4)]
     x_left = min(float(ln.get("x1")) for ln in outline)

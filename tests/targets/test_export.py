@@ -76,11 +76,13 @@ def test_empty_output_is_an_error(tmp_path):
 def test_suffix_dispatch_and_inputs(tmp_path):
     box = cq.Workplane("XY").box(10, 20, 30)
     step = export(box, tmp_path / "box.STP")  # case-insensitive suffix, Workplane input
+    # a box read back from STEP: exact up to float64 sums over faces
     assert cq.importers.importStep(str(step)).val().Volume() == pytest.approx(6000.0, rel=1e-9)
     stl = export(box.val(), tmp_path / "box.stl")
     assert stl.stat().st_size == 84 + 50 * 12  # binary STL: header + 12 triangles of 50 bytes
     small = BoardSpec(plate_size_x_mm=60, plate_size_y_mm=30, heights_mm=((1.0, 2.0),))
     vol = cq.importers.importStep(str(export(small, tmp_path / "b.step"))).val().Volume()
+    # planar board read back from STEP: exact up to float64 sums over faces
     assert vol == pytest.approx(60 * 30 * 3 + 28 * 28 * 3, rel=1e-9)
 
 

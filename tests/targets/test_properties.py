@@ -56,7 +56,9 @@ def test_truth_mesh_of_any_board_is_closed_and_exact(spec):
     _, counts = np.unique(e, axis=0, return_counts=True)
     assert (counts == 2).all()
     a, b, c = v[t[:, 0]], v[t[:, 1]], v[t[:, 2]]
+    # divergence-theorem volume summed over up to thousands of triangles: float64 rounding only
     assert np.einsum("ij,ij->i", a, np.cross(b, c)).sum() / 6 == pytest.approx(closed_form(spec), rel=1e-10)
+    # the same closed form summed in another order
     assert truth.volume_mm3 == pytest.approx(closed_form(spec), rel=1e-12)
     assert len(truth.faces) == spec.n_rows * spec.n_cols
 
@@ -68,9 +70,11 @@ def test_cad_solid_of_any_board_matches_closed_form(spec):
 
     solid = board_solid(spec)
     assert solid.isValid()
+    # OCCT volumes of planar solids are exact up to float64 rounding of sums over faces
     assert solid.Volume() == pytest.approx(closed_form(spec), rel=1e-9)
     bb = solid.BoundingBox()
     top = spec.plate_thickness_mm + max(map(max, spec.heights_mm))
+    # OCCT bounding boxes carry a small gap (~1e-7 mm) around the exact box
     assert (bb.xlen, bb.ylen, bb.zlen) == pytest.approx((spec.plate_size_x_mm, spec.plate_size_y_mm, top), abs=1e-6)
 
 
@@ -86,14 +90,17 @@ def test_grid_truth_is_centred_regular_and_marked(rows, cols, pitch, ratio):
     truth = circle_grid_truth(spec)
     c = truth.centres_mm
     assert c.shape == (rows * cols, 3)
+    # float64 rounding of a mean of centres up to pitch·max(rows, cols) from the origin
     np.testing.assert_allclose(c.mean(axis=0), 0.0, atol=1e-9 * pitch * max(rows, cols))
     # nearest-neighbour distance is the pitch for every dot
     d = np.linalg.norm(c[:, None] - c[None], axis=2)
     np.fill_diagonal(d, np.inf)
+    # neighbour distances of exact grid coordinates: float64 rounding only
     np.testing.assert_allclose(d.min(axis=1), pitch, rtol=1e-12)
     assert truth.dots["is_mark"].sum() == 1
     x0, x1, y0, y1 = truth.plate_bounds_mm
     r = truth.dots["diameter_mm"].to_numpy() / 2
     assert np.all(c[:, 0] - r >= x0) and np.all(c[:, 0] + r <= x1)
     assert np.all(c[:, 1] - r >= y0) and np.all(c[:, 1] + r <= y1)
+    # default rel_tol 1e-9: the same sum of pitches in another order
     assert math.isclose(x1 - x0, (cols - 1) * pitch + 2 * pitch)
