@@ -685,9 +685,12 @@ def _omnibus(runs, values, board, alias, alpha, skipped) -> pd.DataFrame:
         ss_b = sum(g.shape[1] * (g.mean(axis=1, keepdims=True) - grand) ** 2 for g in groups)[:, 0]
         eta2 = ss_b / ((allv - grand) ** 2).sum(axis=1)
         n = allv.shape[1]
+        # equal group means: scipy's F rounds to ±1e-32 and a negative F has p = NaN; F >= 0
+        f_stat = np.maximum(an.statistic, 0.0)
+        f_p = stats.f.sf(f_stat, len(sizes) - 1, n - len(sizes))
         for i, (f, _) in enumerate(batch):
             rows.append({"face": f, "alias": alias.get(f, ""), "k_groups": len(sizes), "n_total": n,
-                         "anova_f": float(an.statistic[i]), "anova_p": float(an.pvalue[i]),
+                         "anova_f": float(f_stat[i]), "anova_p": float(f_p[i]),
                          "eta_squared": float(eta2[i]), "kruskal_h": float(kw.statistic[i]),
                          "kruskal_p": float(kw.pvalue[i]),
                          "epsilon_squared": float(kw.statistic[i]) / (n - 1)})  # Tomczak & Tomczak 2014

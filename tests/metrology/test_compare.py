@@ -435,6 +435,18 @@ def test_demo_table_splits_into_distance_and_method_runs():
         compare_runs(runs, n_resamples=99, pairs="some")
 
 
+def test_the_same_table_twice_gives_p_one_not_an_error():
+    # identical group means: scipy's F can round to -1e-32, whose p-value is NaN
+    a = synth_faces(rng=3)
+    res = compare_runs([a, a.copy()], ["A", "B"], paired=False, n_resamples=99)
+    assert len(res.omnibus) == 49
+    assert np.all(res.omnibus["anova_f"] >= 0.0)
+    # F is 0 up to rounding (~1e-32), so p is 1 up to a few ulps
+    np.testing.assert_allclose(res.omnibus["anova_p"], 1.0, rtol=0, atol=1e-12)
+    assert res.flagged_faces() == [] and not res.omnibus["significant"].any()
+    _assert_no_nan(res)
+
+
 def test_separate_dataframes_are_never_paired_automatically():
     a = synth_faces(5, rng=1, method="cad")
     b = synth_faces(5, rng=2, method="tls")  # same acquisition ids, different captures
