@@ -114,6 +114,8 @@ def register(app: typer.Typer) -> None:
         tilt_x_deg, tilt_y_deg, pose_jitter_mm, pose_jitter_deg = st.tilt_x_deg, st.tilt_y_deg, st.pose_jitter_mm, st.pose_jitter_deg
         if count < 1:
             raise ValueError(f"--count: expected an integer >= 1, got {count}")
+        if not (math.isfinite(distance_mm) and distance_mm > 0):
+            raise ValueError(f"--distance-mm: expected a finite distance > 0 mm, got {distance_mm:g}")
         spec = BoardSpec.from_toml(board) if board is not None else BoardSpec()
         truth = board_truth(spec)
         if camera is not None:

@@ -59,3 +59,10 @@ def test_assess_user_mistakes_are_one_line_errors(tmp_path, run_cli):
     assert r.code == 2 and r.err.startswith("error:") and "Traceback" not in r.err
     r = run_cli("assess", str(tmp_path), "--method", "best", "--out", tmp_path / "o", "--quiet")
     assert r.code == 2 and "method" in r.err
+
+
+@pytest.mark.parametrize("distance", ["-5", "0", "nan"])
+def test_simulate_refuses_a_distance_that_is_not_positive(tmp_path, run_cli, distance):
+    r = run_cli("simulate", "--out", tmp_path / "o", "--distance-mm", distance, "--quiet")
+    assert r.code == 2 and r.err.startswith("error: --distance-mm") and "Traceback" not in r.err
+    assert not (tmp_path / "o").exists()
