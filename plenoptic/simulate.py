@@ -79,7 +79,6 @@ import numpy as np
 from plenoptic.simulate_calibration import (  # noqa: F401  (re-exports)
     CALIBRATION_MODES,
     CameraCalibration,
-    _call_target_poses,
     camera_calibration,
 )
 from plenoptic.simulate_camera import (  # noqa: F401  (re-exports)
@@ -87,7 +86,6 @@ from plenoptic.simulate_camera import (  # noqa: F401  (re-exports)
     SimulatedCamera,
     SimulationError,
     _check_nonneg,
-    _jsonable,
     _rng,
     model_to_dict,
     thesis_camera,

@@ -11,8 +11,7 @@ import dataclasses
 from dataclasses import dataclass, field
 from typing import Any
 
-import numpy as np
-
+from plenoptic.projection import OPTIONAL_TERMS
 from plenoptic.simulate_camera import THESIS_SCENE, SimulatedCamera, SimulationError, _jsonable, _rng, model_to_dict
 
 __all__ = [
@@ -126,7 +125,7 @@ def camera_calibration(
         raise SimulationError(f"n_poses: expected >= 3 target poses, got {n_poses!r}")
     spec = CircleGridSpec() if grid_spec is None else grid_spec
     grid = circle_grid_truth(spec)
-    poses = np.asarray(_call_target_poses(target_poses, true_model, distance_mm, int(n_poses), seed), dtype=np.float64)
+    poses = target_poses(int(n_poses), model=true_model, distance_mm=distance_mm, rng=seed)
     if sigma_v is None:
         sigma_v = float(THESIS_SCENE["calibration_sigma_v"])
     obs = simulate_observations(
@@ -134,8 +133,7 @@ def camera_calibration(
     )
     # start from the lens's nominal data, not from the truth: a few per cent off, as a datasheet is
     # and with an ideal lens: every optional term (tilt, shift, distortions) starts at zero
-    ideal = {name: 0.0 for name in ("tilt_theta_rad", "tilt_sigma_rad", "shift_x_mm", "shift_y_mm",
-                                    "k1", "k2", "d1", "d2", "dd") if hasattr(true_model, name)}
+    ideal = {name: 0.0 for names in OPTIONAL_TERMS.values() for name in names}
     nominal = dataclasses.replace(
         true_model,
         focal_length_mm=true_model.focal_length_mm * 1.02,
@@ -145,10 +143,7 @@ def camera_calibration(
     )
     # weights need a positive noise level even for a noise-free calibration
     result = calibrate(obs, nominal, terms=terms, sigma_px=max(float(sigma_px), 1e-3), sigma_v=max(float(sigma_v), 1e-5))
-    quality = {}
-    for key in ("mean_distance_mm", "std_distance_mm", "max_distance_mm"):
-        if hasattr(result, key):
-            quality[key] = float(getattr(result, key))
+    quality = {key: float(getattr(result, key)) for key in ("mean_distance_mm", "std_distance_mm", "max_distance_mm")}
     return CameraCalibration(
         model=result.model,
         mode="calibrated",
@@ -162,22 +157,4 @@ def camera_calibration(
             "n_observations": int(len(obs)),
         },
     )
-
-
-def _call_target_poses(fn: Any, model: Any, distance_mm: float, n_poses: int, seed: int) -> np.ndarray:
-    """Call the calibration's pose helper with the keywords it accepts."""
-    import inspect
-
-    params = inspect.signature(fn).parameters
-    kwargs: dict[str, Any] = {}
-    for name, value in (
-        ("model", model),
-        ("distance_mm", distance_mm),
-        ("n_poses", n_poses),
-        ("count", n_poses),
-        ("rng", seed),
-    ):
-        if name in params:
-            kwargs[name] = value
-    return fn(**kwargs)
 
