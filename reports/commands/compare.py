@@ -15,9 +15,12 @@ import typer
 
 def _predictor(camera: Path | None, sigma_px: float | None, micro_lens_diameter_px: float, noise_floor_mm: float):
     """DepthAccuracy of the camera (seed 001 eq. 2.8, 2.10), plus a distance-free floor in quadrature."""
+    if not (noise_floor_mm >= 0.0 and noise_floor_mm < float("inf")):
+        raise ValueError(f"--noise-floor-mm: expected a finite number >= 0 mm, got {noise_floor_mm!r}")
     if sigma_px is None:
-        if camera is not None:
-            raise ValueError("--camera: the predicted precision also needs --sigma-px (the parallax noise, px)")
+        for flag, given in (("--camera", camera is not None), ("--noise-floor-mm", noise_floor_mm != 0.0)):
+            if given:
+                raise ValueError(f"{flag}: the predicted precision also needs --sigma-px (the parallax noise, px)")
         return None
     import numpy as np
 

@@ -69,7 +69,9 @@ def test_existing_outputs_are_refused_unless_overwrite(run_cli, two_run_dirs, tm
     [(("--labels", "only-one"), "--labels: expected 2 label(s)"),
      (("--paired", "--independent"), "exclude each other"),
      (("--alpha", "2"), "alpha"),
-     (("--camera", "cam.toml"), "--sigma-px")],
+     (("--camera", "cam.toml"), "--sigma-px"),
+     (("--noise-floor-mm", "0.5"), "--sigma-px"),
+     (("--sigma-px", "0.02", "--noise-floor-mm", "-1"), "--noise-floor-mm: expected a finite number >= 0")],
 )
 def test_user_mistakes_are_one_line_errors(run_cli, two_run_dirs, tmp_path, extra, message):
     d = two_run_dirs
