@@ -105,6 +105,16 @@ def _acq_order(df: pd.DataFrame) -> dict[str, int]:
     return {a: i + 1 for i, a in enumerate(pd.unique(df["acquisition"]))}
 
 
+def _per_acquisition_axes(ax: Any, ylabel: str, title: str) -> None:
+    """Labels, integer acquisition ticks, grid and legend of the per-face-vs-acquisition charts."""
+    ax.set_xlabel("acquisition")
+    ax.xaxis.set_major_locator(_int_locator())
+    ax.set_ylabel(ylabel)
+    ax.set_title(title)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7, ncol=2, loc="best")
+
+
 def face_means_figure(
     faces: pd.DataFrame,
     *,
@@ -144,12 +154,7 @@ def face_means_figure(
         t = sub[tcol].to_numpy(dtype=float)
         if np.isfinite(t).any():
             ax.axhline(float(np.nanmean(t)), color=color, ls="--", lw=0.8)
-    ax.set_xlabel("acquisition")
-    ax.xaxis.set_major_locator(_int_locator())
-    ax.set_ylabel(("relative height" if relative else "height above plate") + " [mm]")
-    ax.set_title(title)
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=7, ncol=2, loc="best")
+    _per_acquisition_axes(ax, ("relative height" if relative else "height above plate") + " [mm]", title)
     cap = "Per-face mean per acquisition (markers) and the CAD truth (dashed lines, same colour)."
     return _finish(fig, name, title, cap)
 
@@ -167,12 +172,7 @@ def face_std_figure(faces: pd.DataFrame, *, name: str, title: str, face_ids: Seq
             continue
         ax.plot(sub["acquisition"].map(order).to_numpy(), sub["std_mm"].to_numpy(dtype=float), "o-", ms=3, lw=1,
                 color=cmap(k % 10), label=fid)
-    ax.set_xlabel("acquisition")
-    ax.xaxis.set_major_locator(_int_locator())
-    ax.set_ylabel("std within face [mm]")
-    ax.set_title(title)
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=7, ncol=2, loc="best")
+    _per_acquisition_axes(ax, "std within face [mm]", title)
     return _finish(fig, name, title, "Standard deviation of the points of each face, per acquisition.")
 
 
