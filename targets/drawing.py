@@ -210,9 +210,7 @@ def board_drawing(spec: BoardSpec | None = None, *, page: str = "auto") -> Drawi
     size = spec.block_size_mm
     label = max(1.2, min(3.5, size / 8.0))  # text height that fits three lines in a block
     for f in truth.faces.itertuples():
-        corners = [(f.x_min_mm, f.y_min_mm), (f.x_max_mm, f.y_min_mm), (f.x_max_mm, f.y_max_mm), (f.x_min_mm, f.y_max_mm)]
-        for k, (a, b) in enumerate(zip(corners, corners[1:] + corners[:1])):
-            lines.append(Line(a[0], a[1], b[0], b[1], 0.25, "outline", gid=f"block-{f.face}-{k}"))
+        lines += _rectangle((f.x_min_mm, f.x_max_mm, f.y_min_mm, f.y_max_mm), 0.25, f"block-{f.face}")
         cx, cy = f.centroid_x_mm, f.centroid_y_mm
         texts.append(Text(cx, cy + 0.6 * label, label, f.face, anchor="middle"))
         texts.append(Text(cx, cy - 1.0 * label, label, f"h {f.height_mm:g} mm", anchor="middle"))
@@ -239,6 +237,16 @@ def board_drawing(spec: BoardSpec | None = None, *, page: str = "auto") -> Drawi
     )
 
 
+def _rectangle(bounds: tuple[float, float, float, float], width_mm: float, gid: str) -> list[Line]:
+    """The four edges of (x_min, x_max, y_min, y_max) counter-clockwise, ids ``{gid}-0`` … ``-3``."""
+    x0, x1, y0, y1 = bounds
+    corners = [(x0, y0), (x1, y0), (x1, y1), (x0, y1)]
+    return [
+        Line(a[0], a[1], b[0], b[1], width_mm, "outline", gid=f"{gid}-{k}")
+        for k, (a, b) in enumerate(zip(corners, corners[1:] + corners[:1]))
+    ]
+
+
 def _framed_drawing(
     *,
     title: str,
@@ -255,10 +263,7 @@ def _framed_drawing(
     px0, px1, py0, py1 = plate_bounds
     lines = list(lines)
     texts = list(texts)
-    # plate outline (cut line)
-    corners = [(px0, py0), (px1, py0), (px1, py1), (px0, py1)]
-    for k, (a, b) in enumerate(zip(corners, corners[1:] + corners[:1])):
-        lines.append(Line(a[0], a[1], b[0], b[1], 0.2, "outline", gid=f"outline-{k}"))
+    lines += _rectangle(plate_bounds, 0.2, "outline")  # plate outline (cut line)
     # frame axes outside the plate, from its lower-left corner
     ax_len = min(20.0, 0.5 * (px1 - px0))
     ay_len = min(20.0, 0.5 * (py1 - py0))
