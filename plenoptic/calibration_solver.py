@@ -116,16 +116,6 @@ def inv3(J: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return inv, det
 
 
-def bmv(M: np.ndarray, x: np.ndarray) -> np.ndarray:
-    """Batched matrix-vector product (N, a, b) @ (N, b) -> (N, a)."""
-    return (M * x[:, None, :]).sum(axis=2)
-
-
-def btm(A: np.ndarray, B: np.ndarray) -> np.ndarray:
-    """Batched ``A^T B``: (N, m, a), (N, m, b) -> (N, a, b)."""
-    return (A[:, :, :, None] * B[:, :, None, :]).sum(axis=1)
-
-
 def rotation_from_vector(w: np.ndarray) -> np.ndarray:
     """Rodrigues: rotation vectors (P, 3) -> matrices (P, 3, 3)."""
     w = np.atleast_2d(w)
