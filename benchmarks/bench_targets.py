@@ -59,6 +59,12 @@ def rim_chordal_error_mm(stl_path: Path, truth) -> tuple[int, float]:
 
 
 def main() -> int:
+    with tempfile.TemporaryDirectory(prefix="bench_targets_") as tmp:  # removed afterwards
+        return run(Path(tmp))
+
+
+def run(tmp: Path) -> int:
+    """Measure everything, writing the exported files into ``tmp``."""
     t0 = time.perf_counter()
     import cadquery as cq
 
@@ -70,7 +76,6 @@ def main() -> int:
     spec = BoardSpec()
     results = HERE / "results"
     results.mkdir(exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix="bench_targets_"))
 
     # baselines
     t_truth, _ = timed(lambda: board_truth(spec))
