@@ -46,10 +46,12 @@ def register(app: typer.Typer) -> None:
         from reports.report import summarize, write_report, write_table
         from targets import BoardSpec, board_truth
 
+        out = Path(out)
+        if out.exists() and not out.is_dir():  # before the batch, not after hours of it
+            raise ValueError(f"--out: {str(out)!r} exists and is not a directory")
         methods = resolve_methods(method)
         spec = BoardSpec.from_toml(board) if board is not None else BoardSpec()
         truth = board_truth(spec)
-        out = Path(out)
         with Progress(
             TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
             disable=quiet, transient=True,
