@@ -215,6 +215,13 @@ def register(app: typer.Typer) -> None:
         }
         base = CircleGridSpec.from_toml(spec).to_dict() if spec is not None else {}
         if propose:
+            sized = [flag for flag, value in (("--rows", rows), ("--cols", cols), ("--pitch-mm", pitch_mm),
+                                              ("--dot-mm", dot_mm)) if value is not None]
+            if sized:
+                raise ValueError(
+                    f"{'/'.join(sized)}: --propose chooses the grid size itself; drop {'/'.join(sized)} "
+                    f"or --propose"
+                )
             specs = _propose(
                 distance_mm, focal_length_mm, pixel_size_mm, sensor_px, effective_resolution,
                 min_dot_px, fill_fraction, {k: v for k, v in {**base, **overrides}.items()
