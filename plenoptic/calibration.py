@@ -77,7 +77,6 @@ from typing import Any, Callable, Sequence
 
 import numpy as np
 import pandas as pd
-from scipy import optimize, stats
 
 from plenoptic import calibration_solver as cs
 from plenoptic.calibration_data import (
@@ -381,6 +380,8 @@ def _run(data: _Data, W: np.ndarray, base: ProjectionModel, terms: Sequence[str]
         kw = dict(method="lm")
     else:
         kw = dict(method="trf", tr_solver="lsmr", loss=loss, f_scale=f_scale, bounds=(lb, ub))
+    from scipy import optimize  # here, not at import: ~0.3 s that every `import plenoptic` paid
+
     res = optimize.least_squares(
         prob.fun, x0, jac=prob.jac, x_scale=1.0, xtol=tol, ftol=tol, gtol=tol,
         max_nfev=max_nfev, **kw,
@@ -457,6 +458,8 @@ def _wald_p(fit: _Fit, cov_u: np.ndarray, term: str, nominal: ProjectionModel) -
         w = float(d @ np.linalg.solve(C, d))
     except np.linalg.LinAlgError:
         return 1.0
+    from scipy import stats  # here, not at import: ~0.45 s
+
     return float(stats.chi2.sf(w, len(idx)))
 
 
