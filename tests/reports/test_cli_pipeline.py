@@ -46,6 +46,7 @@ def test_assess_noise_free_exports_with_a_corrupt_one(exports, tmp_path, run_cli
     assert sorted(faces["acquisition"].unique()) == ["acq_001", "acq_002"]  # ... and skipped
     assert faces["error_mm"].abs().max() <= 0.01  # noise-free capture, cad: <= 10 um on every face
     pq = pd.read_parquet(out / "faces.parquet")
+    # rtol=1e-12: the CSV side went through float text; Parquet is exact
     pd.testing.assert_series_equal(pq["error_mm"], faces["error_mm"], check_exact=False, rtol=1e-12)
     fails = pd.read_csv(out / "tables" / "failures.csv")
     assert fails["input"].str.endswith("broken.pcd").any()

@@ -49,12 +49,13 @@ def test_summary_by_first_principles(truth):
     s = summarize(synthetic_faces(truth)).set_index(["distance_mm", "method"])
     steps = np.array([-0.3, -0.1, 0.1, 0.3])
     # the steps average to zero: every face's mean error is exactly the bias
+    # abs=1e-12: sums of a few hundred O(1) float64 terms, far below any real discrepancy
     assert s.loc[(450.0, "cad"), "mean_abs_error_mm"] == pytest.approx(0.5, abs=1e-12)
     assert s.loc[(750.0, "height_lsq"), "mean_abs_error_mm"] == pytest.approx(1.0, abs=1e-12)
     assert s.loc[(450.0, "cad"), "repeatability_mm"] == pytest.approx(np.std(steps, ddof=1), abs=1e-12)
     assert s.loc[(450.0, "cad"), "range_mm"] == pytest.approx(0.6, abs=1e-12)
     assert s.loc[(450.0, "cad"), "std_mm"] == pytest.approx(0.915, abs=1e-12)  # mean of 0.90..0.93
-    assert s.loc[(450.0, "cad"), "std_min_mm"] == pytest.approx(0.90)
+    assert s.loc[(450.0, "cad"), "std_min_mm"] == pytest.approx(0.90)  # default rel 1e-6: a copied float
     assert s.loc[(450.0, "cad"), "n_faces"] == 49 and s.loc[(450.0, "cad"), "n_acquisitions"] == ACQ
     # the thesis numbers sit beside the methods the thesis used, not beside cad
     assert s.loc[(450.0, "height_lsq"), "thesis_error_mm"] == 0.9
@@ -100,6 +101,7 @@ def test_tables_on_disk_equal_the_in_memory_results(written):
     csv["alias"] = csv["alias"].fillna("").astype(str)
     expect = faces.copy()
     expect["alias"] = expect["alias"].astype(str)
+    # rtol=1e-12: CSV stores floats as repr text; only the last bit may differ on the round trip
     pd.testing.assert_frame_equal(csv, expect, check_dtype=False, check_exact=False, rtol=1e-12)
     pq = pd.read_parquet(out / "faces.parquet")
     pd.testing.assert_frame_equal(pq.reset_index(drop=True), faces, check_dtype=False)
