@@ -37,6 +37,7 @@ __all__ = [
     "export",
     "atomic_output",
     "write_text_atomic",
+    "check_mesh_tolerances",
 ]
 
 SOLID_SUFFIXES = (".step", ".stp", ".stl", ".3mf")
@@ -172,9 +173,7 @@ def export(
         with atomic_output(path, overwrite=overwrite) as tmp:
             write_drawing(drawing, tmp, fmt=suffix[1:])
         return path
-    for name, value in (("tolerance_mm", tolerance_mm), ("angular_tolerance_rad", angular_tolerance_rad)):
-        if not (isinstance(value, (int, float)) and value > 0 and value < float("inf")):
-            raise ExportError(f"{name}: must be a finite number > 0, got {value!r}")
+    check_mesh_tolerances(tolerance_mm, angular_tolerance_rad)
     shape = _as_shape(obj, parts=suffix == ".3mf")
     with atomic_output(path, overwrite=overwrite) as tmp:
         if suffix == ".3mf":
@@ -201,6 +200,19 @@ def export(
             if status != IFSelect_ReturnStatus.IFSelect_RetDone:
                 raise ExportError(f"{path}: the STEP writer failed ({status})")
     return path
+
+
+def check_mesh_tolerances(
+    tolerance_mm: float, angular_tolerance_rad: float = DEFAULT_ANGULAR_TOLERANCE_RAD
+) -> None:
+    """Raise :class:`ExportError` unless both STL/3MF tolerances are finite numbers > 0.
+
+    :func:`export` calls it; callers writing several files call it first so a bad tolerance
+    is refused before anything is written.
+    """
+    for name, value in (("tolerance_mm", tolerance_mm), ("angular_tolerance_rad", angular_tolerance_rad)):
+        if not (isinstance(value, (int, float)) and value > 0 and value < float("inf")):
+            raise ExportError(f"{name}: must be a finite number > 0, got {value!r}")
 
 
 def _as_shape(obj: Any, parts: bool = False) -> Any:

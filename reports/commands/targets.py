@@ -48,10 +48,11 @@ def _check_outputs(spec: Path | None, outputs: list[Path]) -> None:
         seen[resolved] = Path(out)
 
 
-def _check_suffixes(outputs: list[Path]) -> None:
-    """Reject an unsupported --out suffix before anything is written."""
-    from targets.export import DRAWING_SUFFIXES, SOLID_SUFFIXES
+def _check_suffixes(outputs: list[Path], tolerance_mm: float) -> None:
+    """Reject an unsupported --out suffix or a bad --tolerance-mm before anything is written."""
+    from targets.export import DRAWING_SUFFIXES, SOLID_SUFFIXES, check_mesh_tolerances
 
+    check_mesh_tolerances(tolerance_mm)
     for out in outputs:
         if Path(out).suffix.lower() not in SOLID_SUFFIXES + DRAWING_SUFFIXES:
             raise ValueError(
@@ -101,7 +102,7 @@ def register(app: typer.Typer) -> None:
                 "board: nothing to do; give --out FILE (.step/.stl/.svg/.pdf/.dxf), --write-spec FILE or "
                 "--truth-csv FILE"
             )
-        _check_suffixes(out)
+        _check_suffixes(out, tolerance_mm)
         outputs = [*out, *(p for p in (write_spec, truth_csv) if p is not None)]
         _check_outputs(spec, outputs)
         for target in outputs:
@@ -235,7 +236,7 @@ def register(app: typer.Typer) -> None:
                     "FILE, --truth-csv FILE or --propose"
                 )
         solid_suffixes = (".step", ".stp", ".stl")
-        _check_suffixes(out)
+        _check_suffixes(out, tolerance_mm)
         outputs = [*out, *(p for p in (write_spec, truth_csv) if p is not None)]
         _check_outputs(spec, outputs)
         # the 1:1 drawing is laid out once per grid and before any file is written, so a bad or

@@ -64,6 +64,8 @@ def test_mistakes_in_outputs_are_refused_before_anything_is_written(run_cli, tmp
     # the drawing's page is checked before the (earlier listed) solid is written
     r = run_cli("target", "--out", tmp_path / "t.step", "--out", tmp_path / "t.svg", "--page", "B5")
     assert r.code == 2 and r.err.startswith("error: page") and not list(tmp_path.iterdir())
+    r = run_cli("board", "--out", tmp_path / "b.svg", "--out", tmp_path / "b.stl", "--tolerance-mm", "0")
+    assert r.code == 2 and r.err.startswith("error: tolerance_mm") and not list(tmp_path.iterdir())
     # --propose chooses the size: a size flag given with it would be silently dropped
     r = run_cli("target", "--propose", "--rows", "5", "--dot-mm", "3", "--out", tmp_path / "t.svg")
     assert r.code == 2 and r.err.startswith("error: --rows/--dot-mm") and not list(tmp_path.iterdir())
