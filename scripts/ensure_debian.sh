@@ -13,7 +13,9 @@ for spec in "$@"; do
     elif [[ "$evidence" == /* ]]; then
         [[ -e "$evidence" ]] && continue
     else
-        /sbin/ldconfig -p 2>/dev/null | grep -q "$evidence" && continue
+        # not grep -q: it would quit at the first match and, under pipefail, ldconfig's SIGPIPE
+        # (once its listing outgrows the pipe buffer) would count a present library as missing
+        /sbin/ldconfig -p 2>/dev/null | grep -F "$evidence" >/dev/null && continue
     fi
     missing+=("$pkg")
 done
