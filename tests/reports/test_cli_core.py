@@ -30,8 +30,12 @@ def test_every_command_has_help(run_cli, name):
     result = run_cli(name, "--help")
     assert result.code == 0, result
     assert "Usage" in result.out and name in result.out
-    # every option documents itself: no option line without text after it
-    assert "--help" in result.out
+    # every option documents itself: no option without help text
+    import typer.main
+
+    command = typer.main.get_command(app).commands[name]
+    undocumented = [p.name for p in command.params if p.param_type_name == "option" and not (p.help or "").strip()]
+    assert not undocumented, f"{name}: options without --help text: {undocumented}"
 
 
 def test_unknown_command_is_a_usage_error(run_cli):
