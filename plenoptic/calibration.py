@@ -85,6 +85,7 @@ from plenoptic.calibration_data import (
     DegenerateCalibrationError,
     ObservationError,
     check_observations,
+    planar_grid_mm,
     read_observations,
     sigma_v_at,
     simulate_observations,
@@ -107,6 +108,7 @@ __all__ = [
     "calibrate",
     "evaluate_observations",
     "sigma_v_at",
+    "planar_grid_mm",
 ]
 
 TERM_ORDER = ("tilt", "shift", "k1", "k2", "d1", "d2", "dd")

@@ -28,6 +28,7 @@ __all__ = [
     "read_observations",
     "write_observations",
     "sigma_v_at",
+    "planar_grid_mm",
     "simulate_observations",
     "target_poses",
 ]
@@ -142,6 +143,30 @@ def sigma_v_at(v: Any, sigma_v: float | Callable[[np.ndarray], np.ndarray]) -> n
 
 def _rng(rng: np.random.Generator | int | None) -> np.random.Generator:
     return rng if isinstance(rng, np.random.Generator) else np.random.default_rng(rng)
+
+
+def planar_grid_mm(rows: int = 6, cols: int = 10, pitch_mm: float = 15.0) -> np.ndarray:
+    """Dot centres of a regular planar target, centred on the target-frame origin.
+
+    Parameters
+    ----------
+    rows, cols : int
+        Dot rows (along y) and columns (along x), each >= 2. Default 6 × 10, the
+        ``targets.CircleGridSpec()`` default layout.
+    pitch_mm : float
+        Dot pitch (mm, > 0).
+
+    Returns
+    -------
+    ndarray, shape (rows · cols, 3)
+        ``(x, y, 0)`` in mm, row by row (column index varying fastest).
+    """
+    ok_int = all(isinstance(n, (int, np.integer)) and not isinstance(n, bool) and n >= 2 for n in (rows, cols))
+    pitch = float(pitch_mm) if isinstance(pitch_mm, (int, float, np.number)) else math.nan
+    if not ok_int or not (math.isfinite(pitch) and pitch > 0):
+        raise CalibrationError(f"rows/cols/pitch_mm: expected >= 2 x 2 dots and a pitch > 0 mm, got {rows!r} x {cols!r}, {pitch_mm!r}")
+    gx, gy = np.meshgrid((np.arange(cols) - (cols - 1) / 2) * pitch, (np.arange(rows) - (rows - 1) / 2) * pitch)
+    return np.column_stack([gx.ravel(), gy.ravel(), np.zeros(gx.size)])
 
 
 def _grid_points(grid_points_mm: Any) -> np.ndarray:

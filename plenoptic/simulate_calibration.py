@@ -60,7 +60,7 @@ def camera_calibration(
     n_poses: int = 8,
     sigma_px: float = 0.3,
     sigma_v: float | None = None,
-    grid_spec: Any = None,
+    grid_points_mm: Any = None,
     perturbation: dict[str, float] | None = None,
     terms: Any = "auto",
     rng: np.random.Generator | int | None = 0,
@@ -71,10 +71,10 @@ def camera_calibration(
     ----------
     camera : SimulatedCamera
     mode : {"calibrated", "true", "perturbed"}
-        ``"calibrated"`` (default): simulate circle-grid observations of a
-        :func:`targets.circle_grid_truth` target at ``n_poses`` poses around ``distance_mm`` with
-        the true model, then :func:`plenoptic.calibration.calibrate` them starting from the true
-        model (seed 001 §2.5, §3.3). ``"true"``: use the true model (no calibration error).
+        ``"calibrated"`` (default): simulate circle-grid observations of a planar target at
+        ``n_poses`` poses around ``distance_mm`` with the true model, then
+        :func:`plenoptic.calibration.calibrate` them starting from a nominal model a few per cent
+        off the truth with every optional term at zero (seed 001 §2.5, §3.3). ``"true"``: use the true model (no calibration error).
         ``"perturbed"``: the true model with ``perturbation`` (``{field: relative change}``,
         e.g. ``{"mla_sensor_distance_mm": 0.01}``) applied.
     distance_mm : float
@@ -87,8 +87,10 @@ def camera_calibration(
         Virtual-depth noise of a dot centre at ``v = 2`` (scaled by ``(v/2)²`` by
         :func:`plenoptic.calibration.simulate_observations`, eq. 2.8). Default:
         ``THESIS_SCENE["calibration_sigma_v"]``.
-    grid_spec : CircleGridSpec, optional
-        The target; default :class:`targets.CircleGridSpec` defaults.
+    grid_points_mm : array_like (N, 3), optional
+        Dot centres of the target in its own frame, mm (e.g. ``targets.circle_grid_truth(spec)
+        .centres_mm``). Default: :func:`plenoptic.calibration.planar_grid_mm` (6 × 10 dots on a
+        15 mm pitch, the ``targets.CircleGridSpec()`` layout).
     perturbation : dict, optional
         Relative changes of model fields for ``mode="perturbed"``.
     terms : passed to :func:`plenoptic.calibration.calibrate`.
@@ -116,20 +118,18 @@ def camera_calibration(
         model = dataclasses.replace(true_model, **changes)
         return CameraCalibration(model=model, mode="perturbed", parameters={"perturbation": pert})
     # mode == "calibrated"
-    from plenoptic.calibration import calibrate, simulate_observations, target_poses
-    from targets import CircleGridSpec, circle_grid_truth
+    from plenoptic.calibration import calibrate, planar_grid_mm, simulate_observations, target_poses
 
     gen = _rng(rng)
     seed = int(gen.integers(0, 2**31 - 1))
     if int(n_poses) < 3:
         raise SimulationError(f"n_poses: expected >= 3 target poses, got {n_poses!r}")
-    spec = CircleGridSpec() if grid_spec is None else grid_spec
-    grid = circle_grid_truth(spec)
+    grid = planar_grid_mm() if grid_points_mm is None else grid_points_mm
     poses = target_poses(int(n_poses), model=true_model, distance_mm=distance_mm, rng=seed)
     if sigma_v is None:
         sigma_v = float(THESIS_SCENE["calibration_sigma_v"])
     obs = simulate_observations(
-        true_model, grid.centres_mm, poses, sigma_px=float(sigma_px), sigma_v=float(sigma_v), rng=seed
+        true_model, grid, poses, sigma_px=float(sigma_px), sigma_v=float(sigma_v), rng=seed
     )
     # start from the lens's nominal data, not from the truth: a few per cent off, as a datasheet is
     # and with an ideal lens: every optional term (tilt, shift, distortions) starts at zero

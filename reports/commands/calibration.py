@@ -75,9 +75,7 @@ def register(app: typer.Typer) -> None:
         overwrite: bool = typer.Option(False, "--overwrite", help="Replace an existing OUT file."),
     ) -> None:
         """Simulate circle-grid observations through a camera, for trying `plenometry calibrate`."""
-        import numpy as np
-
-        from plenoptic.calibration import CalibrationError, simulate_observations, target_poses, write_observations
+        from plenoptic.calibration import CalibrationError, planar_grid_mm, simulate_observations, target_poses, write_observations
 
         from ._common import parse_float_list
 
@@ -86,10 +84,7 @@ def register(app: typer.Typer) -> None:
         rng = (None if distance_range is None else tuple(parse_float_list(distance_range, "--distance-range")))
         if rng is not None and len(rng) != 2:
             raise CalibrationError(f"--distance-range: expected near,far, got {distance_range!r}")
-        if rows < 2 or cols < 2 or not (pitch_mm > 0 and math.isfinite(pitch_mm)):
-            raise CalibrationError(f"--rows/--cols/--pitch-mm: expected >= 2 x 2 dots and a pitch > 0, got {rows} x {cols}, {pitch_mm}")
-        gx, gy = np.meshgrid((np.arange(cols) - (cols - 1) / 2) * pitch_mm, (np.arange(rows) - (rows - 1) / 2) * pitch_mm)
-        grid = np.column_stack([gx.ravel(), gy.ravel(), np.zeros(gx.size)])
+        grid = planar_grid_mm(rows, cols, pitch_mm)
         T = target_poses(poses, model=model, distance_range_mm=rng, max_tilt_rad=math.radians(max_tilt_deg), rng=seed)
         obs = simulate_observations(model, grid, T, sigma_px=sigma_px, sigma_v=sigma_v, rng=seed + 1)
         write_observations(obs, out, overwrite=overwrite)

@@ -364,3 +364,17 @@ def test_variable_projection_jacobian_matches_finite_differences_of_the_reduced_
         fd = (prob.fun(u0 + du) - prob.fun(u0 - du)) / (2 * h)
         # relative to the column norm: FD truncation and pose-solve tolerance ~1e-6
         assert np.linalg.norm(fd - J[:, j]) <= 1e-4 * np.linalg.norm(J[:, j]), names[j]
+
+
+def test_planar_grid_is_the_circle_grid_target_layout():
+    from targets import CircleGridSpec, circle_grid_truth
+
+    from plenoptic.calibration import planar_grid_mm
+
+    # the default is the CircleGridSpec() layout (plenoptic builds it without importing targets)
+    np.testing.assert_array_equal(planar_grid_mm(), circle_grid_truth(CircleGridSpec()).centres_mm)
+    g = planar_grid_mm(7, 11, 15.0)
+    np.testing.assert_array_equal(g, grid_points(11, 7, 15.0))
+    for bad in [(1, 10, 15.0), (6, 10, 0.0), (6, 10, float("nan")), (6.5, 10, 15.0)]:
+        with pytest.raises(CalibrationError, match="rows/cols/pitch_mm"):
+            planar_grid_mm(*bad)
