@@ -247,7 +247,7 @@ def _context(result: Any, *, charts: bool = True) -> dict:
             "bland_altman": ba, "repeatability": rep_summary, "reproducibility": repro, "prediction": prediction,
             "acceptance": acceptance, "skipped": skipped, "notes": list(result.notes), "alpha": alpha,
             "confidence": result.confidence, "metric": result.metric, "n_resamples": result.n_resamples,
-            "seed": result.seed, "holm_family": getattr(result, "holm_family", "pair")}
+            "seed": result.seed, "holm_family": result.holm_family}
 
 
 def _env():

@@ -376,11 +376,9 @@ class _Predictor:
 
 def _comparison_sections(faces: pd.DataFrame, camera: Any, notes: list[str]) -> list:
     """The runs (distance × method) compared statistically (metrology.compare), as a section."""
-    try:
-        from metrology.compare import compare_runs
-        from reports.comparison import comparison_fragment
-    except ImportError:
-        return []
+    from metrology.compare import compare_runs
+
+    from .comparison import comparison_fragment
     from .report import ReportSection
 
     if faces["acquisition"].nunique() < 4:  # >= 2 acquisitions per run are needed
