@@ -11,6 +11,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from plenoptic import depth as dp
+from plenoptic import projection, simulate
 
 SQ3 = math.sqrt(3.0)
 
@@ -57,7 +58,6 @@ def test_b_l0_from_focus_matches_eq_2_16_and_the_projection_convention():
 
 
 def test_agrees_with_the_projection_model():
-    projection = pytest.importorskip("plenoptic.projection")
     m = projection.default_camera()
     b = m.mla_sensor_distance_mm
     b0 = m.image_distance_mm - 2 * b  # the agreed convention b_L = B_L + (v − 2) B
@@ -189,7 +189,6 @@ def test_baseline_is_the_longest_lattice_distance_not_above_v_d(v, D, types):
 
 
 def test_from_projection_model_and_the_simulator_agree():
-    projection = pytest.importorskip("plenoptic.projection")
     m = projection.default_camera()
     acc = dp.DepthAccuracy.from_projection_model(m, 23.0, 0.1)
     assert acc.b_l0_mm == pytest.approx(m.image_distance_mm - 2 * m.mla_sensor_distance_mm, rel=1e-15)
@@ -197,9 +196,6 @@ def test_from_projection_model_and_the_simulator_agree():
     a = np.array([400.0, 450.0, 600.0, 750.0, 950.0])
     v = acc.virtual_depth(a)
     assert np.allclose(v, m.virtual_depth_from_object_distance(a), rtol=1e-12)
-    simulate = pytest.importorskip("plenoptic.simulate")
-    if not hasattr(simulate, "expected_sigma_mm"):
-        pytest.skip("simulator has no expected_sigma_mm")
     cam = simulate.SimulatedCamera(model=m, micro_lens_diameter_px=23.0, sigma_px=0.1)
     # the simulator's theoretical σ (eq. 2.10 on σ_v) and this model are the same prediction
     assert np.allclose(simulate.expected_sigma_mm(cam, a), acc.sigma_distance_mm(a), rtol=1e-9)
