@@ -89,6 +89,7 @@ def test_form_figures_on_planes_noise_and_an_outlier():
     noisy[:, 2] += gen.uniform(-0.05, 0.05, 1000)  # a uniform slab: min zone -> its 0.1 mm thickness
     g = form_figures(noisy)
     normal_z = 1.0 / np.sqrt(1 + 0.3**2 + 0.2**2)  # vertical slab thickness seen along the normal
+    # 1000 uniform points fill the 0.1 mm slab to < 1 % of its thickness (0.6 % here); 2 % margin
     assert g["flatness_minzone_mm"] == pytest.approx(0.1 * normal_z, rel=0.02)
     assert g["flatness_minzone_mm"] <= g["flatness_mm"] + 1e-12
     spiked = noisy.copy()

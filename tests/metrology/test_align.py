@@ -44,6 +44,7 @@ def _angle(r):
 def test_rotation_to_z_is_proper_and_maps_normal(normal):
     r = rotation_to_z(normal)
     n = np.asarray(normal, float) / np.linalg.norm(normal)
+    # a rotation built from the normal: exact up to float64 rounding
     assert np.allclose(r @ n, [0, 0, 1], atol=1e-12)
     assert np.linalg.det(r) == pytest.approx(1.0, abs=1e-12)  # proper rotation, no reflection
     assert np.allclose(r @ r.T, np.eye(3), atol=1e-12)
@@ -55,6 +56,7 @@ def test_elementary_sequence_eq_3_12():
     r, alpha, beta = elementary_rotation(n, gamma_rad=0.4)
     assert abs((rot_x(alpha) @ n)[1]) < 1e-15  # Rot(x, α) levels the slope in yz
     assert abs((rot_y(beta) @ rot_x(alpha) @ n)[0]) < 1e-15  # Rot(y, β) levels the slope in xz
+    # three elementary rotations of a unit vector: a few ulps
     assert np.allclose(r @ n, [0, 0, 1], atol=1e-15)
     assert np.allclose(r, rot_z(0.4) @ rot_y(beta) @ rot_x(alpha))
     # elementary and direct differ only by a rotation about z
@@ -65,6 +67,7 @@ def test_elementary_sequence_eq_3_12():
 def test_transform_helpers_round_trip():
     t = camera_from_board()
     p = np.random.default_rng(0).normal(size=(50, 3))
+    # forward and inverse rigid transform of unit-scale points: rounding only
     assert np.allclose(apply_transform(invert_transform(t), apply_transform(t, p)), p, atol=1e-12)
 
 
@@ -81,6 +84,7 @@ def test_coarse_and_refine_recover_pose_of_asymmetric_board(quarter, extra_deg):
     t1, _ = refine_in_plane(cloud, ASYM, t0)
     err1 = t1 @ cfb
     assert np.abs(err1[:2, 3]).max() < 0.05  # face mid-ranges of 1200 points/face: tens of µm
+    # face centres good to < 0.05 mm (above) over a ~180 mm baseline: <= ~3e-4 rad
     assert abs(np.arctan2(err1[1, 0], err1[0, 0])) < 3e-4
 
 

@@ -206,6 +206,7 @@ def test_welch_effect_sizes_and_bootstrap_match_closed_forms():
     va, vb, na, nb = xa.var(ddof=1), xb.var(ddof=1), xa.size, xb.size
     t = (xb.mean() - xa.mean()) / math.sqrt(va / na + vb / nb)
     df = (va / na + vb / nb) ** 2 / ((va / na) ** 2 / (na - 1) + (vb / nb) ** 2 / (nb - 1))  # Welch–Satterthwaite
+    # same closed forms as scipy, only the summation order differs: rel 1e-12
     assert row["statistic"] == pytest.approx(t, rel=1e-12)
     assert row["df"] == pytest.approx(df, rel=1e-12)
     assert row["p_value"] == pytest.approx(2 * stats.t.sf(abs(t), df), rel=1e-9)
@@ -265,6 +266,7 @@ def test_paired_design_is_detected_and_sees_what_independent_tests_miss():
     assert res.flagged_faces() == ["r4c2"]
     assert res.flagged_faces(rank=True) == ["r4c2"]
     p = res.pairwise[(res.pairwise["design"] == "paired")].set_index("item")
+    # 4 standard errors of a mean of 30 differences of two 0.01 mm method noises
     assert p.loc["r4c2", "diff_mm"] == pytest.approx(0.03, abs=4 * 0.01 * math.sqrt(2 / 30))
     assert (p["n_a"] == 30).all() and (p["df"] == 29).all()
 
@@ -277,12 +279,14 @@ def test_bland_altman_matches_closed_form():
     b = table[(table.method == "tls") & (table.face == "r1c5")].sort_values("acquisition")["error_mm"].to_numpy()
     d = b - a
     row = ba.loc["r1c5"]
+    # the same mean and SD computed another way: rounding only
     assert row["bias_mm"] == pytest.approx(d.mean(), rel=1e-12)
     assert row["sd_mm"] == pytest.approx(d.std(ddof=1), rel=1e-12)
     assert row["loa_high_mm"] == pytest.approx(d.mean() + 1.959963984540054 * d.std(ddof=1), rel=1e-12)
     assert row["loa_low_ci_low_mm"] < row["loa_low_mm"] < row["loa_low_ci_high_mm"]
     # the pooled row holds every acquisition × face difference; the shifted face moves its bias
     assert ba.loc["all", "n"] == 30 * 49
+    # the shift is 0.03 mm; the mean of 30 differences has an SE of ~0.003 mm
     assert ba.loc["r4c2", "bias_mm"] == pytest.approx(0.03, abs=0.01)
     assert len(res.bland_altman_points) == 30 * 49
 
@@ -338,6 +342,7 @@ def test_predicted_vs_measured_ratio_and_distance_exponent():
     one = pr[(pr.group == "45 cm") & (pr.face == "r3c3")].iloc[0]
     assert one["distance_mm"] == pytest.approx(450.0 - 18.0)  # plate-top distance minus the CAD height
     dep = res.distance_dependence.iloc[0]
+    # the predictor is exactly a^2: the fitted exponent is 2 to rounding
     assert dep["predicted_exponent"] == pytest.approx(2.0, abs=1e-9)
     assert dep["measured_exponent"] == pytest.approx(2.0, abs=0.1)  # 1 % on each median -> ~0.04
 
@@ -400,6 +405,7 @@ def test_csv_parquet_directory_and_dataframe_give_the_same_result(tmp_path):
     b.to_csv(tmp_path / "b.csv", index=False)
     from_files = compare_runs([tmp_path / "A", tmp_path / "b.csv"], ["A", "B"], n_resamples=199)
     from_frames = compare_runs([a, b], ["A", "B"], n_resamples=199)
+    # pandas writes float64 to CSV round-trippably: the tables agree to rounding
     pd.testing.assert_frame_equal(from_files.pairwise, from_frames.pairwise, check_exact=False, rtol=1e-12)
     assert from_files.flagged_faces() == ["r1c1"]
     assert [r.label for r in load_runs([tmp_path / "A"])] == ["A"]  # directory name is the default label

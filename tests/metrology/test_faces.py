@@ -121,6 +121,7 @@ def test_statistics_closed_forms_and_statuses():
                             "flatness_minzone_mm"]].isna().any().any()  # NaN only with a flag
     k = 10
     z = pts[labels == k, 2] - TRUTH.plate_top_z_mm
+    # the same estimators as numpy, another summation order: 1e-12 mm
     assert out.mean_mm[k] == pytest.approx(z.mean(), abs=1e-12)
     assert out.std_mm[k] == pytest.approx(np.std(z, ddof=1), abs=1e-12)  # seed 001 eq. (3.14), N - 1
     assert out.median_mm[k] == pytest.approx(np.median(z))
@@ -130,6 +131,7 @@ def test_statistics_closed_forms_and_statuses():
     # default reference: the lowest face with status ok
     ref = out.loc[ok].assign(h=f.height_mm[ok]).sort_values(["h"], kind="stable").index[0]
     assert out.relative_mm[ref] == 0.0
+    # a difference of two stored errors: rounding only
     np.testing.assert_allclose(out.relative_error_mm, out.error_mm - out.error_mm[ref], atol=1e-12)
 
 
@@ -154,6 +156,7 @@ def test_aggregate_over_acquisitions():
         rows.append(face_statistics(p, seg.labels, TRUTH).assign(acquisition=a))
     agg = aggregate(pd.concat(rows, ignore_index=True))
     assert len(agg) == len(TRUTH.faces)
+    # exact shifts of the same points: means and SDs agree to rounding (np.allclose defaults)
     assert np.allclose(agg.mean_of_means_mm - agg.truth_mm, np.mean(shifts))
     assert np.allclose(agg.repeatability_mm, np.std(shifts, ddof=1))  # std of the means, N - 1
     assert np.allclose(agg.range_mm, 0.4)
@@ -177,6 +180,7 @@ def test_numba_and_numpy_paths_agree(monkeypatch):
     la, za, _ = _label_cloud(cam, t, TRUTH, grid, "footprint", 0.7, None, None, use_numba=True)
     lb, zb, _ = _label_cloud(cam, t, TRUTH, grid, "footprint", 0.7, None, None, use_numba=False)
     np.testing.assert_array_equal(la, lb)
+    # the same transform in compiled and numpy code: operation order differs, rounding only
     np.testing.assert_allclose(za, zb, rtol=0, atol=1e-12)
     fast = stats.face_statistics(cam, la, TRUTH, z_board_mm=za)
     monkeypatch.setattr(stats, "_USE_NUMBA", False)

@@ -74,6 +74,7 @@ def test_metres_warning_with_evidence_and_units_conversion(tmp_path, points):
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         c = read_cloud(path, units="m")
+    # m -> mm is one multiplication by 1000: at most one rounding
     np.testing.assert_allclose(c.points_mm, points, rtol=1e-15)
 
 

@@ -71,6 +71,7 @@ def test_elementary_and_direct_rotations_give_the_same_pose(default_capture):
     cloud, _ = default_capture
     a = assess(cloud, TRUTH, "tls")
     b = assess(cloud, TRUTH, "tls", rotation="elementary")
+    # two rotation constructions of the same normal, then the same fits: agreement to rounding
     assert np.abs(a.board_from_camera - b.board_from_camera).max() < 1e-9
     assert b.diagnostics["rotation"] == "elementary" and np.isfinite(b.diagnostics["alpha_rad"])
 
@@ -227,6 +228,7 @@ def test_gate_follows_a_biased_face_instead_of_truncating_it():
     out = a.faces.set_index("face")
     # a gate centred on the CAD top would cut the upper tail and pull the mean towards 0
     assert out.loc["r3c3", "error_mm"] == pytest.approx(2.5, abs=0.1)
+    # std of ~2200 N(0, 0.9) heights: relative SE ~1.5 %, so 5 % is ~3 SE
     assert out.loc["r3c3", "std_mm"] == pytest.approx(0.9, rel=0.05)
 
 

@@ -69,6 +69,7 @@ def test_height_lsq_fails_on_near_vertical_nist_plane_where_tls_does_not():
     hl = fit_plane(pts, "height_lsq")
     a_tls, _ = _deviation(tls, c_ref, n_ref)
     a_hl, _ = _deviation(hl, c_ref, n_ref)
+    # issue 5 bar for the NIST sets: <= 0.01 µrad in normal
     assert a_tls < 1e-8
     assert a_hl > 0.1  # the vertical-residual regression is ill-posed for a plane with normal ≈ +y
     assert hl.condition_number > 10 * tls.condition_number  # and its conditioning figure flags it (647 vs 35)
@@ -87,6 +88,7 @@ def test_every_method_exact_on_noise_free_tilted_plane(method):
     # normal points towards the origin (the camera): the stated orientation rule
     assert pl.normal @ pl.centroid < 0
     assert abs(abs(pl.normal @ n_true) - 1) < 1e-12  # exact data: agreement to rounding
+    # exact data at 450 mm: the centroid lies on the plane to float64 rounding (~1e-13 mm)
     assert abs((pl.centroid - pts[0]) @ n_true) < 1e-9
 
 
@@ -136,6 +138,7 @@ def test_three_points_exact_plane_eq_3_2():
     pl = fit_plane(np.stack([a, b, c]), "three_point")
     n = np.cross(b - a, c - a)
     n /= np.linalg.norm(n)
+    # three exact points: the normal is one normalised cross product, a few ulps at most
     assert abs(abs(pl.normal @ n) - 1) < 1e-15
     assert pl.rms_mm < 1e-14
 
@@ -151,6 +154,7 @@ def test_parallel_planes_share_one_normal():
         groups.append(np.full(100, g))
     pts, groups = np.vstack(pts), np.concatenate(groups)
     pl = fit_plane(pts, "tls", groups=groups, orient="+z")
+    # exact parallel planes: one shared normal to rounding
     assert np.linalg.norm(pl.normal - n) < 1e-12
     assert np.linalg.norm(fit_plane(pts, "tls", orient="+z").normal - n) > 1e-3  # one plane is wrong here
 
@@ -176,4 +180,5 @@ def test_minimum_zone_not_above_lsq_and_rotation_invariant():
     rot = Rotation.from_rotvec([0.4, 0.2, 1.0]).as_matrix()
     moved = pts @ rot.T + [1e3, -2e3, 450.0]
     assert flatness(moved, "minimum_zone") == pytest.approx(mz, rel=1e-7)  # LP tolerance ~1e-9 relative
+    # a rigid motion to 2e3 mm changes the LSQ range by ~5e-14 relative (rounding); 1e-9 is a wide margin
     assert flatness(moved, "lsq") == pytest.approx(lsq, rel=1e-9)
