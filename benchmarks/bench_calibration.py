@@ -20,18 +20,13 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from plenoptic.calibration import calibrate, evaluate_observations, simulate_observations, target_poses
+from plenoptic.calibration import calibrate, evaluate_observations, planar_grid_mm, simulate_observations, target_poses
 from plenoptic.projection import default_camera
 
 RESULTS = Path(__file__).resolve().parent / "results"
 SIGMA_PX, SIGMA_V = 0.05, 0.005
 TRUE_TERMS = dict(tilt_theta_rad=0.004, tilt_sigma_rad=-0.003, shift_x_mm=0.05, shift_y_mm=-0.03,
                   k1=1e-4, k2=-2e-7, d1=2e-4, d2=-3e-7, dd=0.05)
-
-
-def grid(cols: int = 25, rows: int = 20, pitch: float = 8.0) -> np.ndarray:
-    gx, gy = np.meshgrid((np.arange(cols) - (cols - 1) / 2) * pitch, (np.arange(rows) - (rows - 1) / 2) * pitch)
-    return np.column_stack([gx.ravel(), gy.ravel(), np.zeros(gx.size)])
 
 
 def timed(fn, repeat: int = 1):
@@ -47,7 +42,7 @@ def main() -> None:
     RESULTS.mkdir(parents=True, exist_ok=True)
     true = default_camera().replace(**TRUE_TERMS)
     nominal = default_camera()
-    g = grid()
+    g = planar_grid_mm(rows=20, cols=25, pitch_mm=8.0)
     poses = target_poses(40, model=true, rng=1)
     obs_all = simulate_observations(true, g, poses, sigma_px=SIGMA_PX, sigma_v=SIGMA_V, rng=2)
     held = simulate_observations(true, g, target_poses(10, model=true, rng=99), sigma_px=0.0, sigma_v=0.0, rng=3)
