@@ -227,6 +227,8 @@ def run_demo(
     t_start = time.perf_counter()
     timings: dict[str, float] = {}
     out = Path(out_dir)
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"out_dir: {str(out)!r} exists and is not a directory")
     acq_dir = out / "acquisitions"
     out.mkdir(parents=True, exist_ok=True)
     spec = BoardSpec()

@@ -77,3 +77,11 @@ def test_demo_bad_config_is_refused_before_anything_is_written(tmp_path, change,
     with pytest.raises(ValueError, match=name):
         run_demo(tmp_path / "out", DemoConfig.quick(**change))
     assert not (tmp_path / "out").exists()
+
+
+def test_demo_out_that_is_a_file_is_a_one_line_error(run_cli, tmp_path):
+    target = tmp_path / "afile"
+    target.write_text("keep me")
+    r = run_cli("demo", "--quick", "--quiet", "--out", target)
+    assert r.code == 2 and r.err.startswith("error: out_dir:") and "not a directory" in r.err
+    assert target.read_text() == "keep me"
