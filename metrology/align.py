@@ -43,7 +43,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from .faces import FaceGrid, face_grid
-from .planes import _local_frame
+from .planes import PlaneFitError, _local_frame, check_points
 
 __all__ = [
     "AlignmentError",
@@ -66,6 +66,14 @@ __all__ = [
 
 class AlignmentError(ValueError):
     """The cloud cannot be aligned to the board (too few points, no structure)."""
+
+
+def _check_points(points, name: str, min_points: int) -> np.ndarray:
+    """:func:`metrology.planes.check_points` (float64 (N, 3), finite) raising :class:`AlignmentError`."""
+    try:
+        return check_points(points, name, min_points)
+    except PlaneFitError as exc:
+        raise AlignmentError(str(exc)) from None
 
 
 # ---------------------------------------------------------------------------- elementary tools
@@ -198,9 +206,7 @@ def estimate_board_normal(points, *, max_points: int = 60_000, rng=0) -> np.ndar
     summed scatter of the remaining cells is the common normal (parallel-plane TLS). A coarse
     estimate (mrad under camera noise); the assessment methods refine it.
     """
-    p = np.asarray(points, dtype=np.float64)
-    if p.shape[0] < 10:
-        raise AlignmentError(f"points: need at least 10 points to find the board plane, got {p.shape[0]}")
+    p = _check_points(points, "points", 10)
     idx = subsample(p.shape[0], max_points, rng)
     s = p[idx]
     c = s.mean(axis=0)
@@ -468,7 +474,7 @@ def coarse_pose(points, truth, *, max_points: int = 60_000, cell_mm: float | Non
     the normal; the cloud may cover only part of the board (the part must have height structure
     — a flat patch of one face matches anywhere).
     """
-    p = np.asarray(points, dtype=np.float64)
+    p = _check_points(points, "points", 10)
     grid = face_grid(truth)
     normal = estimate_board_normal(p, max_points=max_points, rng=rng)
     idx = subsample(p.shape[0], max_points, rng)
@@ -602,7 +608,7 @@ def refine_in_plane(points, truth, board_from_camera: np.ndarray, *, iterations:
     """
     grid = face_grid(truth)
     t = board_from_camera.copy()
-    p = np.asarray(points, dtype=np.float64)
+    p = _check_points(points, "points", 1)
     info = {"n_faces_for_inplane": 0}
     if spacing_mm is None:
         b = apply_transform(t, p)
@@ -767,9 +773,7 @@ def register_to_cad(
 
     from .faces import segment_faces
 
-    p = np.asarray(points_mm, dtype=np.float64)
-    if p.ndim != 2 or p.shape[1] != 3 or p.shape[0] < 10:
-        raise AlignmentError(f"points_mm: expected at least 10 points of shape (N, 3), got {p.shape}")
+    p = _check_points(points_mm, "points_mm", 10)
     idx = subsample(p.shape[0], max_points, rng)
     s = p[idx]
     diag: dict = {}
