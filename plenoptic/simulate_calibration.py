@@ -11,6 +11,8 @@ import dataclasses
 from dataclasses import dataclass, field
 from typing import Any
 
+import numpy as np
+
 from plenoptic.projection import OPTIONAL_TERMS
 from plenoptic.simulate_camera import THESIS_SCENE, SimulatedCamera, SimulationError, _jsonable, _rng, model_to_dict
 
