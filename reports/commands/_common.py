@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 from fractions import Fraction
+from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -16,3 +18,14 @@ def parse_float_list(text: str, name: str) -> np.ndarray:
         return np.array([float(Fraction(t)) if "/" in t else float(t) for t in items], dtype=np.float64)
     except (ValueError, ZeroDivisionError) as exc:
         raise ValueError(f"{name}: expected numbers, got {text!r} ({exc})") from None
+
+
+def given_on_command_line(ctx: Any, name: str) -> bool:
+    """True when option ``name`` was set on the command line (not left at its default)."""
+    return ctx.get_parameter_source(name).name not in ("DEFAULT", "DEFAULT_MAP")
+
+
+def refuse_write_spec_over_spec(write_spec: Path, spec: Path | None) -> None:
+    """``--write-spec`` must not name the ``--spec`` input."""
+    if spec is not None and Path(write_spec).resolve() == Path(spec).resolve():
+        raise ValueError(f"--write-spec: {write_spec} is the --spec input; refusing to overwrite an input")

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import typer
 
-from reports.commands._common import parse_float_list
+from reports.commands._common import given_on_command_line, parse_float_list, refuse_write_spec_over_spec
 
 
 def register(app: typer.Typer) -> None:
@@ -52,14 +52,11 @@ def register(app: typer.Typer) -> None:
         from reports.demo import run_demo
         from reports.run_config import effective_demo_config
 
-        def _given(name: str) -> bool:  # set on the command line (not a default)
-            return ctx.get_parameter_source(name).name not in ("DEFAULT", "DEFAULT_MAP")
-
         kw: dict = {}
-        if spec is None or _given("distances"):
+        if spec is None or given_on_command_line(ctx, "distances"):
             kw["distances_mm"] = tuple(float(d) for d in parse_float_list(distances, "--distances"))
         for name, value in (("seed", seed), ("workers", workers), ("calibration", calibration)):
-            if spec is None or _given(name):
+            if spec is None or given_on_command_line(ctx, name):
                 kw[name] = value
         if acquisitions is not None:
             kw["acquisitions"] = acquisitions
@@ -69,8 +66,7 @@ def register(app: typer.Typer) -> None:
             kw["scene"] = {"calibration_terms": calibration_terms}
         config = effective_demo_config(spec, quick=quick, given=kw)
         if write_spec is not None:
-            if spec is not None and Path(write_spec).resolve() == Path(spec).resolve():
-                raise ValueError(f"--write-spec: {write_spec} is the --spec input; refusing to overwrite an input")
+            refuse_write_spec_over_spec(write_spec, spec)
             typer.echo(f"wrote {config.to_toml(write_spec, overwrite=overwrite)}")
             return
         console = Console(stderr=True)

@@ -11,6 +11,8 @@ from pathlib import Path
 
 import typer
 
+from reports.commands._common import given_on_command_line, refuse_write_spec_over_spec
+
 
 def register(app: typer.Typer) -> None:
     """Add the ``simulate`` command to ``app``."""
@@ -91,13 +93,12 @@ def register(app: typer.Typer) -> None:
         given = {k: v for k, v in ctx.params.items() if k in SimulateSettings.__dataclass_fields__}
         if spec is not None:  # the file fills what the command line left at its default
             loaded = vars(SimulateSettings.from_toml(spec))
-            given = {k: (v if ctx.get_parameter_source(k).name not in ("DEFAULT", "DEFAULT_MAP") else loaded[k])
+            given = {k: (v if given_on_command_line(ctx, k) else loaded[k])
                      for k, v in given.items()}
         settings = SimulateSettings(**{k: (str(Path(v).resolve()) if k in ("board", "camera") and v is not None else v)
                                        for k, v in given.items()})
         if write_spec is not None:
-            if spec is not None and Path(write_spec).resolve() == Path(spec).resolve():
-                raise ValueError(f"--write-spec: {write_spec} is the --spec input; refusing to overwrite an input")
+            refuse_write_spec_over_spec(write_spec, spec)
             typer.echo(f"wrote {settings.to_toml(write_spec, overwrite=overwrite)}")
             return
         if out is None:
