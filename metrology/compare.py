@@ -532,6 +532,9 @@ def compare_runs(
     for r in runs:
         if metric not in r.faces.columns and not (metric == "abs_error_mm" and "error_mm" in r.faces.columns):
             raise CompareError(f"metric: run {r.label!r} has no column {metric!r}; it has {list(r.faces.columns)}")
+        if metric in r.faces.columns and not pd.api.types.is_numeric_dtype(r.faces[metric]):
+            raise CompareError(f"metric: column {metric!r} of run {r.label!r} is not numeric "
+                               f"(dtype {r.faces[metric].dtype}); choose a per-face value such as 'error_mm'")
     all_runs = runs
     single = [r for r in runs if r.n_acquisitions < 2]
     runs = [r for r in runs if r.n_acquisitions >= 2]

@@ -537,7 +537,8 @@ def test_noise_free_runs_have_zero_variance_and_are_flagged():
 @pytest.mark.parametrize(
     ("kwargs", "match"),
     [({"alpha": 0.0}, "alpha"), ({"confidence": 1.5}, "confidence"), ({"n_resamples": 10}, "n_resamples"),
-     ({"metric": "nope_mm"}, "metric"), ({"labels": ["A"]}, "labels")],
+     ({"metric": "nope_mm"}, "metric"), ({"metric": "face"}, "metric: column .face. .* not numeric"),
+     ({"labels": ["A"]}, "labels")],
 )
 def test_bad_parameters_name_themselves(kwargs, match):
     a, b = synth_faces(3, rng=1), synth_faces(3, rng=2)
