@@ -86,7 +86,9 @@ def main(argv: list[str] | None = None) -> int:
             exc.show()
             return int(getattr(exc, "exit_code", 2))
         if isinstance(exc, (ValueError, OSError, KeyError)):
-            typer.echo(f"error: {exc}", err=True)
+            # str(KeyError("x")) is "'x'" (the repr); show the message itself
+            message = exc.args[0] if isinstance(exc, KeyError) and len(exc.args) == 1 else exc
+            typer.echo(f"error: {message}", err=True)
             return 2
         raise
     return 0

@@ -60,6 +60,21 @@ def test_user_error_becomes_one_line_message(monkeypatch, capsys):
     assert err.strip() == "error: distance_mm: expected > 0, got -1"
 
 
+def test_key_error_message_is_shown_without_repr_quotes(monkeypatch, capsys):
+    import typer
+
+    probe = typer.Typer()
+    probe.callback()(lambda: None)
+
+    @probe.command()
+    def boom() -> None:
+        raise KeyError("preset: unknown name 'x'")
+
+    monkeypatch.setattr("reports.cli.app", probe)
+    assert main(["boom"]) == 2
+    assert capsys.readouterr().err.strip() == "error: preset: unknown name 'x'"
+
+
 def test_programming_errors_are_not_swallowed(monkeypatch):
     import typer
 
