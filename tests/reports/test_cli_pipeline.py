@@ -62,6 +62,14 @@ def test_assess_user_mistakes_are_one_line_errors(tmp_path, run_cli):
     assert r.code == 2 and "method" in r.err
 
 
+def test_assess_refuses_an_out_that_is_a_file_before_assessing(exports, tmp_path, run_cli):
+    out = tmp_path / "faces.csv"
+    out.write_text("keep me")
+    r = run_cli("assess", str(exports / "acq_*.pcd"), "--workers", "1", "--quiet", "--out", out)
+    assert r.code == 2 and "--out" in r.err and "not a directory" in r.err and "Traceback" not in r.err
+    assert out.read_text() == "keep me"  # nothing written over it
+
+
 @pytest.mark.parametrize("distance", ["-5", "0", "nan"])
 def test_simulate_refuses_a_distance_that_is_not_positive(tmp_path, run_cli, distance):
     r = run_cli("simulate", "--out", tmp_path / "o", "--distance-mm", distance, "--quiet")
