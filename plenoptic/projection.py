@@ -217,6 +217,9 @@ class ProjectionModel:
         Linear dependence of the depth distortion on the virtual depth (per unit of v, eq. 2.15).
     min_virtual_depth : float, default 2.0
         Smallest measurable virtual depth (seed 001 §2.2: 2 for a three-focus hexagonal MLA).
+    f_number : float, optional
+        Main-lens f-number ``F = f_L / D`` (seed 001 eq. 1.1; > 0). Not used by the projection:
+        it sets the main lens' depth of field (:mod:`plenoptic.optics`). None: not recorded.
 
     Notes
     -----
@@ -239,6 +242,7 @@ class ProjectionModel:
     d2: float = 0.0
     dd: float = 0.0
     min_virtual_depth: float = 2.0
+    f_number: float | None = None
 
     def __post_init__(self) -> None:
         s = object.__setattr__
@@ -270,6 +274,8 @@ class ProjectionModel:
             if abs(getattr(self, name)) >= math.pi / 4:
                 raise ProjectionError(f"{name}: expected |tilt| < pi/4 rad, got {getattr(self, name)!r}")
         s(self, "min_virtual_depth", _finite("min_virtual_depth", self.min_virtual_depth, positive=True))
+        if self.f_number is not None:
+            s(self, "f_number", _finite("f_number", self.f_number, positive=True))
         b_l = image_distance_from_total_distance_mm(self.focal_length_mm, self.focus_distance_mm)
         if b_l - 2.0 * self.mla_sensor_distance_mm <= 0:
             raise ProjectionError(
@@ -285,6 +291,11 @@ class ProjectionModel:
     def image_distance_mm(self) -> float:
         """``B_L``: main-lens image distance of the total covering plane (v = 2), eq. (2.16), mm."""
         return self._image_distance
+
+    @property
+    def aperture_diameter_mm(self) -> float | None:
+        """Main-lens aperture ``D = f_L / F`` (seed 001 eq. 1.1), mm; None without an f-number."""
+        return None if self.f_number is None else self.focal_length_mm / self.f_number
 
     @property
     def mla_lens_distance_mm(self) -> float:
@@ -653,6 +664,8 @@ class ProjectionModel:
             "d1_per_mm": self.d1,
             "d2_per_mm3": self.d2,
             "dd_per_virtual_depth": self.dd,
+            # optional: a camera file without it (older ones) reads back as None
+            **({} if self.f_number is None else {"f_number": self.f_number}),
         }
 
     @classmethod
@@ -796,6 +809,7 @@ _OPTIONAL_KEYS = {
     "d1_per_mm": "d1",
     "d2_per_mm3": "d2",
     "dd_per_virtual_depth": "dd",
+    "f_number": "f_number",
 }
 _CAMERA_KEYS = _REQUIRED_KEYS + ("principal_point_x_px", "principal_point_y_px") + tuple(_OPTIONAL_KEYS)
 
@@ -819,7 +833,8 @@ _CAMERA_HEADER = """\
 #   mla_sensor_distance_mm = B; principal point = sensor-frame origin (default: sensor centre)
 #   optional terms (0 = off): tilt_theta_rad/tilt_sigma_rad (lens tilt about sensor x then y),
 #   shift_x_mm/shift_y_mm (lens and distortion centre), k1_per_mm2/k2_per_mm4 (eq. 2.14),
-#   d1_per_mm/d2_per_mm3/dd_per_virtual_depth (eq. 2.15); min_virtual_depth (default 2).
+#   d1_per_mm/d2_per_mm3/dd_per_virtual_depth (eq. 2.15); min_virtual_depth (default 2);
+#   f_number (optional): main-lens f-number F = f_L / D (eq. 1.1), for its depth of field.
 """
 
 
@@ -844,6 +859,11 @@ def default_camera() -> ProjectionModel:
     view as ``sensor / f_L``; meeting both requirements with a ~2 MP sensor is what forces the
     large 12 µm pixel. ``B`` is smaller than in real Raytrix cameras (≈ 0.3–0.4 mm with longer
     lenses) for the same reason.
+    - ``F = 2`` (aperture 12.5 mm): ASSUMED. The thesis (seed 001) names no main-lens f-number
+      for its camera (it treats the Raytrix as a black box, chapter 2 intro) and gives only the rule that
+      the main lens' f-number should match the micro lenses' (§1.4, eq. 1.1). f/2 is the main
+      lens of the suite's raw-image camera (:func:`plenoptic.raw.r12_like_camera`, exit pupil
+      ``f_L / 2``); it only sets the main lens' depth of field (the projection does not use it).
 
     Returns
     -------
@@ -856,6 +876,7 @@ def default_camera() -> ProjectionModel:
         pixel_size_mm=0.012,
         principal_point_px=(959.5, 599.5),
         sensor_size_px=(1920, 1200),
+        f_number=2.0,
     )
 
 

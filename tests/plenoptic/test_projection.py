@@ -421,3 +421,27 @@ def test_toml_calibration_table(cam, tmp_path):
     assert ProjectionModel.from_toml(p) == cam
     with pytest.raises(CameraFileError, match="bogus"):
         cam.to_toml(tmp_path / "d.toml", calibration_info={"bogus": 1})
+
+
+# ------------------------------------------------------------------ main-lens f-number
+def test_f_number_is_optional_and_an_old_camera_file_still_reads(cam, tmp_path):
+    text = cam.to_toml(tmp_path / "c.toml").read_text()
+    assert "f_number = 2.0" in text
+    old = tmp_path / "old.toml"  # a camera file written before the key existed
+    old.write_text(text.replace("f_number = 2.0\n", ""))
+    back = ProjectionModel.from_toml(old)
+    assert back.f_number is None and back.aperture_diameter_mm is None
+    assert back == cam.replace(f_number=None)
+    assert "f_number" not in back.to_dict()  # TOML has no null: the key is left out, not written empty
+    # the projection does not depend on the f-number
+    x, y, v = _sensor_samples(cam, 50)
+    np.testing.assert_array_equal(back.to_metric(x, y, v), cam.to_metric(x, y, v))
+
+
+def test_f_number_round_trips_gives_the_aperture_and_is_checked(cam, tmp_path):
+    m = cam.replace(f_number=2.8)
+    assert ProjectionModel.from_toml(m.to_toml(tmp_path / "c.toml")).f_number == 2.8
+    assert m.aperture_diameter_mm == pytest.approx(25.0 / 2.8, rel=1e-15)  # eq. 1.1: D = f / F
+    for bad in (0.0, -2.0, math.nan, math.inf):
+        with pytest.raises(ProjectionError, match="f_number"):
+            cam.replace(f_number=bad)
