@@ -190,6 +190,8 @@ class RunTables:
         ``manifest.json`` (``parameters``, ``seeds``, ``inputs``, versions).
     mpe_mm : float or mapping, optional
         Maximum permissible error(s) for the verdict (None: no verdict).
+    mpe_note : str
+        How the MPE is labelled beside the verdict (e.g. the demo's "an example tolerance").
     """
 
     root: Path
@@ -198,6 +200,7 @@ class RunTables:
     tables: Mapping[str, pd.DataFrame] = field(default_factory=dict)
     manifest: Mapping[str, Any] = field(default_factory=dict)
     mpe_mm: float | Mapping[str, float] | None = None
+    mpe_note: str = ""
 
     def table(self, name: str) -> pd.DataFrame | None:
         """``tables/<name>`` or None when the run has no such table."""
@@ -233,7 +236,8 @@ def load_run(run_dir: str | os.PathLike, *, mpe_mm: float | Mapping[str, float] 
     run_dir : path
         Written by ``plenometry demo`` / ``assess`` (Parquet is read where present: exact floats).
     mpe_mm : float or mapping, optional
-        Maximum permissible error(s) for the verdict.
+        Maximum permissible error(s) for the verdict; default: the one the run was reported with
+        (``manifest.json`` ``report.mpe_mm``, with its label ``report.mpe_note``).
 
     Returns
     -------
@@ -263,6 +267,10 @@ def load_run(run_dir: str | os.PathLike, *, mpe_mm: float | Mapping[str, float] 
     manifest: dict = {}
     if (root / "manifest.json").is_file():
         manifest = json.loads((root / "manifest.json").read_text())
+    note = ""
+    if mpe_mm is None:  # the run's own MPE (and its label); one given here replaces both
+        report = manifest.get("report") or {}
+        mpe_mm, note = report.get("mpe_mm"), str(report.get("mpe_note") or "")
     return RunTables(
         root=root,
         faces=faces,
@@ -270,4 +278,5 @@ def load_run(run_dir: str | os.PathLike, *, mpe_mm: float | Mapping[str, float] 
         tables=tables,
         manifest=manifest,
         mpe_mm=mpe_mm,
+        mpe_note=note,
     )

@@ -436,6 +436,7 @@ def write_report(
     benchmark_dir: str | os.PathLike | None = None,
     notes: Sequence[str] = (),
     mpe_mm: float | Mapping[str, float] | None = None,
+    mpe_note: str = "",
     pdf: bool = False,
 ) -> Path:
     """Write a run's tables and figures into ``out_dir``, then its report; returns ``report.html``.
@@ -474,7 +475,10 @@ def write_report(
     notes : sequence of str
         Short remarks under the first screen (escaped).
     mpe_mm : float or mapping, optional
-        Maximum permissible error(s): the first screen's verdict (none without).
+        Maximum permissible error(s): the first screen's verdict (none without). Kept in the
+        manifest, so ``plenometry report`` rebuilds the same verdict.
+    mpe_note : str
+        The MPE's label beside the verdict (e.g. "an example tolerance chosen for the demo").
     pdf : bool
         Also print ``report.pdf`` through headless Chromium.
     """
@@ -523,6 +527,8 @@ def write_report(
         "title": title,
         "notes": list(notes),
         "deviation_title": f"Deviation map — {label}" if label else "Deviation map",
+        "mpe_mm": jsonable(dict(mpe_mm) if isinstance(mpe_mm, Mapping) else mpe_mm),
+        "mpe_note": str(mpe_note) if mpe_mm is not None else "",
     }
     manifest["inputs"] = input_rows
     manifest["outputs"] = [{"path": str(p.relative_to(out)), "sha256": sha256_file(p)} for p in sorted(set(written))]
@@ -534,5 +540,6 @@ def write_report(
         tables={k: v for k, v in named.items() if v is not None},
         manifest=manifest,
         mpe_mm=mpe_mm,
+        mpe_note=manifest["report"]["mpe_note"],
     )
     return render_report(run, pdf=pdf, sections=sections)

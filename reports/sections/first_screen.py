@@ -202,11 +202,12 @@ def heatmap(run: RunTables) -> ReportFigure | None:
 
 
 def first_screen(run: RunTables, acc: Any = None) -> dict:
-    """The first screen's parts: ``measured, verdict, mpe_given, headline, heatmap``."""
+    """The first screen's parts: ``measured, verdict, mpe_given, mpe_note, headline, heatmap``."""
     return {
         "measured": measured(run),
         "verdict": verdict(run, acc),
         "mpe_given": run.mpe_mm is not None,
+        "mpe_note": run.mpe_note,
         "headline": headline_table(run),
         "heatmap": heatmap(run),
     }

@@ -31,12 +31,37 @@ from reports.workflows.run_config import (
 )
 
 __all__ = [
+    "ACCEPTANCE_FIGURES",
+    "DEMO_MPE_MM",
+    "DEMO_MPE_NOTE",
+    "F_NUMBER_SOURCE",
     "DemoConfig",
     "demo_config_from_toml",
     "demo_config_to_toml",
     "demo_config_to_toml_string",
     "effective_demo_config",
 ]
+
+
+#: The demo's maximum permissible errors per acceptance figure (mm): an EXAMPLE tolerance chosen
+#: for the demo so its first screen shows a verdict — round numbers of the size a mm-class
+#: plenoptic camera at 450–750 mm could be held to, not a specification of any camera (neither the
+#: thesis nor a datasheet gives one). Form figures: a face's point range, which the ~0.9 mm depth
+#: noise alone makes ~6 mm; size figures: a face height and a step between two faces.
+DEMO_MPE_MM: dict[str, float] = {"flatness": 8.0, "probing_form": 8.0, "probing_size": 2.0, "step_height": 3.0}
+
+#: Where the demo camera's main-lens f-number comes from (shown beside its depth of field).
+F_NUMBER_SOURCE = (
+    "ASSUMED: the thesis (seed 001) names no main-lens f-number for its camera; f/2 as the suite's "
+    "raw-image camera (plenoptic.raw.r12_like_camera)"
+)
+
+#: The acceptance figures an MPE may name (metrology.compare.FIGURES, which reports may not import
+#: by its deep name; tests/reports/test_run_config.py checks that the two agree).
+ACCEPTANCE_FIGURES = ("flatness", "flatness_minzone", "probing_form", "probing_size", "step_height")
+
+#: How the report labels the demo's MPE (it is not a claim about the camera).
+DEMO_MPE_NOTE = "MPE: an example tolerance chosen for the demo, not a specification"
 
 
 @dataclass(frozen=True)
@@ -62,6 +87,10 @@ class DemoConfig:
     scene : dict
         Overrides of :data:`plenoptic.THESIS_SCENE` (``sigma_px``, ``noise_floor_mm``,
         ``dropout``, ``lighting_flicker``, ``tilt_x_rad``, ``tilt_y_rad``, ...).
+    mpe_mm : dict or float or None
+        Maximum permissible error per acceptance figure (``flatness, flatness_minzone,
+        probing_form, probing_size, step_height``; one number: every figure), mm; the report's
+        verdict, labelled as the demo's example (default :data:`DEMO_MPE_MM`). None: no verdict.
     """
 
     distances_mm: tuple[float, ...] = (450.0, 750.0)
@@ -72,6 +101,7 @@ class DemoConfig:
     workers: int | None = None
     calibration: str = "calibrated"
     scene: dict = field(default_factory=dict)
+    mpe_mm: dict | float | None = field(default_factory=lambda: dict(DEMO_MPE_MM))
 
     @classmethod
     def quick(cls, **changes: Any) -> DemoConfig:
@@ -117,6 +147,21 @@ class DemoConfig:
         if self.calibration not in CALIBRATION_MODES:
             raise ValueError(f"calibration: expected one of {CALIBRATION_MODES}, got {self.calibration!r}")
         resolve_methods(self.methods)  # raises naming an unknown method
+        _check_mpe(self.mpe_mm)
+
+
+def _check_mpe(mpe_mm: Any) -> None:
+    """A ValueError naming ``mpe_mm`` unless it is None, a number > 0 or ``{figure: number > 0}``."""
+    if mpe_mm is None:
+        return
+    values = mpe_mm.values() if isinstance(mpe_mm, dict) else [mpe_mm]
+    if isinstance(mpe_mm, dict) and set(mpe_mm) - set(ACCEPTANCE_FIGURES):
+        unknown = sorted(set(mpe_mm) - set(ACCEPTANCE_FIGURES))
+        raise ValueError(f"mpe_mm: unknown acceptance figure(s) {unknown}; known: {list(ACCEPTANCE_FIGURES)}")
+    for v in values:
+        ok = isinstance(v, (int, float, np.floating)) and not isinstance(v, bool) and math.isfinite(v) and v > 0
+        if not ok:
+            raise ValueError(f"mpe_mm: expected numbers > 0 mm (or a table of them per figure), got {mpe_mm!r}")
 
 
 _DEMO_HEADER = """\
@@ -139,6 +184,11 @@ _DEMO_DOCS: dict[str, tuple[str, Any]] = {
     "calibration": (
         "how the camera gets its model: calibrated (circle-grid calibration per distance), true or perturbed",
         "calibrated",
+    ),
+    "mpe_mm": (
+        "maximum permissible error per acceptance figure, mm (one number: every figure; {} = no verdict); "
+        "the default is an example tolerance chosen for the demo, not a specification",
+        DEMO_MPE_MM,
     ),
 }
 
@@ -181,6 +231,8 @@ def demo_config_to_toml_string(config: DemoConfig) -> str:
 
     data = {k: (list(v) if isinstance(v, tuple) else v) for k, v in dataclasses.asdict(config).items()}
     scene = dict(data.pop("scene") or {})
+    if data.get("mpe_mm") is None:  # no verdict: an empty table (a left-out key means the default MPE)
+        data["mpe_mm"] = {}
     lines = [_DEMO_HEADER, ""] + table_lines("demo", data, _DEMO_DOCS)
     lines += [
         "",
@@ -233,6 +285,16 @@ def _demo_kwargs(path: str | os.PathLike[str]) -> dict[str, Any]:
         from plenoptic import CALIBRATION_MODES
 
         kw["calibration"] = as_str(f"{w} calibration", table["calibration"], CALIBRATION_MODES)
+    if "mpe_mm" in table:
+        mpe = table["mpe_mm"]
+        if isinstance(mpe, dict):
+            kw["mpe_mm"] = {str(k): as_float(f"{w} mpe_mm.{k}", v) for k, v in mpe.items()} or None
+        else:
+            kw["mpe_mm"] = as_float(f"{w} mpe_mm", mpe)
+        try:
+            _check_mpe(kw["mpe_mm"])
+        except ValueError as exc:
+            raise RunConfigError(f"{w} {exc}") from None
     if "scene" in table:
         scene = table["scene"]
         if not isinstance(scene, dict):

@@ -193,3 +193,36 @@ def test_simulate_cli_spec_is_honoured(tmp_path, run_cli):
     assert '"pixel_stride": 8' in blob and '"seed": 4' in blob
     r = run_cli("simulate", "--out", str(out))
     assert r.code == 2 and "--distance-mm" in r.err
+
+
+# ----------------------------------------------------------------------------- the demo's MPE
+def test_demo_mpe_names_only_the_acceptance_figures_metrology_knows():
+    from metrology.compare import FIGURES
+    from reports.workflows.demo_config import ACCEPTANCE_FIGURES, DEMO_MPE_MM
+
+    assert ACCEPTANCE_FIGURES == FIGURES
+    assert set(DEMO_MPE_MM) <= set(FIGURES) and DemoConfig().mpe_mm == DEMO_MPE_MM
+
+
+@pytest.mark.parametrize("mpe", [None, 1.5, {"probing_size": 0.5, "step_height": 1.0}])
+def test_demo_mpe_round_trips_through_the_toml_file(tmp_path, mpe):
+    config = DemoConfig(mpe_mm=mpe)
+    path = config.to_toml(tmp_path / "d.toml")
+    assert DemoConfig.from_toml(path).mpe_mm == mpe
+
+
+@pytest.mark.parametrize(
+    "line, key",
+    [
+        ("mpe_mm = -1.0", "mpe_mm"),
+        ("mpe_mm = { flatnes = 2.0 }", "flatnes"),
+        ('mpe_mm = { probing_size = "2" }', "probing_size"),
+    ],
+)
+def test_demo_mpe_bad_value_is_named(tmp_path, line, key):
+    path = tmp_path / "d.toml"
+    path.write_text(f"[demo]\n{line}\n")
+    with pytest.raises(RunConfigError, match=key):
+        DemoConfig.from_toml(path)
+    with pytest.raises(ValueError, match="mpe_mm"):
+        DemoConfig(mpe_mm={"probing_size": 0.0}).validate()
