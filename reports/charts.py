@@ -24,6 +24,8 @@ __all__ = [
     "row_boxplot_figure",
     "forest_figure",
     "acceptance_figure",
+    "calibration_residual_figure",
+    "nice_step",
 ]
 
 #: Okabe–Ito blue and vermillion/orange (distinguishable with every common colour-vision deficiency).
@@ -74,6 +76,14 @@ def _cell_text(ax: Any, grid: np.ndarray, norm: Any, cmap: Any, fmt: str, fontsi
             )
 
 
+def _outline(ax: Any, grid: np.ndarray, limit: float) -> None:
+    from matplotlib.patches import Rectangle
+
+    for (i, j), v in np.ndenumerate(grid):
+        if np.isfinite(v) and abs(v) > limit:
+            ax.add_patch(Rectangle((j - 0.45, i - 0.45), 0.9, 0.9, fill=False, edgecolor="#000", lw=1.1))
+
+
 def heatmap_figure(
     panels: Sequence[tuple[str, pd.DataFrame]],
     *,
@@ -83,6 +93,7 @@ def heatmap_figure(
     fmt: str = "+.2f",
     panel_width_in: float = 3.0,
     ncols: int | None = None,
+    flag_abs_above: float | None = None,
 ) -> Any:
     """One R × C heat map per panel, values written in the cells, one shared colour scale.
 
@@ -93,6 +104,8 @@ def heatmap_figure(
     diverging : bool
         Signed values on ``RdBu_r`` with a symmetric range ±max|value| (default); else
         ``viridis`` from 0.
+    flag_abs_above : float, optional
+        Outline (black frame, bold value) every cell with ``|value| >`` this, e.g. 1 for E_n.
     """
     plt = _plt()
     from matplotlib.colors import Normalize
@@ -121,6 +134,8 @@ def heatmap_figure(
         _cell_text(
             ax, grids[k], norm, cmap, fmt, fontsize=float(np.clip(2.3 * panel_width_in * 7 / max(n_c, 1), 4.0, 8.0))
         )
+        if flag_abs_above is not None:
+            _outline(ax, grids[k], float(flag_abs_above))
         ax.set_title(panels[k][0], fontsize=9)
         ax.set_xticks(range(n_c), [f"c{j}" for j in range(n_c)], fontsize=6)
         ax.set_yticks(range(n_r), [f"r{i}" for i in range(n_r)], fontsize=6)
@@ -229,4 +244,69 @@ def acceptance_figure(summary: pd.DataFrame, *, uncertainty_mm: pd.Series | None
     ax.tick_params(axis="y", labelsize=7)
     ax.legend(fontsize=5.5, ncol=2, loc="upper left")
     ax.grid(axis="y", alpha=0.3)
+    return fig
+
+
+def nice_step(x: float) -> float:
+    """The largest 1, 2 or 5 × 10^k not above ``x`` (a round reference length for a scale bar); 1 for x <= 0."""
+    if not (np.isfinite(x) and x > 0):
+        return 1.0
+    k = np.floor(np.log10(x))
+    return float(max(m for m in (1.0, 2.0, 5.0) if m * 10**k <= x * (1 + 1e-12)) * 10**k)
+
+
+def calibration_residual_figure(residuals: pd.DataFrame) -> Any:
+    """Calibration residuals per working distance: the vectors over the sensor, and the RMS per pose.
+
+    ``residuals``: one row per dot with ``distance_mm, pose, x_px, y_px, dx_mm, dy_mm, dz_mm,
+    residual_mm`` (:func:`reports.workflows.demo.calibration_residuals_table`). Per distance, one
+    panel draws each dot's lateral residual (dx, dy) as an arrow at the pixel where the dot was
+    seen (one scale for all panels, the reference arrow labelled in mm), coloured by dz on a
+    symmetric diverging scale; the last panel gives the 3-D RMS residual of each pose (mm).
+    """
+    plt = _plt()
+    from matplotlib.colors import Normalize
+
+    groups = [(float(d), g) for d, g in residuals.groupby("distance_mm", sort=True)]
+    lateral = np.hypot(residuals["dx_mm"].to_numpy(float), residuals["dy_mm"].to_numpy(float))
+    ref_mm = nice_step(float(np.nanpercentile(lateral, 90))) if len(lateral) else 1.0
+    x_all, y_all = residuals["x_px"].to_numpy(float), residuals["y_px"].to_numpy(float)
+    span_px = float(np.ptp(x_all)) or 1.0
+    pad = 0.04 * max(span_px, float(np.ptp(y_all)))
+    xlim, ylim = (x_all.min() - pad, x_all.max() + pad), (y_all.max() + pad, y_all.min() - pad)
+    scale = ref_mm / (0.06 * span_px)  # the reference residual is drawn 6 % of the field wide
+    top = float(np.nanmax(np.abs(residuals["dz_mm"].to_numpy(float)))) or 1.0
+    norm, cmap = Normalize(-top, top), plt.get_cmap("RdBu_r")
+    fig, axes = plt.subplots(
+        1, len(groups) + 1, figsize=(3.3 * len(groups) + 2.8, 2.9), squeeze=False, constrained_layout=True
+    )
+    for ax, (d, g) in zip(axes.flat, groups):
+        q = ax.quiver(
+            g["x_px"], g["y_px"], g["dx_mm"], -g["dy_mm"], g["dz_mm"],  # -dy: image rows grow downwards
+            cmap=cmap, norm=norm, angles="xy", scale_units="xy", scale=scale, width=0.006,
+        )  # fmt: skip
+        ax.quiverkey(q, 0.80, 1.05, ref_mm, f"{ref_mm:g} mm", labelpos="E", fontproperties={"size": 7})
+        ax.set_xlim(*xlim)
+        ax.set_ylim(*ylim)  # the same window in every panel: one arrow scale means the same everywhere
+        ax.set_aspect("equal")
+        ax.set_title(f"{d:g} mm ({len(g)} dots)", fontsize=8, loc="left")
+        ax.set_xlabel("x [px]", fontsize=7)
+        ax.set_ylabel("y [px]", fontsize=7)
+        ax.tick_params(labelsize=6)
+    cb = fig.colorbar(plt.cm.ScalarMappable(norm=norm, cmap=cmap), ax=axes.flat[: len(groups)], shrink=0.8, pad=0.01)
+    cb.set_label("dz [mm]", fontsize=7)
+    cb.ax.tick_params(labelsize=6)
+    ax = axes.flat[-1]
+    width = 0.8 / max(len(groups), 1)
+    colours = plt.get_cmap("cividis")(np.linspace(0.15, 0.85, max(len(groups), 1)))
+    for k, (d, g) in enumerate(groups):
+        rms = g.groupby("pose", sort=True)["residual_mm"].apply(lambda r: float(np.sqrt(np.mean(np.square(r)))))
+        x = np.arange(len(rms))
+        ax.bar(x + (k - (len(groups) - 1) / 2) * width, rms.to_numpy(float), width, color=colours[k], label=f"{d:g} mm")
+    ax.set_xlabel("pose", fontsize=7)
+    ax.set_ylabel("RMS 3-D residual [mm]", fontsize=7)
+    ax.tick_params(labelsize=6)
+    ax.legend(fontsize=6, frameon=False)
+    ax.grid(axis="y", alpha=0.3)
+    ax.set_title("per pose", fontsize=8, loc="left")
     return fig

@@ -45,6 +45,11 @@ class CameraCalibration:
     covariance : ParameterCovariance or None
         The calibrated parameters' covariance (``"calibrated"`` mode; None otherwise), for the
         calibration term of an uncertainty budget.
+    residuals : pandas.DataFrame or None
+        Per calibration dot (``"calibrated"`` mode): ``pose, point, x_px, y_px`` (where the dot
+        was seen on the sensor), ``dx_mm, dy_mm, dz_mm`` (model point minus posed grid point,
+        camera frame), ``distance_mm`` (their Euclidean norm) and ``normalized`` (see
+        :attr:`plenoptic.calibration.CalibrationResult.residuals`). Not part of :meth:`to_dict`.
     """
 
     model: Any
@@ -52,6 +57,7 @@ class CameraCalibration:
     quality: dict = field(default_factory=dict)
     parameters: dict = field(default_factory=dict)
     covariance: ParameterCovariance | None = None
+    residuals: Any = field(default=None, compare=False, repr=False)
 
     def to_dict(self) -> dict[str, Any]:
         return {
@@ -156,11 +162,15 @@ def camera_calibration(
         obs, nominal, terms=terms, sigma_px=max(float(sigma_px), 1e-3), sigma_v=max(float(sigma_v), 1e-5)
     )
     quality = {key: float(getattr(result, key)) for key in ("mean_distance_mm", "std_distance_mm", "max_distance_mm")}
+    seen = obs[["pose", "point", "x_px", "y_px"]].drop_duplicates(["pose", "point"])
+    residuals = result.residuals.merge(seen, on=["pose", "point"], how="left", validate="one_to_one")
+    front = ["pose", "point", "x_px", "y_px"]
     return CameraCalibration(
         model=result.model,
         mode="calibrated",
         quality=quality,
         covariance=result.parameter_covariance(),
+        residuals=residuals[front + [c for c in residuals.columns if c not in front]],
         parameters={
             "distance_mm": float(distance_mm),
             "n_poses": int(n_poses),

@@ -6,6 +6,7 @@ import numpy as np
 import pandas as pd
 
 from reports.content import ReportContent, ReportFigure, ReportTable, RunTables
+from reports.sections.depth_of_field import depth_of_field_section
 
 __all__ = ["distance", "optics", "calibration"]
 
@@ -71,6 +72,7 @@ def optics(run: RunTables) -> list[ReportContent]:
                 order=0,
             )
         )
+    out += depth_of_field_section(run, [float(d) for d in dists])
     ref = run.table("refocus")
     if ref is not None and len(ref):
         preset = str((run.parameters.get("camera") or {}).get("preset", ""))
@@ -136,5 +138,82 @@ def calibration(run: RunTables) -> list[ReportContent]:
             "calibrated optics against the simulated camera's true values.",
             tables=[ReportTable(t, transpose=True, digits=digits, fold=False, csv="tables/calibration.csv")],
             order=0,
+        ),
+        *calibration_residuals(run),
+    ]
+
+
+_RESIDUAL_COLUMNS = {"distance_mm", "pose", "x_px", "y_px", "dx_mm", "dy_mm", "dz_mm", "residual_mm"}
+
+
+def residual_summary(res: pd.DataFrame) -> pd.DataFrame:
+    """Per working distance: dots, poses, RMS of dx, dy, dz and of the 3-D residual, worst pose's RMS (mm)."""
+
+    def rms(x: pd.Series) -> float:
+        return float(np.sqrt(np.mean(np.square(x.to_numpy(float)))))
+
+    rows = []
+    for d, g in res.groupby("distance_mm", sort=True):
+        per_pose = g.groupby("pose")["residual_mm"].apply(rms)
+        rows.append(
+            {
+                "distance_mm": float(d),
+                "n_dots": len(g),
+                "n_poses": int(g["pose"].nunique()),
+                "rms_dx_mm": rms(g["dx_mm"]),
+                "rms_dy_mm": rms(g["dy_mm"]),
+                "rms_dz_mm": rms(g["dz_mm"]),
+                "rms_residual_mm": rms(g["residual_mm"]),
+                "worst_pose_rms_mm": float(per_pose.max()),
+            }
+        )
+    return pd.DataFrame(rows)
+
+
+def calibration_residuals(run: RunTables) -> list[ReportContent]:
+    """The residual plot of the calibrations (``tables/calibration_residuals``): vectors over the sensor, RMS per pose."""
+    from reports.charts import calibration_residual_figure
+
+    res = run.table("calibration_residuals")
+    if res is None or not len(res) or not _RESIDUAL_COLUMNS <= set(res.columns):
+        return []
+    summ = residual_summary(res)
+    per_distance = ", ".join(f"{r.rms_residual_mm:.3f} mm at {r.distance_mm:g} mm" for r in summ.itertuples())
+    share_z = float(np.mean(summ["rms_dz_mm"] ** 2 / summ["rms_residual_mm"] ** 2))
+    return [
+        ReportContent(
+            slot="calibration",
+            title="Calibration residuals",
+            text="Each calibration dot's residual: the model's point minus the fitted target pose's dot, in the "
+            "camera frame (mm; z along the optical axis). Arrows: the lateral part (dx, dy) at the pixel where "
+            "the dot was seen, one scale for every panel; colour: dz. A pattern over the sensor (rather than "
+            "random arrows) is a lens effect the calibration's model does not contain.",
+            finding=f"RMS 3-D residual of the calibration dots: {per_distance}; the depth component dz carries "
+            f"{share_z:.0%} of the squared residual.",
+            figures=[
+                ReportFigure(
+                    lambda: calibration_residual_figure(res),
+                    title="Calibration residuals over the sensor and per pose",
+                    caption="Left: lateral residual vectors (reference arrow in mm) coloured by dz [mm] on a "
+                    "symmetric scale; right: RMS of the 3-D residual per target pose [mm].",
+                    name="calibration_residuals",
+                )
+            ],
+            tables=[
+                ReportTable(
+                    summ,
+                    title="Residuals per distance",
+                    digits={"distance_mm": 0, "n_dots": 0, "n_poses": 0},
+                    labels={
+                        "rms_dx_mm": "RMS dx [mm]",
+                        "rms_dy_mm": "RMS dy [mm]",
+                        "rms_dz_mm": "RMS dz [mm]",
+                        "rms_residual_mm": "RMS 3-D [mm]",
+                        "worst_pose_rms_mm": "worst pose RMS [mm]",
+                    },
+                    csv="tables/calibration_residuals.csv",
+                )
+            ],
+            order=10,
         )
     ]

@@ -7,9 +7,11 @@ all written by the assess and demo workflows; nothing when they are absent.
 
 from __future__ import annotations
 
+from typing import Any
+
 from reports.content import ReportContent, ReportFigure, ReportTable, RunTables
 
-__all__ = ["uncertainty"]
+__all__ = ["uncertainty", "en_panels", "en_map"]
 
 _TEXT = (
     "Every face height carries its standard uncertainty u and expanded U (k = 2) from the calibration's "
@@ -78,5 +80,67 @@ def uncertainty(run: RunTables) -> list[ReportContent]:
             finding=finding,
             tables=tables,
             figures=figures,
+        ),
+        *en_map(per_face),
+    ]
+
+
+def en_panels(per_face: Any) -> list[tuple[str, Any]]:
+    """(title, ``face, En`` frame) per distance × method of ``tables/uncertainty_run`` (faces in the r<i>c<j> scheme)."""
+    from reports.charts import face_row_col
+
+    if "En" not in per_face or "face" not in per_face or not per_face["face"].map(face_row_col).notna().any():
+        return []
+    keys = [c for c in ("distance_mm", "method") if c in per_face]
+    groups = per_face.groupby(keys, sort=True, dropna=False) if keys else [((), per_face)]
+    panels = []
+    for key, g in groups:
+        key = key if isinstance(key, tuple) else (key,)
+        parts = dict(zip(keys, key))
+        d = parts.get("distance_mm")
+        title = " · ".join(
+            ([f"{d:g} mm" if d == d else "distance not recorded"] if "distance_mm" in parts else [])
+            + ([str(parts["method"])] if "method" in parts else [])
+        )
+        panels.append((title, g[["face", "En"]]))
+    return panels
+
+
+def en_map(per_face: Any) -> list[ReportContent]:
+    """Faces coloured by E_n: one R × C heat map per distance (× method), |E_n| > 1 outlined."""
+    from reports.charts import heatmap_figure
+
+    panels = en_panels(per_face)
+    if not panels:
+        return []
+    en = per_face["En"].to_numpy(float)
+    flagged = int((abs(en) > 1).sum())
+    n = int(len(en) - (en != en).sum())
+    width = 3.3 if len(panels) <= 2 else 6.6 / min(len(panels), 3)
+    return [
+        ReportContent(
+            slot="uncertainty",
+            title="Faces coloured by E_n",
+            finding=f"{flagged} of {n} face means have |E_n| > 1: their error vs the reference is larger than the "
+            "expanded uncertainties of measurement and reference together explain.",
+            figures=[
+                ReportFigure(
+                    lambda: heatmap_figure(
+                        panels,
+                        value="En",
+                        label="E_n",
+                        fmt="+.1f",
+                        panel_width_in=width,
+                        ncols=min(len(panels), 3),
+                        flag_abs_above=1.0,
+                    ),
+                    title="E_n per face",
+                    caption="E_n = error / sqrt(U² + U_ref²) of each face mean (ISO 13528), one panel per distance, "
+                    "on the board's R × C grid; symmetric diverging scale (RdBu, colour-blind safe) about 0. "
+                    "|E_n| <= 1: consistent with the reference; framed cells: |E_n| > 1, flagged.",
+                    name="en_map",
+                )
+            ],
+            order=10,
         )
     ]

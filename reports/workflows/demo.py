@@ -24,7 +24,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from reports.workflows.demo_config import DemoConfig
+from reports.workflows.demo_config import F_NUMBER_SOURCE, DemoConfig
 
 __all__ = [
     "DemoConfig",
@@ -33,6 +33,7 @@ __all__ = [
     "sigma_theory_table",
     "refocus_table",
     "calibration_sigma_px",
+    "calibration_residuals_table",
     "validity_tables",
 ]
 
@@ -234,6 +235,29 @@ def _calibration_table(calibrations: dict[float, Any], camera: Any) -> pd.DataFr
     return pd.DataFrame(rows)
 
 
+def calibration_residuals_table(calibrations: dict[float, Any]) -> pd.DataFrame | None:
+    """Per calibration dot and distance: where it was seen and its residual (mm, camera frame).
+
+    Columns ``distance_mm`` (the working distance), ``pose, point, x_px, y_px, dx_mm, dy_mm,
+    dz_mm, residual_mm`` (the Euclidean residual) and ``normalized``; None when no calibration
+    kept its residuals (``true`` / ``perturbed`` modes).
+
+    Parameters
+    ----------
+    calibrations : dict of float to CameraCalibration
+        The demo's calibration per working distance (mm).
+    """
+    parts = [
+        cal.residuals.rename(columns={"distance_mm": "residual_mm"}).assign(distance_mm=float(d))
+        for d, cal in calibrations.items()
+        if getattr(cal, "residuals", None) is not None
+    ]
+    if not parts:
+        return None
+    out = pd.concat(parts, ignore_index=True)
+    return out[["distance_mm"] + [c for c in out.columns if c != "distance_mm"]]
+
+
 def _camera_note(camera: Any) -> str:
     model = camera.model
     return (
@@ -283,6 +307,7 @@ def _write_demo_report(
     optics = {
         "refocus": refocus_table(),
         "calibration": _calibration_table(sim.calibrations, camera),
+        "calibration_residuals": calibration_residuals_table(sim.calibrations),
         **validity_tables(parameters.get("scene")),
     }
     notes = [_camera_note(camera)]
@@ -327,7 +352,16 @@ def _write_demo_report(
         sections=sections,
         notes=notes,
         pdf=True,
+        **_demo_mpe(parameters["config"].get("mpe_mm")),
     )
+
+
+def _demo_mpe(mpe_mm: Any) -> dict:
+    """The verdict's MPE and its label: the demo's example tolerance, or the run configuration's own."""
+    from reports.workflows.demo_config import DEMO_MPE_MM, DEMO_MPE_NOTE
+
+    note = DEMO_MPE_NOTE if mpe_mm == DEMO_MPE_MM else "MPE: from the demo's run configuration (--spec)"
+    return {"mpe_mm": mpe_mm, "mpe_note": note if mpe_mm is not None else ""}
 
 
 def run_demo(
@@ -400,6 +434,7 @@ def _run_demo(
         "config": {k: (list(v) if isinstance(v, tuple) else v) for k, v in asdict(config).items()},
         "scene": sc,
         "camera": camera.to_dict(),
+        "f_number_source": F_NUMBER_SOURCE,
         "board": spec.to_dict(),
     }
     if benchmark_dir is None:
