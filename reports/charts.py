@@ -214,11 +214,14 @@ def forest_figure(pairs: Sequence[tuple[str, pd.DataFrame]], *, alpha: float = 0
     return fig
 
 
-def acceptance_figure(summary: pd.DataFrame, *, uncertainty_mm: pd.Series | None = None) -> Any:
+def acceptance_figure(
+    summary: pd.DataFrame, *, uncertainty_mm: pd.Series | None = None, uncertainty_figures: Sequence[str] = ()
+) -> Any:
     """Worst value per acceptance figure and group as bars, the MPE as a line per figure.
 
     ``summary``: ``group, figure, worst_mm, mpe_mm`` rows (:attr:`metrology.AcceptanceResult.summary`).
-    ``uncertainty_mm``: optional U per group (error bars).
+    ``uncertainty_mm``: optional U per group, drawn as error bars on the figures named in
+    ``uncertainty_figures`` (those it is the uncertainty of; every figure when empty).
     """
     plt = _plt()
     figs = list(dict.fromkeys(summary["figure"]))
@@ -231,7 +234,8 @@ def acceptance_figure(summary: pd.DataFrame, *, uncertainty_mm: pd.Series | None
         sub = summary[summary["group"] == g].set_index("figure").reindex(figs)
         err = None
         if uncertainty_mm is not None and g in uncertainty_mm.index:
-            err = np.full(len(figs), float(uncertainty_mm[g]))
+            on = np.array([not uncertainty_figures or f in uncertainty_figures for f in figs])
+            err = np.where(on, float(uncertainty_mm[g]), 0.0)
         ax.bar(x + k * w - 0.4 + w / 2, sub["worst_mm"].fillna(0.0), w, yerr=err, color=colours[k], label=g)
     mpe = summary.groupby("figure", sort=False)["mpe_mm"].first().reindex(figs).to_numpy(float)
     for xi, m in zip(x, mpe):

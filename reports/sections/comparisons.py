@@ -111,7 +111,7 @@ def _u_series(run: RunTables, groups: list[str]) -> pd.Series | None:
 def acceptance_section(run: RunTables, acc: Any = None) -> list[ReportContent]:
     """The acceptance figures as bars against the MPE; the per-group summary folded."""
     from reports.charts import acceptance_figure
-    from reports.sections.first_screen import acceptance
+    from reports.sections.first_screen import U_FIGURES, acceptance
 
     acc = acc if acc is not None else acceptance(run)
     if acc is None or not len(acc.summary):
@@ -126,10 +126,15 @@ def acceptance_section(run: RunTables, acc: Any = None) -> list[ReportContent]:
             "for every face pair; each item is judged by its worst acquisition. MPE: " + mpe + ".",
             figures=[
                 ReportFigure(
-                    lambda: acceptance_figure(s, uncertainty_mm=u),
+                    lambda: acceptance_figure(s, uncertainty_mm=u, uncertainty_figures=U_FIGURES),
                     title="Worst value per acceptance figure",
                     caption="Bars: worst |value| per figure and run; orange line: the MPE"
-                    + ("; error bars: U (k = 2)." if u is not None else "."),
+                    + (
+                        "; error bars: U (k = 2) of a face height, on the figures it is the uncertainty of "
+                        f"({', '.join(f.replace('_', ' ') for f in U_FIGURES)})."
+                        if u is not None
+                        else "."
+                    ),
                     name="acceptance",
                 )
             ],

@@ -13,6 +13,7 @@ from reports.content import ReportFigure, ReportTable, RunTables
 
 __all__ = [
     "PRIMARY_METHODS",
+    "U_FIGURES",
     "primary_method",
     "measured",
     "headline_table",
@@ -22,6 +23,11 @@ __all__ = [
     "u_by_group",
     "acceptance",
 ]
+
+#: The acceptance figures whose value is a face height error, so the U (k = 2) of a face mean height
+#: (tables/uncertainty_summary) is their uncertainty; form figures (a point range) and steps (a
+#: difference of two correlated heights) are judged without it, not with a U that is not theirs.
+U_FIGURES = ("probing_size",)
 
 #: The method the board picture shows, in order of preference (CAD registration first).
 PRIMARY_METHODS = ("cad", "height_lsq", "three_point")
@@ -151,7 +157,7 @@ def verdict(run: RunTables, acc: Any = None) -> list[dict]:
     for fig, g in s.groupby("figure", sort=False):
         k = int(np.argmax(g["worst_mm"].to_numpy(float)))
         r = g.iloc[k]
-        ug = u.get(r["group"], float("nan"))
+        ug = u.get(r["group"], float("nan")) if fig in U_FIGURES else float("nan")
         decision = _zone(float(r["worst_mm"]), float(r["mpe_mm"]), ug)
         rows.append(
             {
@@ -202,10 +208,12 @@ def heatmap(run: RunTables) -> ReportFigure | None:
 
 
 def first_screen(run: RunTables, acc: Any = None) -> dict:
-    """The first screen's parts: ``measured, verdict, mpe_given, mpe_note, headline, heatmap``."""
+    """The first screen's parts: ``measured, verdict, verdict_has_u, mpe_given, mpe_note, headline, heatmap``."""
+    rows = verdict(run, acc)
     return {
         "measured": measured(run),
-        "verdict": verdict(run, acc),
+        "verdict": rows,
+        "verdict_has_u": any(np.isfinite(r["U_mm"]) for r in rows),
         "mpe_given": run.mpe_mm is not None,
         "mpe_note": run.mpe_note,
         "headline": headline_table(run),

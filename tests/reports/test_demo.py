@@ -65,8 +65,16 @@ def test_demo_report_reads_at_1280_by_900_and_its_pdf_holds_the_headline(demo_ru
 
     _, _, out = demo_run
     m = measure_report(out / "report.html", width=1280, height=900)
-    assert_reader_layout(m, height=900)  # the demo gives no MPE: the verdict line says so
-    assert "no MPE" in m["verdict_text"]
+    assert_reader_layout(m, height=900)
+    # the demo passes its example MPE: a verdict per acceptance figure, inside the first viewport
+    from reports.workflows.demo_config import DEMO_MPE_MM, DEMO_MPE_NOTE
+
+    assert m["verdict"] is not None and 0 <= m["verdict"]["top"] and m["verdict"]["bottom"] <= 900, m["verdict"]
+    rows = [r for r in m["verdict_text"].splitlines()[1:] if r.strip()]
+    assert len(rows) == len(DEMO_MPE_MM)
+    assert all(r.rstrip().endswith(("PASS", "FAIL", "IN THE UNCERTAINTY ZONE")) for r in rows), rows
+    html = (out / "report.html").read_text()
+    assert DEMO_MPE_NOTE in html  # labelled as the demo's example, not as a specification
     s = pd.read_csv(out / "summary.csv")
     text = subprocess.run(["pdftotext", str(out / "report.pdf"), "-"], capture_output=True, text=True).stdout
     for r in s.itertuples():

@@ -179,3 +179,38 @@ def test_the_mpe_and_its_label_are_kept_for_the_rebuild(tmp_path):
     assert 'id="verdict"' in html and "MPE: an example for the test" in html and "No verdict" not in html
     given = load_run(tmp_path, mpe_mm=1.0)  # an MPE given at rebuild replaces the run's, and its label
     assert given.mpe_mm == 1.0 and given.mpe_note == ""
+
+
+def test_u_of_a_face_height_judges_only_the_height_figure(tmp_path):
+    from reports.sections.first_screen import first_screen
+
+    rows = [
+        {
+            "acquisition": f"a{k}",
+            "method": "cad",
+            "face": f"r0c{j}",
+            "n": 100,
+            "mean_mm": 3.0 + 0.9 * j,
+            "std_mm": 0.1,
+            "truth_mm": 3.0,
+            "error_mm": 0.9 * j,
+            "flatness_mm": 0.9,
+            "distance_mm": 450.0,
+            "status": "ok",
+        }
+        for k in range(2)
+        for j in range(2)
+    ]
+    u = pd.DataFrame({"distance_mm": [450.0], "method": ["cad"], "U_mm": [0.2]})
+    run = RunTables(
+        root=tmp_path,
+        faces=pd.DataFrame(rows),
+        summary=pd.DataFrame({"distance_mm": [450.0], "method": ["cad"], "mean_abs_error_mm": [0.45]}),
+        tables={"uncertainty_summary": u},
+        mpe_mm=1.0,
+    )
+    first = first_screen(run)
+    v = {r["figure"]: r for r in first["verdict"]}
+    assert v["probing size"]["U_mm"] == 0.2 and v["probing size"]["decision"] == "in the uncertainty zone"
+    assert np.isnan(v["flatness"]["U_mm"]) and v["flatness"]["decision"] == "pass"  # 0.9 <= 1, no U of its own
+    assert first["verdict_has_u"]
