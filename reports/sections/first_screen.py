@@ -57,8 +57,9 @@ def _camera_text(params: Mapping) -> str:
     if not model:
         return "from the input files (see Provenance)"
     size = model.get("sensor_size_px") or ["?", "?"]
+    stop = f" f/{model['f_number']:g}" if model.get("f_number") else ""
     return (
-        f"simulated focused plenoptic camera: f = {model.get('focal_length_mm', float('nan')):g} mm, "
+        f"simulated focused plenoptic camera: f = {model.get('focal_length_mm', float('nan')):g} mm{stop}, "
         f"focused at {model.get('focus_distance_mm', float('nan')):g} mm, {size[0]} × {size[1]} px of "
         f"{1000 * float(model.get('pixel_size_mm', float('nan'))):g} µm"
     )
