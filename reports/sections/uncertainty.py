@@ -81,7 +81,7 @@ def uncertainty(run: RunTables) -> list[ReportContent]:
             tables=tables,
             figures=figures,
         ),
-        *en_map(per_face),
+        *en_map(per_face, run),
     ]
 
 
@@ -106,8 +106,24 @@ def en_panels(per_face: Any) -> list[tuple[str, Any]]:
     return panels
 
 
-def en_map(per_face: Any) -> list[ReportContent]:
-    """Faces coloured by E_n: one R × C heat map per distance (× method), |E_n| > 1 outlined."""
+def _en_render(run: RunTables | None) -> list[ReportFigure]:
+    path = run.figure_path("en_faces_3d") if run is not None else None
+    if path is None:
+        return []
+    return [
+        ReportFigure(
+            path,
+            title="E_n on the board (3-D)",
+            caption="The CAD board with each top face coloured by its E_n (same meaning and symmetric scale as "
+            "the heat map); faces with |E_n| > 1 outlined in black; grey: walls and plate (pyvista off-screen).",
+            name="en_faces_3d",
+        )
+    ]
+
+
+def en_map(per_face: Any, run: RunTables | None = None) -> list[ReportContent]:
+    """Faces coloured by E_n: one R × C heat map per distance (× method), |E_n| > 1 outlined; with
+    ``run``, also its ``figures/en_faces_3d.png`` (the 3-D board, written by the demo)."""
     from reports.charts import heatmap_figure
 
     panels = en_panels(per_face)
@@ -139,7 +155,8 @@ def en_map(per_face: Any) -> list[ReportContent]:
                     "on the board's R × C grid; symmetric diverging scale (RdBu, colour-blind safe) about 0. "
                     "|E_n| <= 1: consistent with the reference; framed cells: |E_n| > 1, flagged.",
                     name="en_map",
-                )
+                ),
+                *_en_render(run),
             ],
             order=10,
         )

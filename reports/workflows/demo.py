@@ -317,6 +317,7 @@ def _write_demo_report(
     if unc is not None and len(unc.run):
         from reports.report import write_output
         from reports.uncertainty_report import budget_figure, uncertainty_summary
+        from reports.workflows.deviation import en_face_render
         from reports.workflows.uncertainty import add_to_faces
 
         faces = add_to_faces(batch.faces, unc)
@@ -333,6 +334,9 @@ def _write_demo_report(
         )
         if len(unc.validation):
             tables["uncertainty_gum_vs_mc"] = unc.validation
+        en_png = en_face_render(unc.run, truth)  # faces coloured by E_n in 3-D (None: no GL, the heat map stays)
+        if en_png is not None:
+            write_output(out / "figures" / "en_faces_3d.png", en_png)
         notes.append(unc_notes[-1])
     return write_report(
         out,

@@ -7,7 +7,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["deviation_sample"]
+__all__ = ["deviation_sample", "en_face_render"]
 
 
 def deviation_sample(acquisitions: Any, truth: Any) -> dict | None:
@@ -51,3 +51,30 @@ def deviation_sample(acquisitions: Any, truth: Any) -> dict | None:
         "deviation_mm": deviation_mm,
         "label": f"{row['acquisition']} ({row['method']})",
     }
+
+
+def en_face_render(per_face: Any, truth: Any) -> bytes | None:
+    """The CAD board with its faces coloured by E_n, one view per distance (PNG), or None.
+
+    Parameters
+    ----------
+    per_face : DataFrame or None
+        ``tables/uncertainty_run``: ``distance_mm, method, face, En`` per face mean.
+    truth : BoardTruth
+        The board the faces belong to.
+
+    Returns
+    -------
+    bytes or None
+        None without E_n values or when the off-screen render fails (the report keeps its heat map).
+    """
+    from reports.render import render_face_values
+    from reports.sections.uncertainty import en_panels
+
+    if per_face is None or not len(per_face):
+        return None
+    panels = en_panels(per_face)
+    if not panels:
+        return None
+    png, _ = render_face_values(truth, panels)
+    return png

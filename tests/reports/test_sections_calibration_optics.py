@@ -214,3 +214,36 @@ def test_u_of_a_face_height_judges_only_the_height_figure(tmp_path):
     assert v["probing size"]["U_mm"] == 0.2 and v["probing size"]["decision"] == "in the uncertainty zone"
     assert np.isnan(v["flatness"]["U_mm"]) and v["flatness"]["decision"] == "pass"  # 0.9 <= 1, no U of its own
     assert first["verdict_has_u"]
+
+
+# ----------------------------------------------------------------------------- E_n on the 3-D board
+def test_each_top_face_is_found_on_the_cad_mesh_with_its_own_area():
+    from reports.render import top_face_of_triangle
+    from targets import board_truth
+
+    truth = board_truth()
+    tri_face = top_face_of_triangle(truth)
+    p = truth.vertices_mm[truth.triangles]
+    area = 0.5 * np.linalg.norm(np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]), axis=1)
+    per_face = np.bincount(tri_face[tri_face >= 0], weights=area[tri_face >= 0], minlength=len(truth.faces))
+    np.testing.assert_allclose(per_face, truth.faces["area_mm2"], rtol=1e-12)  # every top, nothing else
+    assert np.allclose(p[tri_face >= 0][:, :, 2].mean(axis=1), truth.faces["z_mm"].to_numpy()[tri_face[tri_face >= 0]])
+
+
+@pytest.mark.slow
+def test_faces_coloured_by_en_in_3d_render_or_fall_back(tmp_path):
+    from reports.render import render_face_values
+    from targets import board_truth
+
+    truth = board_truth()
+    panels = en_panels(_unc([0.5, -2.0, 1.0, 3.0, 0.0, 0.1, -0.2, 1.5]))
+    png, how = render_face_values(truth, panels)
+    if png is None:  # no off-screen GL here: a reason, and the heat map stays the report's E_n figure
+        assert how.startswith("pyvista")
+        return
+    assert png[:8] == b"\x89PNG\r\n\x1a\n" and how.startswith("pyvista")
+    (tmp_path / "figures").mkdir()
+    (tmp_path / "figures" / "en_faces_3d.png").write_bytes(png)
+    run = RunTables(root=tmp_path, faces=pd.DataFrame(), summary=pd.DataFrame())
+    (block,) = en_map(_unc([0.5, -2.0, 1.0, 3.0, 0.0, 0.1, -0.2, 1.5]), run)
+    assert [f.name for f in block.figures] == ["en_map", "en_faces_3d"]
