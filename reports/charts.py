@@ -252,7 +252,13 @@ def acceptance_figure(
 
 
 def nice_step(x: float) -> float:
-    """The largest 1, 2 or 5 × 10^k not above ``x`` (a round reference length for a scale bar); 1 for x <= 0."""
+    """The largest 1, 2 or 5 × 10^k not above ``x`` (a round reference length for a scale bar); 1 for x <= 0.
+
+    Parameters
+    ----------
+    x : float
+        The length to round down.
+    """
     if not (np.isfinite(x) and x > 0):
         return 1.0
     k = np.floor(np.log10(x))
@@ -267,6 +273,11 @@ def calibration_residual_figure(residuals: pd.DataFrame) -> Any:
     panel draws each dot's lateral residual (dx, dy) as an arrow at the pixel where the dot was
     seen (one scale for all panels, the reference arrow labelled in mm), coloured by dz on a
     symmetric diverging scale; the last panel gives the 3-D RMS residual of each pose (mm).
+
+    Parameters
+    ----------
+    residuals : DataFrame
+        The columns above.
     """
     plt = _plt()
     from matplotlib.colors import Normalize

@@ -118,7 +118,15 @@ def plenoptic_range(camera: Mapping[str, Any], distances_mm: Any) -> tuple[float
 
 
 def depth_of_field_section(run: RunTables, distances_mm: list[float]) -> list[ReportContent]:
-    """The optics slot's DoF block for the camera used (or a line saying what is missing)."""
+    """The optics slot's DoF block for the camera used (or a line saying what is missing).
+
+    Parameters
+    ----------
+    run : RunTables
+        Its ``parameters.camera`` record (and ``parameters.f_number_source``, where the f-number came from).
+    distances_mm : list of float
+        The measured distances (mm).
+    """
     camera = run.parameters.get("camera") or {}
     if not camera or not distances_mm:
         return []

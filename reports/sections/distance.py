@@ -147,7 +147,13 @@ _RESIDUAL_COLUMNS = {"distance_mm", "pose", "x_px", "y_px", "dx_mm", "dy_mm", "d
 
 
 def residual_summary(res: pd.DataFrame) -> pd.DataFrame:
-    """Per working distance: dots, poses, RMS of dx, dy, dz and of the 3-D residual, worst pose's RMS (mm)."""
+    """Per working distance: dots, poses, RMS of dx, dy, dz and of the 3-D residual, worst pose's RMS (mm).
+
+    Parameters
+    ----------
+    res : DataFrame
+        ``tables/calibration_residuals``: ``distance_mm, pose, dx_mm, dy_mm, dz_mm, residual_mm`` per dot.
+    """
 
     def rms(x: pd.Series) -> float:
         return float(np.sqrt(np.mean(np.square(x.to_numpy(float)))))
@@ -171,7 +177,13 @@ def residual_summary(res: pd.DataFrame) -> pd.DataFrame:
 
 
 def calibration_residuals(run: RunTables) -> list[ReportContent]:
-    """The residual plot of the calibrations (``tables/calibration_residuals``): vectors over the sensor, RMS per pose."""
+    """The residual plot of the calibrations (``tables/calibration_residuals``): vectors over the sensor, RMS per pose.
+
+    Parameters
+    ----------
+    run : RunTables
+        Nothing is returned when the run has no such table (e.g. a camera given, not calibrated).
+    """
     from reports.charts import calibration_residual_figure
 
     res = run.table("calibration_residuals")

@@ -86,7 +86,13 @@ def uncertainty(run: RunTables) -> list[ReportContent]:
 
 
 def en_panels(per_face: Any) -> list[tuple[str, Any]]:
-    """(title, ``face, En`` frame) per distance × method of ``tables/uncertainty_run`` (faces in the r<i>c<j> scheme)."""
+    """(title, ``face, En`` frame) per distance × method of ``tables/uncertainty_run`` (faces in the r<i>c<j> scheme).
+
+    Parameters
+    ----------
+    per_face : DataFrame
+        ``tables/uncertainty_run`` (``distance_mm, method, face, En``); no panels without ``En``.
+    """
     from reports.charts import face_row_col
 
     if "En" not in per_face or "face" not in per_face or not per_face["face"].map(face_row_col).notna().any():
@@ -123,7 +129,15 @@ def _en_render(run: RunTables | None) -> list[ReportFigure]:
 
 def en_map(per_face: Any, run: RunTables | None = None) -> list[ReportContent]:
     """Faces coloured by E_n: one R × C heat map per distance (× method), |E_n| > 1 outlined; with
-    ``run``, also its ``figures/en_faces_3d.png`` (the 3-D board, written by the demo)."""
+    ``run``, also its ``figures/en_faces_3d.png`` (the 3-D board, written by the demo).
+
+    Parameters
+    ----------
+    per_face : DataFrame
+        ``tables/uncertainty_run``.
+    run : RunTables, optional
+        Where to look for the 3-D render.
+    """
     from reports.charts import heatmap_figure
 
     panels = en_panels(per_face)

@@ -42,7 +42,8 @@ def test_builder_fills_the_uncertainty_slot_within_the_page():
     run = RunTables(
         root=Path("."), faces=pd.DataFrame(), summary=pd.DataFrame(), tables={"uncertainty_run": _run_budget()}
     )
-    (content,) = uncertainty(run)
+    content, en = uncertainty(run)  # the budget, then the faces coloured by E_n
+    assert en.title == "Faces coloured by E_n" and en.slot == "uncertainty"
     assert uncertainty in BUILDERS and content.slot == "uncertainty"
     assert content.finding == "Dominant term: noise."
     assert all(t.columns is None or len(t.columns) <= 9 for t in content.tables)  # no table wider than the page

@@ -247,3 +247,10 @@ def test_faces_coloured_by_en_in_3d_render_or_fall_back(tmp_path):
     run = RunTables(root=tmp_path, faces=pd.DataFrame(), summary=pd.DataFrame())
     (block,) = en_map(_unc([0.5, -2.0, 1.0, 3.0, 0.0, 0.1, -0.2, 1.5]), run)
     assert [f.name for f in block.figures] == ["en_map", "en_faces_3d"]
+
+
+@pytest.mark.parametrize("x, step", [(0.27, 0.2), (0.5, 0.5), (1.0, 1.0), (9.99, 5.0), (0.0012, 0.001), (0.0, 1.0)])
+def test_scale_bar_length_is_a_round_number_not_above_the_value(x, step):
+    from reports.charts import nice_step
+
+    assert nice_step(x) == pytest.approx(step, rel=1e-12)
