@@ -104,11 +104,24 @@ def _cell_moments(q: np.ndarray, cell_mm: float):
 def estimate_board_normal(points, *, max_points: int = 60_000, rng=0) -> np.ndarray:
     """Board normal (3,) from the planar cells of the cloud, pointing towards the origin.
 
-    Works for any tilt: a first PCA frame puts the board roughly in xy, cells (6 point spacings,
-    then 8 and 12 mm) get their own scatter matrix, cells that are not planar (smallest
-    eigenvalue above 3 × the lower quartile) are dropped, and the smallest eigenvector of the
-    summed scatter of the remaining cells is the common normal (parallel-plane TLS). A coarse
-    estimate (mrad under camera noise); the assessment methods refine it.
+    Works for any tilt and with clutter in view (a hand, a clamp): a first PCA frame puts the
+    board roughly in xy; cells (6 point spacings, then 8 and 12 mm) get their own scatter matrix;
+    a cell counts as planar when its smallest eigenvalue is small against its middle one (a
+    column through clutter or across a step is not) and against the lower quartile of all cells;
+    the first normal is the consensus of the planar cells' normals (the one most cells agree
+    with within 15°, weighted by counts), later rounds keep only cells within 30° of it; the
+    smallest eigenvector of the summed scatter of the kept cells is the common normal
+    (parallel-plane TLS). A coarse estimate (mrad under camera noise); the assessment methods
+    refine it.
+
+    Parameters
+    ----------
+    points : ndarray, shape (N, 3)
+        Camera-frame cloud, mm.
+    max_points : int, default 60 000
+        Random subsample used.
+    rng : numpy.random.Generator or int
+        Subsampling seed.
     """
     p = _check_points(points, "points", 10)
     idx = subsample(p.shape[0], max_points, rng)
@@ -128,20 +141,38 @@ def estimate_board_normal(points, *, max_points: int = 60_000, rng=0) -> np.ndar
         spacing = np.sqrt(max(area, 1e-12) / q.shape[0])
         cell = max(6.0 * spacing, 1e-3 * np.sqrt(max(area, 1e-12)), (0.0, 8.0, 12.0)[k])
         inv, cnt, _, cov = _cell_moments(q, cell)
-        good = cnt >= 8
-        if good.sum() < 3:
+        good = np.flatnonzero(cnt >= 8)
+        if good.size < 3:
             break
-        lam = np.linalg.eigvalsh(cov[good] / cnt[good][:, None, None])[:, 0]
-        keep_cells = np.flatnonzero(good)[lam <= 3.0 * np.quantile(lam, 0.25) + 1e-24 * float(np.max(lam))]
-        scatter = cov[keep_cells].sum(axis=0)
+        lam, vec = np.linalg.eigh(cov[good] / cnt[good][:, None, None])
+        n_cells = vec[:, :, 0]  # local frame
+        flat = (lam[:, 0] <= 0.5 * lam[:, 1]) & (
+            lam[:, 0] <= 3.0 * np.quantile(lam[:, 0], 0.25) + 1e-24 * float(np.max(lam[:, 0]))
+        )
+        if np.count_nonzero(flat) < 3:
+            break
+        ref = _consensus_direction(n_cells[flat], cnt[good][flat]) if k == 0 else np.array([0.0, 0.0, 1.0])
+        keep = flat & (np.abs(n_cells @ ref) >= np.cos(np.deg2rad(30.0)))
+        scatter = cov[good[keep]].sum(axis=0)
         w, v = np.linalg.eigh(scatter)
-        n_local = v[:, 0]
-        normal = frame.T @ n_local
+        normal = frame.T @ v[:, 0]
         normal /= np.linalg.norm(normal)
     normal = _level_normal(q0, normal, rng)
     if normal @ c > 0:
         normal = -normal
     return normal
+
+
+def _consensus_direction(normals: np.ndarray, weights: np.ndarray, max_candidates: int = 400) -> np.ndarray:
+    """The unit direction (sign-free) that the most weight of ``normals`` (K, 3) agrees with within 15°.
+
+    Candidates are the normals themselves (an evenly spaced selection of at most
+    ``max_candidates``); clutter cells point anywhere, the board's cells agree, so the consensus
+    is the board's normal even where clutter would pull a least-squares average off.
+    """
+    cand = normals[:: max(1, normals.shape[0] // max_candidates)]
+    agree = np.abs(cand @ normals.T) >= np.cos(np.deg2rad(15.0))
+    return cand[int(np.argmax(agree.astype(np.float64) @ weights.astype(np.float64)))]
 
 
 def _level_normal(q0: np.ndarray, normal: np.ndarray, rng, cell_mm: float = 6.0) -> np.ndarray:
@@ -371,6 +402,20 @@ def _match(cm: _CadMap, m: np.ndarray, w: np.ndarray) -> tuple[float, tuple[int,
     return float(ssd.flat[k] / n_w), (int(t[0]), int(t[1])), float(off.flat[k])
 
 
+def _board_slab(z: np.ndarray, thickness_mm: float, margin_mm: float = 3.0) -> np.ndarray:
+    """Mask of the points in the slab ``thickness_mm + 2 margin_mm`` thick holding the most points.
+
+    The board, the table it stands on and the noise around them fit in it; a hand 70 mm in
+    front of a corner or a wall behind does not. The margin (3 mm ≈ 3 σ of a plenoptic camera's
+    noise at 450 mm) is a stated choice, not fitted.
+    """
+    zs = np.sort(z)
+    width = thickness_mm + 2.0 * margin_mm
+    inside = np.searchsorted(zs, zs + width, side="right") - np.arange(zs.size)
+    lo = zs[int(np.argmax(inside))]
+    return (z >= lo) & (z <= lo + width)
+
+
 def coarse_pose(points, truth: BoardTruth, *, max_points: int = 60_000, cell_mm: float | None = None, rng=0):
     """Automatic initial ``board_from_camera`` (4 × 4) and a diagnostics dict.
 
@@ -386,6 +431,12 @@ def coarse_pose(points, truth: BoardTruth, *, max_points: int = 60_000, cell_mm:
     c = s.mean(axis=0)
     r0 = rotation_to_z(normal)
     q = apply_transform(rigid_transform(r0, -r0 @ c), s)
+    # clutter in front of the board (a hand, a clamp) or behind it: keep the slab as thick as
+    # the board (table to highest face) that holds the most points
+    in_slab = _board_slab(q[:, 2], float(np.max(grid.face_z_mm)))
+    q, s = q[in_slab], s[in_slab]
+    if q.shape[0] < 10:
+        raise AlignmentError("points: fewer than 10 points in the board's slab")
     area = np.ptp(q[:, 0]) * np.ptp(q[:, 1])
     spacing = float(np.sqrt(max(area, 1e-12) / q.shape[0]))
     theta = _edge_angle_mod90(q[:, :2], q[:, 2], max(1.0, 2.0 * spacing))

@@ -39,11 +39,6 @@ def _faces_in_camera(a, truth) -> np.ndarray:
     return (np.linalg.inv(a.board_from_camera) @ centres.T).T[:, :2]
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="open (issue 17 §2): with a hand 70 mm in front of a corner the automatic coarse pose "
-    "(metrology.align.coarse_pose) picks a wrong placement; not fixed yet",
-)
 @pytest.mark.parametrize("method", ["cad", "tls"])
 def test_a_hand_over_a_corner_hides_its_faces_and_spares_the_others(capture, method):
     truth = board_truth(BoardSpec())
