@@ -74,6 +74,7 @@ __all__ = [
     "refine_in_plane",
     "register_to_cad",
     "subsample",
+    "stratified_subsample",
 ]
 
 
@@ -83,6 +84,57 @@ def _check_points(points, name: str, min_points: int) -> np.ndarray:
         return check_points(points, name, min_points)
     except PlaneFitError as exc:
         raise AlignmentError(str(exc)) from None
+
+
+def stratified_subsample(points, max_points: int, rng=0, *, cell_mm: float | None = None) -> np.ndarray:
+    """Indices (sorted) of about ``max_points`` rows spread evenly over the cloud's footprint.
+
+    The footprint (the two largest principal axes) is cut into about ``max_points / 8`` square
+    cells and each cell keeps at most its share of the points at random, so a part of the board
+    seen densely (near the camera, a partial second scan) does not outvote the rest in the pose
+    search, and every part of the board is represented. ``len`` is ``max_points`` or a little
+    less (cells with fewer points than their share keep all of them); every row when the cloud
+    has at most ``max_points``.
+
+    Parameters
+    ----------
+    points : ndarray, shape (N, 3)
+        The cloud (any frame), mm.
+    max_points : int
+        Target number of rows.
+    rng : numpy.random.Generator or int
+        Seed of the random pick inside each cell.
+    cell_mm : float, optional
+        Cell side (default: from the footprint's area and the number of cells).
+    """
+    p = np.asarray(points)
+    n = p.shape[0]
+    if int(max_points) < 1:
+        raise AlignmentError(f"max_points: expected an integer >= 1, got {max_points!r}")
+    if n <= max_points:
+        return np.arange(n)
+    gen = rng if isinstance(rng, np.random.Generator) else np.random.default_rng(rng)
+    # a random pre-selection bounds the cost on huge clouds (4 × the target is plenty per cell)
+    pre = subsample(n, 4 * int(max_points), gen)
+    q = np.asarray(p[pre], dtype=np.float64)
+    q = q - q.mean(axis=0)
+    _, _, vt = np.linalg.svd(q[:: max(1, q.shape[0] // 20000)], full_matrices=False)
+    uv = q @ vt[:2].T
+    lo = uv.min(axis=0)
+    if cell_mm is None:
+        area = max(float(np.ptp(uv[:, 0]) * np.ptp(uv[:, 1])), 1e-12)
+        cell_mm = float(np.sqrt(area / max(1.0, max_points / 8.0)))
+    ij = np.floor((uv - lo) / cell_mm).astype(np.int64)
+    key = ij[:, 0] * (int(ij[:, 1].max()) + 1) + ij[:, 1]
+    _, inv, cnt = np.unique(key, return_inverse=True, return_counts=True)
+    # the per-cell quota that fills max_points: water-filling over the sorted cell counts
+    c = np.sort(cnt)
+    before = np.concatenate([[0], np.cumsum(c)[:-1]])
+    fill = before + c * (c.size - np.arange(c.size))
+    k = int(np.searchsorted(fill, max_points, side="left"))
+    quota = c[-1] if k >= c.size else (max_points - before[k]) / (c.size - k)
+    keep = gen.random(pre.size) < np.minimum(1.0, quota / cnt[inv])
+    return pre[keep]
 
 
 # ---------------------------------------------------------------------------- normal estimate
@@ -214,33 +266,34 @@ def _level_normal(q0: np.ndarray, normal: np.ndarray, rng, cell_mm: float = 6.0)
         noise = np.sqrt(np.maximum(lam[planar], 0.0) / cnt[planar])
         thr = max(0.6, 4.0 * float(np.median(noise)))
         # adjacency of planar cells (right and up neighbours) at the same height
-        pos = {int(kk): i for i, kk in enumerate(ukey)}
         idx_pl = np.flatnonzero(planar)
         rows, cols = [], []
-        for i in idx_pl:
-            kk = int(ukey[i])
-            for nb in (kk + ny, kk + 1):
-                j = pos.get(nb)
-                if j is not None and planar[j] and abs(mean[i, 2] - mean[j, 2]) <= thr:
-                    rows.append(i)
-                    cols.append(j)
-        if not rows:
+        for step in (ny, 1):
+            nb = ukey[idx_pl] + step
+            j = np.minimum(np.searchsorted(ukey, nb), k - 1)
+            hit = (ukey[j] == nb) & planar[j]
+            hit[hit] &= np.abs(mean[idx_pl[hit], 2] - mean[j[hit], 2]) <= thr
+            rows.append(idx_pl[hit])
+            cols.append(j[hit])
+        rows, cols = np.concatenate(rows), np.concatenate(cols)
+        if rows.size == 0:
             return normal
         graph = coo_matrix((np.ones(len(rows)), (rows, cols)), shape=(k, k))
         _, comp = connected_components(graph, directed=False)
-        scatter = np.zeros((3, 3))
-        n_reg = 0
-        for c_id in np.unique(comp[idx_pl]):
-            sel = idx_pl[comp[idx_pl] == c_id]
-            if sel.size < 3:
-                continue
-            ck, wk = mean[sel], cnt[sel].astype(np.float64)
-            mu = (ck * wk[:, None]).sum(0) / wk.sum()
-            dd = (ck - mu) * np.sqrt(wk)[:, None]
-            scatter += dd.T @ dd
-            n_reg += 1
-        if n_reg == 0:
+        # count-weighted scatter of the cell centroids about their region's centroid, regions of
+        # >= 3 planar cells, all regions at once
+        cp = comp[idx_pl]
+        n_cells = np.bincount(cp)
+        sel = idx_pl[n_cells[cp] >= 3]
+        if sel.size == 0:
             return normal
+        cs = comp[sel]
+        wk = cnt[sel].astype(np.float64)
+        wsum = np.bincount(cs, weights=wk)
+        mu = np.stack([np.bincount(cs, weights=wk * mean[sel, j]) for j in range(3)], axis=1)
+        mu = mu / np.maximum(wsum, 1e-300)[:, None]
+        dd = (mean[sel] - mu[cs]) * np.sqrt(wk)[:, None]
+        scatter = dd.T @ dd
         ev, vv = np.linalg.eigh(scatter)
         if ev[1] <= 1e-20 * max(ev[2], 1e-300):
             return normal
@@ -432,11 +485,13 @@ def coarse_pose(points, truth: BoardTruth, *, max_points: int = 60_000, cell_mm:
     r0 = rotation_to_z(normal)
     q = apply_transform(rigid_transform(r0, -r0 @ c), s)
     # clutter in front of the board (a hand, a clamp) or behind it: keep the slab as thick as
-    # the board (table to highest face) that holds the most points
+    # the board (table to highest face) that holds the most points — when it holds most of the
+    # cloud; a cloud mostly off any such slab is not a board seen with clutter and is left whole
+    # (it then fails or is flagged downstream as before)
     in_slab = _board_slab(q[:, 2], float(np.max(grid.face_z_mm)))
-    q, s = q[in_slab], s[in_slab]
-    if q.shape[0] < 10:
-        raise AlignmentError("points: fewer than 10 points in the board's slab")
+    n_slab = int(np.count_nonzero(in_slab))
+    if n_slab >= max(10, q.shape[0] // 2):
+        q, s = q[in_slab], s[in_slab]
     area = np.ptp(q[:, 0]) * np.ptp(q[:, 1])
     spacing = float(np.sqrt(max(area, 1e-12) / q.shape[0]))
     theta = _edge_angle_mod90(q[:, :2], q[:, 2], max(1.0, 2.0 * spacing))
@@ -460,7 +515,7 @@ def coarse_pose(points, truth: BoardTruth, *, max_points: int = 60_000, cell_mm:
     cands = sorted((hh for hh in hyps if hh[0] <= 1.5 * best_score + 1e-6), key=lambda hh: hh[0])[:4]
     # verify the candidates on the points: refine each in the plane, then score the residual to
     # the CAD height map (median offset, truncated quadratic) — decisive where the raster is not
-    iv = subsample(s.shape[0], 20_000, rng)
+    iv = subsample(s.shape[0], 10_000, rng)
     sv = s[iv]
     scored = []
     for score, h, lo, t, off, flip, k in cands:
@@ -533,24 +588,31 @@ def face_centres_measured(points_board: np.ndarray, grid: FaceGrid, *, grow_mm: 
     ok &= np.abs(z - grid.face_z_mm.ravel()[fid]) <= gate
     fid = fid[ok]
     xs, ys = x[ok], y[ok]
-    order = np.argsort(fid, kind="stable")
+    # a stable sort of small integers: numpy radix-sorts 16-bit keys (O(N))
+    key = fid.astype(np.int16) if grid.n_faces < 2**15 else fid
+    order = np.argsort(key, kind="stable")
     fid, xs, ys = fid[order], xs[order], ys[order]
     bounds = np.flatnonzero(np.diff(fid)) + 1
-    starts = np.concatenate([[0], bounds])
-    ends = np.concatenate([bounds, [fid.size]])
-    faces, centres = [], []
+    starts = np.concatenate([[0], bounds]).astype(np.int64)
+    ends = np.concatenate([bounds, [fid.size]]).astype(np.int64)
+    if fid.size == 0:
+        return np.zeros(0, dtype=np.int64), np.zeros((0, 2))
+    size = ends - starts
+    kk = (0.001 * size).astype(np.int64)  # trim 0.1 % at each end (order statistics, no interpolation)
+    # kk = 0 (faces under 1000 points): the extremes, all faces at once
+    lo = np.column_stack([np.minimum.reduceat(xs, starts), np.minimum.reduceat(ys, starts)])
+    hi = np.column_stack([np.maximum.reduceat(xs, starts), np.maximum.reduceat(ys, starts)])
+    for i in np.flatnonzero((kk > 0) & (size >= 20)):
+        a, b, k = starts[i], ends[i], kk[i]
+        qx = np.partition(xs[a:b], [k, b - a - 1 - k])[[k, b - a - 1 - k]]
+        qy = np.partition(ys[a:b], [k, b - a - 1 - k])[[k, b - a - 1 - k]]
+        lo[i], hi[i] = (qx[0], qy[0]), (qx[1], qy[1])
     need = grid.block_mm - 1.0 - 4.0 * spacing_mm
-    for a, b in zip(starts, ends):
-        if b - a < 20:
-            continue
-        kk = int(0.001 * (b - a))  # trim 0.1 % at each end (order statistics, no interpolation)
-        qx = np.partition(xs[a:b], [kk, b - a - 1 - kk])[[kk, b - a - 1 - kk]]
-        qy = np.partition(ys[a:b], [kk, b - a - 1 - kk])[[kk, b - a - 1 - kk]]
-        ex, ey = qx[1] - qx[0], qy[1] - qy[0]
-        if ex < need or ey < need:  # clipped by the view (or a hole): its mid-range is biased
-            continue
-        faces.append(int(fid[a]))
-        centres.append([0.5 * (qx[0] + qx[1]), 0.5 * (qy[0] + qy[1])])
+    ext = hi - lo
+    # fewer than 20 points, or clipped by the view (or a hole): its mid-range is biased
+    use = (size >= 20) & (ext[:, 0] >= need) & (ext[:, 1] >= need)
+    faces = fid[starts[use]]
+    centres = 0.5 * (lo[use] + hi[use])
     return np.asarray(faces, dtype=np.int64), np.asarray(centres, dtype=np.float64).reshape(-1, 2)
 
 
@@ -594,7 +656,8 @@ def refine_in_plane(
         corr[:2, 3] = d
         t = corr @ t
         info["inplane_step_mm"] = float(np.abs(d).max())
-        if np.abs(d).max() < 1e-9 and abs(r2[1, 0]) < 1e-12:
+        # converged: a step of 1e-6 mm / 1e-9 rad is far below the face centres' own noise (µm)
+        if np.abs(d).max() < 1e-6 and abs(r2[1, 0]) < 1e-9:
             break
     return t, info
 

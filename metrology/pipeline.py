@@ -35,7 +35,7 @@ the mean offset of the faces to their CAD heights (``"faces_best_fit"``, which b
 hides a common height bias).
 
 Speed: the plane, the pose and the segmentation parameters are found on a subsample of
-``max_fit_points`` points (the initial pose on at least 40 000); the full cloud is then transformed
+``max_fit_points`` points (the coarse pose search on a stratified ``pose_points`` subsample, 20 000); the full cloud is then transformed
 and labelled once (numba, one fused pass) and the
 statistics are computed per face from one stable counting sort.
 
@@ -66,6 +66,7 @@ from .align import (
     register_to_cad,
     rigid_transform,
     rotation_to_z,
+    stratified_subsample,
     subsample,
 )
 from .faces import (
@@ -522,6 +523,7 @@ def assess(
     radius_mm: float | None = None,
     minimum_zone: bool = True,
     max_fit_points: int = 40_000,
+    pose_points: int = 20_000,
     init: np.ndarray | None = None,
     rng=0,
     pick_seed: int = 0,
@@ -549,6 +551,9 @@ def assess(
         Compute the minimum-zone flatness per face (linear programming; the slowest statistic).
     max_fit_points : int
         Subsample used for the pose (the statistics always use every point).
+    pose_points : int, default 20 000
+        Stratified subsample of the automatic coarse pose search
+        (:func:`metrology.align.stratified_subsample`); the refinement uses ``max_fit_points``.
     init : ndarray (4, 4), optional
         Initial ``board_from_camera``; skips the automatic coarse pose.
     rng : numpy.random.Generator or int
@@ -573,11 +578,13 @@ def assess(
     diag: dict = {"n_nonfinite_dropped": n_bad, "n_fit_points": int(s.shape[0]), "pick_seed": int(pick_seed)}
     try:
         if init is None:
-            # the automatic initial pose needs enough points whatever the fitting subsample is
-            s_coarse = s if s.shape[0] >= min(n, 40_000) else p[subsample(n, 40_000, gen)].astype(np.float64)
+            # the coarse search only has to land in the refinement's basin: a stratified subsample
+            # of pose_points (from the fit subsample when it is larger, else from the cloud)
+            src = s if s.shape[0] >= int(pose_points) else p
+            s_coarse = src[stratified_subsample(src, int(pose_points), gen)].astype(np.float64)
             t, info = coarse_pose(s_coarse, truth, rng=gen)
             diag.update({f"coarse_{k}": v for k, v in info.items()})
-            t, _ = refine_in_plane(s_coarse, truth, t)
+            t, _ = refine_in_plane(s if s.shape[0] >= s_coarse.shape[0] else s_coarse, truth, t)
         else:
             t = np.asarray(init, dtype=np.float64)
             if t.shape != (4, 4):

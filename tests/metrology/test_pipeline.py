@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 import pandas as pd
 import pytest
@@ -275,8 +277,16 @@ def test_a_cloud_that_is_not_the_board_is_flagged_not_silently_measured():
     from metrology.pipeline import PoseWarning
 
     blob = np.random.default_rng(18).uniform(-100, 100, (30_000, 3)) + [0, 0, 450]
-    with pytest.raises(AssessmentError, match="no face has enough points"):
-        assess(blob, TRUTH, "tls", minimum_zone=False)
+    # a cube of random points has no board pose: either no face can set the datum (refused) or a
+    # few stray faces catch points (measured, but flagged) — never measured silently
+    try:
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            a = assess(blob, TRUTH, "tls", minimum_zone=False)
+    except AssessmentError as exc:
+        assert "no face has enough points" in str(exc)
+    else:
+        assert "pose_warning" in a.diagnostics and any(issubclass(w.category, PoseWarning) for w in caught)
     # a board capture drowned in background: measured, but flagged
     cloud, _ = capture(TRUTH, n=20_000, rng=19)
     bg = np.random.default_rng(20).uniform(-400, 400, (200_000, 3)) + [0, 0, 900]
