@@ -6,6 +6,11 @@ stream is not our own encoder's), PLY binary and XYZ text. Each file is read alt
 ``metrology.io.read_cloud`` and ``open3d.io.read_point_cloud`` (7 times each, interleaved, so a
 load change on this shared machine hits both); the figure is the median of the per-pair
 ratios. Goal: ≤ 1.5 × Open3D for PCD binary and binary_compressed.
+
+Memory map (issue 16): 5-million-point float64 clouds as PCD binary, NPY and PLY binary, read
+with the file memory-mapped (the default for these formats) and with its bytes read into
+memory first (``registry._USE_MMAP = False``), interleaved; time (median of the per-pair
+ratios) and the resident high-water mark above the level before the read (Linux VmHWM reset).
 """
 
 from __future__ import annotations
@@ -22,6 +27,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+import metrology.io.registry as registry  # noqa: E402
 from metrology.io import read_cloud, write_cloud  # noqa: E402
 
 GOAL = 1.5
@@ -55,6 +61,65 @@ def _ratio(path: Path, repeat: int = 7) -> tuple[float, float, float]:
     return statistics.median(ours), statistics.median(theirs), statistics.median(ratios)
 
 
+def _peak_extra_bytes(fn):
+    """(result, resident high-water mark above the level before ``fn``, bytes) or None off Linux."""
+    import re
+
+    def status(key):
+        return int(re.search(rf"{key}:\s+(\d+) kB", Path("/proc/self/status").read_text()).group(1)) * 1024
+
+    try:
+        Path("/proc/self/clear_refs").write_text("5")
+        base = status("VmRSS")
+    except OSError:
+        return fn(), None
+    out = fn()
+    return out, status("VmHWM") - base
+
+
+def _mapped_vs_bytes(path: Path, repeat: int = 5) -> tuple[float, float, float, int | None, int | None]:
+    """(mapped s, bytes s, median ratio mapped/bytes, peak extra mapped, peak extra bytes)."""
+    ratios, t_map, t_bytes = [], [], []
+    read_cloud(path)  # warm-up: page cache, numba
+    for _ in range(repeat):
+        for use, acc in ((True, t_map), (False, t_bytes)):
+            registry._USE_MMAP = use
+            t0 = time.perf_counter()
+            read_cloud(path)
+            acc.append(time.perf_counter() - t0)
+        ratios.append(t_map[-1] / t_bytes[-1])
+    registry._USE_MMAP = True
+    _, peak_map = _peak_extra_bytes(lambda: read_cloud(path))
+    registry._USE_MMAP = False
+    _, peak_bytes = _peak_extra_bytes(lambda: read_cloud(path))
+    registry._USE_MMAP = True
+    return statistics.median(t_map), statistics.median(t_bytes), statistics.median(ratios), peak_map, peak_bytes
+
+
+def _mb(v) -> str:
+    return f"{v / 1e6:.0f}" if v is not None else "n/a"
+
+
+def _memory_map_rows(rng) -> list:
+    import open3d as o3d
+
+    n = 5_000_000
+    pts = rng.normal(size=(n, 3)) * 50.0 + [0.0, 0.0, 450.0]
+    rows = []
+    with tempfile.TemporaryDirectory() as tmp:
+        d = Path(tmp)
+        files = {
+            "pcd binary (float64)": write_cloud(d / "big.pcd", pts),
+            "npy (float64)": write_cloud(d / "big.npy", pts),
+        }
+        ply = d / "big.ply"
+        o3d.io.write_point_cloud(str(ply), o3d.geometry.PointCloud(o3d.utility.Vector3dVector(pts)))
+        files["ply binary (open3d, float64)"] = ply
+        for name, path in files.items():
+            rows.append((name, path.stat().st_size, *_mapped_vs_bytes(path)))
+    return rows
+
+
 def main() -> int:
     import open3d as o3d
 
@@ -85,6 +150,16 @@ def main() -> int:
     for name, n, ours, theirs, q in rows:
         goal = f"<= {GOAL} x {'met' if q <= GOAL else 'MISSED'}" if name.startswith("pcd") else "(no goal)"
         print(f"{name:34s} {n:8d} {ours * 1e3:8.1f} {theirs * 1e3:9.1f} {q:6.2f} {goal}")
+    print()
+    print(
+        f"{'memory map (5 M points)':30s} {'file MB':>8s} {'mapped ms':>10s} {'bytes ms':>9s} {'ratio':>6s} "
+        f"{'peak MB mapped':>15s} {'peak MB bytes':>14s}"
+    )
+    for name, size, t_map, t_bytes, q, pk_map, pk_bytes in _memory_map_rows(rng):
+        print(
+            f"{name:30s} {size / 1e6:8.0f} {t_map * 1e3:10.1f} {t_bytes * 1e3:9.1f} {q:6.2f} "
+            f"{_mb(pk_map):>15s} {_mb(pk_bytes):>14s}"
+        )
     return 0
 
 

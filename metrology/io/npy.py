@@ -14,14 +14,41 @@ from .cloud import read_error
 __all__ = ["read_npy", "write_npy"]
 
 
-def read_npy(path, data: bytes):
-    """Columns (``x, y, z`` [+ colour or intensity]) of an NPY file's bytes; raises CloudReadError."""
+def _npy_array(path, data) -> np.ndarray:
+    """The array of an NPY file viewed in place in ``data`` (bytes or a memory map): no copy.
+
+    The header is parsed by numpy's own format module; object arrays (pickles) are refused
+    before anything is unpickled, and a data section shorter than the header's shape is an error.
+    """
+    from numpy.lib import format as npformat
+
     try:
-        arr = np.load(io.BytesIO(data), allow_pickle=False)
+        head = io.BytesIO(bytes(data[: min(len(data), 1 << 16)]))  # headers are far below 64 KiB
+        version = npformat.read_magic(head)
+        read = npformat.read_array_header_1_0 if version == (1, 0) else npformat.read_array_header_2_0
+        shape, fortran, dtype = read(head)
     except Exception as exc:  # numpy raises ValueError/OSError/EOFError variously
-        if "allow_pickle" in str(exc):  # numpy's advice would be to run the file's code: never
-            raise read_error(path, "the NPY file holds Python objects, not a numeric (N, 3) array") from None
         raise read_error(path, f"not a readable NPY file ({type(exc).__name__}: {exc})") from None
+    if dtype.hasobject:  # numpy would unpickle it, i.e. run the file's code: never
+        raise read_error(path, "the NPY file holds Python objects, not a numeric (N, 3) array")
+    count = int(np.prod(shape, dtype=np.int64))
+    offset = head.tell()
+    if offset + count * dtype.itemsize > len(data):
+        raise read_error(
+            path,
+            f"NPY data truncated: the header's shape {shape} needs {count * dtype.itemsize} bytes, "
+            f"the file has {len(data) - offset}",
+        )
+    arr = np.frombuffer(data, dtype=dtype, count=count, offset=offset)
+    return arr.reshape(shape, order="F" if fortran else "C")
+
+
+def read_npy(path, data: bytes):
+    """Columns (``x, y, z`` [+ colour or intensity]) of an NPY file's bytes; raises CloudReadError.
+
+    The array is viewed in place in ``data`` (a memory map of the file when the registry maps it).
+    """
+    arr = _npy_array(path, data)
     if arr.dtype.names:
         for k in ("x", "y", "z"):
             if k not in arr.dtype.names:

@@ -38,7 +38,7 @@ _PLY_TYPES = {
 
 def read_ply(path, data: bytes):
     """Columns of a PLY file's vertex element, by property name; raises CloudReadError naming ``path``."""
-    if not data.startswith(b"ply"):
+    if data[:3] != b"ply":
         raise read_error(path, "not a PLY file (no 'ply' magic)")
     end = data.find(b"end_header")
     if end < 0:
@@ -88,7 +88,7 @@ def read_ply(path, data: bytes):
                 f"({n_want} rows needed for all elements)",
             )
     _check_sizes(path, fmt, elements, len(data) - nl - 1)
-    return _read_plyfile(path, data, names)
+    return _read_plyfile(path, data, names, fmt)
 
 
 def _check_sizes(path, fmt: str, elements: list, n_body: int) -> None:
@@ -110,14 +110,23 @@ def _check_sizes(path, fmt: str, elements: list, n_body: int) -> None:
         )
 
 
-def _read_plyfile(path, data: bytes, names: list[str]) -> dict:
-    """The vertex columns through plyfile (ascii, binary little and big endian, any property type)."""
+def _read_plyfile(path, data, names: list[str], fmt: str | None = None) -> dict:
+    """The vertex columns through plyfile (ascii, binary little and big endian, any property type).
+
+    Binary files are memory-mapped by plyfile from the file itself (the vertex element is viewed
+    in place, not copied) when ``data`` is a memory map of ``path``; ascii files and bytes are
+    parsed from a buffer.
+    """
     import io
+    import mmap
 
     from plyfile import PlyData
 
     try:
-        ply = PlyData.read(io.BytesIO(data))
+        if isinstance(data, mmap.mmap) and fmt in ("binary_little_endian", "binary_big_endian"):
+            ply = PlyData.read(str(path), mmap="r")
+        else:
+            ply = PlyData.read(io.BytesIO(data))
         vert = ply["vertex"].data
         return {n: np.asarray(vert[n]) for n in names}
     except Exception as exc:  # noqa: BLE001 - plyfile raises PlyParseError, ValueError, struct errors ...

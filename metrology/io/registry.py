@@ -1,7 +1,8 @@
 """The reader/writer registry and the public entry points :func:`read_cloud`, :func:`write_cloud`.
 
 :data:`CLOUD_FORMATS` maps a file suffix to a format kind and :data:`FORMATS` maps a kind to its
-:class:`CloudFormat` (reader and writer). A reader takes ``(path, data: bytes)`` and returns a dict
+:class:`CloudFormat` (reader and writer). A reader takes ``(path, data)`` — the file's bytes, or for
+:data:`MAPPED_FORMATS` a read-only :class:`mmap.mmap` of it (sliceable, ``find``, buffer) — and returns a dict
 of columns (``x, y, z`` and optionally ``red, green, blue`` / ``rgb`` / ``intensity``); a writer
 takes ``(points_mm (N, 3) float64, rgb (N, 3) uint8 or None, intensity (N,) or None, *, dtype,
 pcd_data)`` and returns the file's bytes, which :func:`_plenometry.atomic_write_bytes` writes.
@@ -10,6 +11,7 @@ pcd_data)`` and returns the file's bytes, which :func:`_plenometry.atomic_write_
 from __future__ import annotations
 
 import hashlib
+import mmap
 import warnings
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -27,7 +29,7 @@ from .pcd import read_pcd, write_pcd
 from .ply import read_ply, write_ply
 from .text import read_pts, read_xyz, write_pts, write_xyz
 
-__all__ = ["CLOUD_FORMATS", "FORMATS", "CloudFormat", "read_cloud", "read_e57_clouds", "write_cloud"]
+__all__ = ["CLOUD_FORMATS", "FORMATS", "MAPPED_FORMATS", "CloudFormat", "read_cloud", "read_e57_clouds", "write_cloud"]
 
 
 @dataclass(frozen=True)
@@ -131,6 +133,30 @@ def _finite_points(cols: dict) -> tuple[np.ndarray, np.ndarray, float]:
     return out[:m], mask, span
 
 
+#: Formats whose readers take a memory map of the file: they parse the header from it and view
+#: the binary data in place (PCD binary, NPY) or let plyfile map the vertex element (binary
+#: PLY), so the file is not copied into a bytes object first. The others read the bytes.
+MAPPED_FORMATS = frozenset({"pcd", "npy", "ply"})
+#: Switch for the benchmark (bench_io measures reading with and without the map).
+_USE_MMAP = True
+
+
+def _file_data(p: Path, kind: str):
+    """The file's contents: a read-only memory map for :data:`MAPPED_FORMATS`, else its bytes.
+
+    Pages are read from the page cache as the reader touches them and no copy of the file is
+    made; an empty file (which cannot be mapped) or a file system without mmap falls back to a
+    plain read.
+    """
+    if _USE_MMAP and kind in MAPPED_FORMATS:
+        with p.open("rb") as fh:
+            try:
+                return mmap.mmap(fh.fileno(), 0, access=mmap.ACCESS_READ)
+            except (ValueError, OSError):
+                pass
+    return p.read_bytes()
+
+
 def _check_file(path, units: str | None) -> tuple[Path, str, bytes]:
     if units is not None and units not in _UNIT_TO_MM:
         raise CloudReadError(f"units: expected one of {sorted(_UNIT_TO_MM)}, got {units!r}")
@@ -142,7 +168,7 @@ def _check_file(path, units: str | None) -> tuple[Path, str, bytes]:
         raise read_error(p, "file not found")
     if not p.is_file():
         raise read_error(p, "not a regular file")
-    data = p.read_bytes()
+    data = _file_data(p, kind)
     if len(data) == 0:
         raise read_error(p, "file is empty")
     return p, kind, data
@@ -216,7 +242,8 @@ def _to_cloud(p: Path, kind: str, data: bytes, cols: dict, units: str | None, wa
     intensity = None
     for k in ("intensity", "scalar_intensity", "i"):
         if k in cols:
-            intensity = np.asarray(cols[k], dtype=np.float64).reshape(-1)
+            # a copy: a float64 column may be a view of the file's memory map
+            intensity = np.array(cols[k], dtype=np.float64).reshape(-1)
             break
     n_bad = int(n0 - pts.shape[0])
     keep = finite
