@@ -10,12 +10,13 @@ noise σ = 0.3 mm along every axis), all in the same run:
   ``minimum_zone=False``.
 
 Where the time goes: the plane, pose and segmentation parameters are fitted on a subsample
-(``max_fit_points``, default 40 000; the automatic initial pose always uses ≥ 40 000), then the full cloud is transformed and labelled in one
+(``max_fit_points``, default 40 000; the automatic coarse pose search a stratified ``pose_points`` subsample, default 20 000), then the full cloud is transformed and labelled in one
 fused pass and the per-face statistics come from one O(N) counting sort.
 
 Speed vs accuracy (CSV ``benchmarks/results/metrology_tradeoff.csv``): per-face error against
 the CAD truth (the noise averages out, so the error is the shortcut's cost) and time for
-``max_fit_points`` (the fitting subsample), subsampling the whole cloud, Open3D voxel
+``max_fit_points`` (the fitting subsample), ``pose_points`` (the coarse pose search's
+stratified subsample; column ``pose_s`` is the pose's share of the time), subsampling the whole cloud, Open3D voxel
 down-sampling before the assessment, and the number of RANSAC iterations when the board normal
 is taken from Open3D's dominant plane instead of the TLS fit.
 """
@@ -143,6 +144,7 @@ def main() -> int:
                 "rms_error_mm": rms,
                 "normal_error_urad": normal_err,
                 "pose_warning": bool(a is not None and "pose_warning" in a.diagnostics),
+                "pose_s": round(a.diagnostics["t_pose_s"], 4) if a is not None else None,
             }
         )
 
@@ -154,15 +156,19 @@ def main() -> int:
     row("baseline", "open3d Vector3dVector", t_conv, n=N_POINTS)
     row("baseline", "open3d segment_plane 1000 it", t_ransac, n=N_POINTS)
     rows[-1]["ratio_to_numpy_sum"] = round(q_ransac, 2)
-    row("assess_tls", "defaults (minimum zone on)", t_full, a_full.faces, N_POINTS, normal_err(a_full))
+    row("assess_tls", "defaults (minimum zone on)", t_full, a_full.faces, N_POINTS, normal_err(a_full), a_full)
     rows[-1]["ratio_to_numpy_sum"] = round(q_full, 2)
-    row("assess_tls", "minimum_zone=False", t_fast, a_fast.faces, N_POINTS, normal_err(a_fast))
+    row("assess_tls", "minimum_zone=False", t_fast, a_fast.faces, N_POINTS, normal_err(a_fast), a_fast)
     rows[-1]["ratio_to_numpy_sum"] = round(q_fast, 2)
 
     # fitting subsample (the statistics still use every point)
     for m in (5_000, 20_000, 60_000, 200_000):
         t, a = _timed(lambda: assess(cloud, truth, "tls", minimum_zone=False, max_fit_points=m), 1)
         row("max_fit_points", m, t, a.faces, N_POINTS, normal_err(a), a)
+    # the coarse pose search's stratified subsample (the refinement keeps max_fit_points)
+    for m in (5_000, 10_000, 20_000, 60_000):
+        t, a = _timed(lambda: assess(cloud, truth, "tls", minimum_zone=False, pose_points=m), 1)
+        row("pose_points", m, t, a.faces, N_POINTS, normal_err(a), a)
 
     # subsampling the whole cloud
     for frac in (0.5, 0.2, 0.05, 0.01, 0.002):
@@ -244,6 +250,12 @@ def main() -> int:
     print(
         f"open3d segment_plane(1000) alone: {t_ransac:.2f} s = {q_ransac:.1f} × numpy pass "
         f"(+ {t_conv:.2f} s to build the open3d cloud)"
+    )
+    d = a_fast.diagnostics
+    print(
+        f"where the time goes (minimum_zone=False, last run): pose {d['t_pose_s']:.3f} s "
+        f"({d['t_pose_s'] / d['t_total_s']:.0%}; coarse search {d['t_coarse_s']:.3f} s), labels + statistics "
+        f"{d['t_total_s'] - d['t_pose_s']:.3f} s, total {d['t_total_s']:.3f} s"
     )
     mx, rms, _ = _errors(a_full.faces)
     print(
