@@ -222,7 +222,9 @@ def _consensus_direction(normals: np.ndarray, weights: np.ndarray, max_candidate
     ``max_candidates``); clutter cells point anywhere, the board's cells agree, so the consensus
     is the board's normal even where clutter would pull a least-squares average off.
     """
-    cand = normals[:: max(1, normals.shape[0] // max_candidates)]
+    # the current frame's normal (+z, the PCA plane's) is a candidate too: where the cells are
+    # few and noisy (a sparse cloud) it wins unless the cells clearly agree on another
+    cand = np.vstack([[0.0, 0.0, 1.0], normals[:: max(1, normals.shape[0] // max_candidates)]])
     agree = np.abs(cand @ normals.T) >= np.cos(np.deg2rad(15.0))
     return cand[int(np.argmax(agree.astype(np.float64) @ weights.astype(np.float64)))]
 
@@ -300,7 +302,12 @@ def _level_normal(q0: np.ndarray, normal: np.ndarray, rng, cell_mm: float = 6.0)
         nl = vv[:, 0] if vv[2, 0] > 0 else -vv[:, 0]
         new = frame.T @ nl
         new /= np.linalg.norm(new)
-        done = np.arccos(min(1.0, abs(float(new @ normal)))) < 1e-7
+        turn = np.arccos(min(1.0, abs(float(new @ normal))))
+        if turn > np.deg2rad(5.0):
+            # the bias this removes is ~σ² / L² (mrad); a turn of degrees means the regions are
+            # too few or too thin to fix a plane (a sparse cloud: regions of a few cells in a row)
+            return normal
+        done = turn < 1e-7
         normal = new
         if done:
             break
