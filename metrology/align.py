@@ -74,6 +74,7 @@ __all__ = [
     "refine_in_plane",
     "register_to_cad",
     "subsample",
+    "stratified_subsample",
 ]
 
 
@@ -83,6 +84,57 @@ def _check_points(points, name: str, min_points: int) -> np.ndarray:
         return check_points(points, name, min_points)
     except PlaneFitError as exc:
         raise AlignmentError(str(exc)) from None
+
+
+def stratified_subsample(points, max_points: int, rng=0, *, cell_mm: float | None = None) -> np.ndarray:
+    """Indices (sorted) of about ``max_points`` rows spread evenly over the cloud's footprint.
+
+    The footprint (the two largest principal axes) is cut into about ``max_points / 8`` square
+    cells and each cell keeps at most its share of the points at random, so a part of the board
+    seen densely (near the camera, a partial second scan) does not outvote the rest in the pose
+    search, and every part of the board is represented. ``len`` is ``max_points`` or a little
+    less (cells with fewer points than their share keep all of them); every row when the cloud
+    has at most ``max_points``.
+
+    Parameters
+    ----------
+    points : ndarray, shape (N, 3)
+        The cloud (any frame), mm.
+    max_points : int
+        Target number of rows.
+    rng : numpy.random.Generator or int
+        Seed of the random pick inside each cell.
+    cell_mm : float, optional
+        Cell side (default: from the footprint's area and the number of cells).
+    """
+    p = np.asarray(points)
+    n = p.shape[0]
+    if int(max_points) < 1:
+        raise AlignmentError(f"max_points: expected an integer >= 1, got {max_points!r}")
+    if n <= max_points:
+        return np.arange(n)
+    gen = rng if isinstance(rng, np.random.Generator) else np.random.default_rng(rng)
+    # a random pre-selection bounds the cost on huge clouds (4 × the target is plenty per cell)
+    pre = subsample(n, 4 * int(max_points), gen)
+    q = np.asarray(p[pre], dtype=np.float64)
+    q = q - q.mean(axis=0)
+    _, _, vt = np.linalg.svd(q[:: max(1, q.shape[0] // 20000)], full_matrices=False)
+    uv = q @ vt[:2].T
+    lo = uv.min(axis=0)
+    if cell_mm is None:
+        area = max(float(np.ptp(uv[:, 0]) * np.ptp(uv[:, 1])), 1e-12)
+        cell_mm = float(np.sqrt(area / max(1.0, max_points / 8.0)))
+    ij = np.floor((uv - lo) / cell_mm).astype(np.int64)
+    key = ij[:, 0] * (int(ij[:, 1].max()) + 1) + ij[:, 1]
+    _, inv, cnt = np.unique(key, return_inverse=True, return_counts=True)
+    # the per-cell quota that fills max_points: water-filling over the sorted cell counts
+    c = np.sort(cnt)
+    before = np.concatenate([[0], np.cumsum(c)[:-1]])
+    fill = before + c * (c.size - np.arange(c.size))
+    k = int(np.searchsorted(fill, max_points, side="left"))
+    quota = c[-1] if k >= c.size else (max_points - before[k]) / (c.size - k)
+    keep = gen.random(pre.size) < np.minimum(1.0, quota / cnt[inv])
+    return pre[keep]
 
 
 # ---------------------------------------------------------------------------- normal estimate
@@ -104,11 +156,24 @@ def _cell_moments(q: np.ndarray, cell_mm: float):
 def estimate_board_normal(points, *, max_points: int = 60_000, rng=0) -> np.ndarray:
     """Board normal (3,) from the planar cells of the cloud, pointing towards the origin.
 
-    Works for any tilt: a first PCA frame puts the board roughly in xy, cells (6 point spacings,
-    then 8 and 12 mm) get their own scatter matrix, cells that are not planar (smallest
-    eigenvalue above 3 × the lower quartile) are dropped, and the smallest eigenvector of the
-    summed scatter of the remaining cells is the common normal (parallel-plane TLS). A coarse
-    estimate (mrad under camera noise); the assessment methods refine it.
+    Works for any tilt and with clutter in view (a hand, a clamp): a first PCA frame puts the
+    board roughly in xy; cells (6 point spacings, then 8 and 12 mm) get their own scatter matrix;
+    a cell counts as planar when its smallest eigenvalue is small against its middle one (a
+    column through clutter or across a step is not) and against the lower quartile of all cells;
+    the first normal is the consensus of the planar cells' normals (the one most cells agree
+    with within 15°, weighted by counts), later rounds keep only cells within 30° of it; the
+    smallest eigenvector of the summed scatter of the kept cells is the common normal
+    (parallel-plane TLS). A coarse estimate (mrad under camera noise); the assessment methods
+    refine it.
+
+    Parameters
+    ----------
+    points : ndarray, shape (N, 3)
+        Camera-frame cloud, mm.
+    max_points : int, default 60 000
+        Random subsample used.
+    rng : numpy.random.Generator or int
+        Subsampling seed.
     """
     p = _check_points(points, "points", 10)
     idx = subsample(p.shape[0], max_points, rng)
@@ -128,20 +193,40 @@ def estimate_board_normal(points, *, max_points: int = 60_000, rng=0) -> np.ndar
         spacing = np.sqrt(max(area, 1e-12) / q.shape[0])
         cell = max(6.0 * spacing, 1e-3 * np.sqrt(max(area, 1e-12)), (0.0, 8.0, 12.0)[k])
         inv, cnt, _, cov = _cell_moments(q, cell)
-        good = cnt >= 8
-        if good.sum() < 3:
+        good = np.flatnonzero(cnt >= 8)
+        if good.size < 3:
             break
-        lam = np.linalg.eigvalsh(cov[good] / cnt[good][:, None, None])[:, 0]
-        keep_cells = np.flatnonzero(good)[lam <= 3.0 * np.quantile(lam, 0.25) + 1e-24 * float(np.max(lam))]
-        scatter = cov[keep_cells].sum(axis=0)
+        lam, vec = np.linalg.eigh(cov[good] / cnt[good][:, None, None])
+        n_cells = vec[:, :, 0]  # local frame
+        flat = (lam[:, 0] <= 0.5 * lam[:, 1]) & (
+            lam[:, 0] <= 3.0 * np.quantile(lam[:, 0], 0.25) + 1e-24 * float(np.max(lam[:, 0]))
+        )
+        if np.count_nonzero(flat) < 3:
+            break
+        ref = _consensus_direction(n_cells[flat], cnt[good][flat]) if k == 0 else np.array([0.0, 0.0, 1.0])
+        keep = flat & (np.abs(n_cells @ ref) >= np.cos(np.deg2rad(30.0)))
+        scatter = cov[good[keep]].sum(axis=0)
         w, v = np.linalg.eigh(scatter)
-        n_local = v[:, 0]
-        normal = frame.T @ n_local
+        normal = frame.T @ v[:, 0]
         normal /= np.linalg.norm(normal)
     normal = _level_normal(q0, normal, rng)
     if normal @ c > 0:
         normal = -normal
     return normal
+
+
+def _consensus_direction(normals: np.ndarray, weights: np.ndarray, max_candidates: int = 400) -> np.ndarray:
+    """The unit direction (sign-free) that the most weight of ``normals`` (K, 3) agrees with within 15°.
+
+    Candidates are the normals themselves (an evenly spaced selection of at most
+    ``max_candidates``); clutter cells point anywhere, the board's cells agree, so the consensus
+    is the board's normal even where clutter would pull a least-squares average off.
+    """
+    # the current frame's normal (+z, the PCA plane's) is a candidate too: where the cells are
+    # few and noisy (a sparse cloud) it wins unless the cells clearly agree on another
+    cand = np.vstack([[0.0, 0.0, 1.0], normals[:: max(1, normals.shape[0] // max_candidates)]])
+    agree = np.abs(cand @ normals.T) >= np.cos(np.deg2rad(15.0))
+    return cand[int(np.argmax(agree.astype(np.float64) @ weights.astype(np.float64)))]
 
 
 def _level_normal(q0: np.ndarray, normal: np.ndarray, rng, cell_mm: float = 6.0) -> np.ndarray:
@@ -183,40 +268,46 @@ def _level_normal(q0: np.ndarray, normal: np.ndarray, rng, cell_mm: float = 6.0)
         noise = np.sqrt(np.maximum(lam[planar], 0.0) / cnt[planar])
         thr = max(0.6, 4.0 * float(np.median(noise)))
         # adjacency of planar cells (right and up neighbours) at the same height
-        pos = {int(kk): i for i, kk in enumerate(ukey)}
         idx_pl = np.flatnonzero(planar)
         rows, cols = [], []
-        for i in idx_pl:
-            kk = int(ukey[i])
-            for nb in (kk + ny, kk + 1):
-                j = pos.get(nb)
-                if j is not None and planar[j] and abs(mean[i, 2] - mean[j, 2]) <= thr:
-                    rows.append(i)
-                    cols.append(j)
-        if not rows:
+        for step in (ny, 1):
+            nb = ukey[idx_pl] + step
+            j = np.minimum(np.searchsorted(ukey, nb), k - 1)
+            hit = (ukey[j] == nb) & planar[j]
+            hit[hit] &= np.abs(mean[idx_pl[hit], 2] - mean[j[hit], 2]) <= thr
+            rows.append(idx_pl[hit])
+            cols.append(j[hit])
+        rows, cols = np.concatenate(rows), np.concatenate(cols)
+        if rows.size == 0:
             return normal
         graph = coo_matrix((np.ones(len(rows)), (rows, cols)), shape=(k, k))
         _, comp = connected_components(graph, directed=False)
-        scatter = np.zeros((3, 3))
-        n_reg = 0
-        for c_id in np.unique(comp[idx_pl]):
-            sel = idx_pl[comp[idx_pl] == c_id]
-            if sel.size < 3:
-                continue
-            ck, wk = mean[sel], cnt[sel].astype(np.float64)
-            mu = (ck * wk[:, None]).sum(0) / wk.sum()
-            dd = (ck - mu) * np.sqrt(wk)[:, None]
-            scatter += dd.T @ dd
-            n_reg += 1
-        if n_reg == 0:
+        # count-weighted scatter of the cell centroids about their region's centroid, regions of
+        # >= 3 planar cells, all regions at once
+        cp = comp[idx_pl]
+        n_cells = np.bincount(cp)
+        sel = idx_pl[n_cells[cp] >= 3]
+        if sel.size == 0:
             return normal
+        cs = comp[sel]
+        wk = cnt[sel].astype(np.float64)
+        wsum = np.bincount(cs, weights=wk)
+        mu = np.stack([np.bincount(cs, weights=wk * mean[sel, j]) for j in range(3)], axis=1)
+        mu = mu / np.maximum(wsum, 1e-300)[:, None]
+        dd = (mean[sel] - mu[cs]) * np.sqrt(wk)[:, None]
+        scatter = dd.T @ dd
         ev, vv = np.linalg.eigh(scatter)
         if ev[1] <= 1e-20 * max(ev[2], 1e-300):
             return normal
         nl = vv[:, 0] if vv[2, 0] > 0 else -vv[:, 0]
         new = frame.T @ nl
         new /= np.linalg.norm(new)
-        done = np.arccos(min(1.0, abs(float(new @ normal)))) < 1e-7
+        turn = np.arccos(min(1.0, abs(float(new @ normal))))
+        if turn > np.deg2rad(5.0):
+            # the bias this removes is ~σ² / L² (mrad); a turn of degrees means the regions are
+            # too few or too thin to fix a plane (a sparse cloud: regions of a few cells in a row)
+            return normal
+        done = turn < 1e-7
         normal = new
         if done:
             break
@@ -371,6 +462,20 @@ def _match(cm: _CadMap, m: np.ndarray, w: np.ndarray) -> tuple[float, tuple[int,
     return float(ssd.flat[k] / n_w), (int(t[0]), int(t[1])), float(off.flat[k])
 
 
+def _board_slab(z: np.ndarray, thickness_mm: float, margin_mm: float = 3.0) -> np.ndarray:
+    """Mask of the points in the slab ``thickness_mm + 2 margin_mm`` thick holding the most points.
+
+    The board, the table it stands on and the noise around them fit in it; a hand 70 mm in
+    front of a corner or a wall behind does not. The margin (3 mm ≈ 3 σ of a plenoptic camera's
+    noise at 450 mm) is a stated choice, not fitted.
+    """
+    zs = np.sort(z)
+    width = thickness_mm + 2.0 * margin_mm
+    inside = np.searchsorted(zs, zs + width, side="right") - np.arange(zs.size)
+    lo = zs[int(np.argmax(inside))]
+    return (z >= lo) & (z <= lo + width)
+
+
 def coarse_pose(points, truth: BoardTruth, *, max_points: int = 60_000, cell_mm: float | None = None, rng=0):
     """Automatic initial ``board_from_camera`` (4 × 4) and a diagnostics dict.
 
@@ -386,6 +491,14 @@ def coarse_pose(points, truth: BoardTruth, *, max_points: int = 60_000, cell_mm:
     c = s.mean(axis=0)
     r0 = rotation_to_z(normal)
     q = apply_transform(rigid_transform(r0, -r0 @ c), s)
+    # clutter in front of the board (a hand, a clamp) or behind it: keep the slab as thick as
+    # the board (table to highest face) that holds the most points — when it holds most of the
+    # cloud; a cloud mostly off any such slab is not a board seen with clutter and is left whole
+    # (it then fails or is flagged downstream as before)
+    in_slab = _board_slab(q[:, 2], float(np.max(grid.face_z_mm)))
+    n_slab = int(np.count_nonzero(in_slab))
+    if n_slab >= max(10, q.shape[0] // 2):
+        q, s = q[in_slab], s[in_slab]
     area = np.ptp(q[:, 0]) * np.ptp(q[:, 1])
     spacing = float(np.sqrt(max(area, 1e-12) / q.shape[0]))
     theta = _edge_angle_mod90(q[:, :2], q[:, 2], max(1.0, 2.0 * spacing))
@@ -409,7 +522,7 @@ def coarse_pose(points, truth: BoardTruth, *, max_points: int = 60_000, cell_mm:
     cands = sorted((hh for hh in hyps if hh[0] <= 1.5 * best_score + 1e-6), key=lambda hh: hh[0])[:4]
     # verify the candidates on the points: refine each in the plane, then score the residual to
     # the CAD height map (median offset, truncated quadratic) — decisive where the raster is not
-    iv = subsample(s.shape[0], 20_000, rng)
+    iv = subsample(s.shape[0], 10_000, rng)
     sv = s[iv]
     scored = []
     for score, h, lo, t, off, flip, k in cands:
@@ -482,24 +595,31 @@ def face_centres_measured(points_board: np.ndarray, grid: FaceGrid, *, grow_mm: 
     ok &= np.abs(z - grid.face_z_mm.ravel()[fid]) <= gate
     fid = fid[ok]
     xs, ys = x[ok], y[ok]
-    order = np.argsort(fid, kind="stable")
+    # a stable sort of small integers: numpy radix-sorts 16-bit keys (O(N))
+    key = fid.astype(np.int16) if grid.n_faces < 2**15 else fid
+    order = np.argsort(key, kind="stable")
     fid, xs, ys = fid[order], xs[order], ys[order]
     bounds = np.flatnonzero(np.diff(fid)) + 1
-    starts = np.concatenate([[0], bounds])
-    ends = np.concatenate([bounds, [fid.size]])
-    faces, centres = [], []
+    starts = np.concatenate([[0], bounds]).astype(np.int64)
+    ends = np.concatenate([bounds, [fid.size]]).astype(np.int64)
+    if fid.size == 0:
+        return np.zeros(0, dtype=np.int64), np.zeros((0, 2))
+    size = ends - starts
+    kk = (0.001 * size).astype(np.int64)  # trim 0.1 % at each end (order statistics, no interpolation)
+    # kk = 0 (faces under 1000 points): the extremes, all faces at once
+    lo = np.column_stack([np.minimum.reduceat(xs, starts), np.minimum.reduceat(ys, starts)])
+    hi = np.column_stack([np.maximum.reduceat(xs, starts), np.maximum.reduceat(ys, starts)])
+    for i in np.flatnonzero((kk > 0) & (size >= 20)):
+        a, b, k = starts[i], ends[i], kk[i]
+        qx = np.partition(xs[a:b], [k, b - a - 1 - k])[[k, b - a - 1 - k]]
+        qy = np.partition(ys[a:b], [k, b - a - 1 - k])[[k, b - a - 1 - k]]
+        lo[i], hi[i] = (qx[0], qy[0]), (qx[1], qy[1])
     need = grid.block_mm - 1.0 - 4.0 * spacing_mm
-    for a, b in zip(starts, ends):
-        if b - a < 20:
-            continue
-        kk = int(0.001 * (b - a))  # trim 0.1 % at each end (order statistics, no interpolation)
-        qx = np.partition(xs[a:b], [kk, b - a - 1 - kk])[[kk, b - a - 1 - kk]]
-        qy = np.partition(ys[a:b], [kk, b - a - 1 - kk])[[kk, b - a - 1 - kk]]
-        ex, ey = qx[1] - qx[0], qy[1] - qy[0]
-        if ex < need or ey < need:  # clipped by the view (or a hole): its mid-range is biased
-            continue
-        faces.append(int(fid[a]))
-        centres.append([0.5 * (qx[0] + qx[1]), 0.5 * (qy[0] + qy[1])])
+    ext = hi - lo
+    # fewer than 20 points, or clipped by the view (or a hole): its mid-range is biased
+    use = (size >= 20) & (ext[:, 0] >= need) & (ext[:, 1] >= need)
+    faces = fid[starts[use]]
+    centres = 0.5 * (lo[use] + hi[use])
     return np.asarray(faces, dtype=np.int64), np.asarray(centres, dtype=np.float64).reshape(-1, 2)
 
 
@@ -543,7 +663,8 @@ def refine_in_plane(
         corr[:2, 3] = d
         t = corr @ t
         info["inplane_step_mm"] = float(np.abs(d).max())
-        if np.abs(d).max() < 1e-9 and abs(r2[1, 0]) < 1e-12:
+        # converged: a step of 1e-6 mm / 1e-9 rad is far below the face centres' own noise (µm)
+        if np.abs(d).max() < 1e-6 and abs(r2[1, 0]) < 1e-9:
             break
     return t, info
 
