@@ -5,17 +5,21 @@ One simulated acquisition of the default board at 450 mm (the demo's camera,
 circle-grid observations (``plenoptic.calibration.calibrate``: its parameter covariance is the
 calibration input). All in the same run:
 
-- baseline: ``assess(points, truth, method=...)`` with its defaults;
-- relabelling: the per-point face labels the budget needs (``metrology.faces.segment_faces`` on
-  the assessed pose — ``Assessment`` does not return them; timed separately since a pipeline that
-  returned its labels would not pay it);
-- ``acquisition_budget(mode="gum")``: first order — sensitivity coefficients by central
-  differences through the projection model on a per-face subsample (about 200 points per face and of
-  the plate), noise with its variogram and n_eff per face, the datum, the artefact;
-- ``acquisition_budget(mode="mc")``: the same plus 1000 Monte Carlo draws of the calibration
-  parameters through the projection model, and the GUM-S1 §8 comparison.
+- baseline: ``assess(points, truth, method=...)`` with its defaults (it returns the per-point
+  face labels, ``Assessment.labels``, so the budget does not segment the cloud again);
+- the first-order budget, everything it costs after ``assess``: grouping the labels once
+  (``metrology.uncertainty.label_index``), the camera side of the seam (the calibration
+  subsample, about 200 points per face and of the plate, mapped back to sensor coordinates) and
+  ``acquisition_budget(mode="gum")`` — sensitivity coefficients by central differences through
+  the projection model, noise with its variogram and n_eff per face, the datum, the artefact;
+- the same with ``mode="mc"``: plus 1000 Monte Carlo draws of the calibration parameters
+  through the projection model, and the GUM-S1 §8 comparison;
+- for the record, what relabelling would cost (``metrology.faces.segment_faces`` on the
+  assessed pose, as the budget did before ``Assessment.labels``).
 
-Goals: first order ≤ 20 % of ``assess``; Monte Carlo with 1000 draws ≤ 5 s per acquisition.
+assess and the budget are timed alternately (``REPEAT`` rounds, medians) so a load change on the
+shared machine hits both. Goals: first order ≤ 20 % of ``assess``; Monte Carlo with 1000 draws
+≤ 5 s per acquisition.
 Writes ``benchmarks/results/uncertainty.csv``.
 """
 
@@ -28,19 +32,22 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
+
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from metrology.align import apply_transform  # noqa: E402
 from metrology.faces import segment_faces  # noqa: E402
 from metrology.pipeline import assess  # noqa: E402
-from metrology.uncertainty import CalibrationInput, acquisition_budget, subsample_by_label  # noqa: E402
+from metrology.uncertainty import CalibrationInput, acquisition_budget, label_index  # noqa: E402
 from plenoptic.calibration import calibrate, planar_grid_mm, simulate_observations, target_poses  # noqa: E402
 from plenoptic.simulate import board_pose, capture, thesis_camera  # noqa: E402
 from targets import board_truth  # noqa: E402
 
 RESULTS = ROOT / "benchmarks" / "results"
 DISTANCE_MM = 450.0
+REPEAT = 7
 
 
 def _timed(fn, repeat: int):
@@ -67,17 +74,17 @@ def calibrated(camera):
     return calibrate(obs, nominal, sigma_px=0.3, sigma_v=0.0005)
 
 
-def calibration_input(result, points, labels, rng=0):
+def calibration_input(result, points, index, rng=0):
     """The camera side of the seam: θ -> points through the calibrated projection model."""
     names = tuple(result.parameters["parameter"])
     theta = result.parameters["value"].to_numpy(dtype=float)
-    sub = subsample_by_label(labels, 200, rng=rng, keep=[-2])
+    sub, lab_sub = index.draw(200, rng=rng, keep=[-2])
     x_px, y_px, v = result.model.to_virtual(points[sub])
 
     def points_from_parameters(t):
         return result.model.replace(**dict(zip(names, map(float, t)))).to_metric(x_px, y_px, v)
 
-    return CalibrationInput(theta, result.covariance, names, labels[sub], points_from_parameters)
+    return CalibrationInput(theta, result.covariance, names, lab_sub, points_from_parameters)
 
 
 def main() -> int:
@@ -87,31 +94,42 @@ def main() -> int:
     acq = capture(camera, truth, board_pose(truth, DISTANCE_MM), calibration=result.model, rng=3)[0]
     p = acq.points_mm
     rows = []
+    faces = truth.faces["face"].astype(str).tolist()
+    heights = truth.faces["height_mm"].to_numpy()
     for method in ("tls", "cad"):
-        t_assess, a = _timed(lambda method=method: assess(p, truth, method=method), 3)
+        a = assess(p, truth, method=method)  # warm-up (and the labels)
         d = a.diagnostics
+
+        def budget(mode, a=a, n_draws=1000):
+            index = label_index(a.labels)
+            cal = calibration_input(result, p, index)
+            return acquisition_budget(
+                p,
+                index,
+                faces,
+                heights,
+                a.board_from_camera,
+                plate_top_z_mm=float(truth.plate_top_z_mm),
+                calibration=cal,
+                height_mm=a.faces["mean_mm"].to_numpy(),
+                mode=mode,
+                n_draws=n_draws,
+            )
+
+        gum = budget("gum")  # warm-up (numba kernels compile on first use)
+        t_assess, t_gum = [], []
+        for _ in range(REPEAT):
+            t_assess.append(_timed(lambda method=method: assess(p, truth, method=method), 1)[0])
+            t_gum.append(_timed(lambda: budget("gum"), 1)[0])
+        t_assess, t_gum = statistics.median(t_assess), statistics.median(t_gum)
+        t_mc, mc = _timed(lambda: budget("mc"), 1)
 
         def relabel(a=a, d=d):
             b = apply_transform(a.board_from_camera, p)
             return segment_faces(b, truth, margin_mm=d["margin_mm"], height_gate_mm=d["height_gate_mm"]).labels
 
-        t_label, labels = _timed(relabel, 3)
-        cal = calibration_input(result, p, labels)
-        faces = truth.faces["face"].astype(str).tolist()
-        heights = truth.faces["height_mm"].to_numpy()
-        kw = dict(plate_top_z_mm=float(truth.plate_top_z_mm), calibration=cal, height_mm=a.faces["mean_mm"].to_numpy())
-        t_gum, gum = _timed(
-            lambda a=a, cal=cal, kw=kw: acquisition_budget(
-                p, labels, faces, heights, a.board_from_camera, mode="gum", **kw
-            ),
-            3,
-        )
-        t_mc, mc = _timed(
-            lambda a=a, cal=cal, kw=kw: acquisition_budget(
-                p, labels, faces, heights, a.board_from_camera, mode="mc", n_draws=1000, **kw
-            ),
-            1,
-        )
+        t_label, labels = _timed(relabel, 1)
+        same = float(np.mean(labels == a.labels))
         ok = gum.faces["status"] == "ok"
         status = mc.validation["status"].value_counts(normalize=True)
         agree = float(status.get("agree", 0.0))
@@ -125,7 +143,8 @@ def main() -> int:
                 "gum_s": t_gum,
                 "mc_1000_s": t_mc,
                 "gum_over_assess": t_gum / t_assess,
-                "gum_plus_relabel_over_assess": (t_gum + t_label) / t_assess,
+                "relabel_over_assess": t_label / t_assess,
+                "relabel_agreement": same,
                 "median_u_mm": float(gum.faces.loc[ok, "u_mm"].median()),
                 "median_u_calibration_mm": float(gum.faces.loc[ok, "u_calibration_mm"].median()),
                 "median_u_noise_mm": float(gum.faces.loc[ok, "u_noise_mm"].median()),
@@ -137,7 +156,7 @@ def main() -> int:
         r = rows[-1]
         print(
             f"{method}: {r['n_points']} points; assess {t_assess:.2f} s; budget (gum) {t_gum:.3f} s = "
-            f"{r['gum_over_assess']:.1%} of assess (goal <= 20 %), with relabelling {r['gum_plus_relabel_over_assess']:.1%}; "
+            f"{r['gum_over_assess']:.1%} of assess (goal <= 20 %; relabelling, no longer needed, would add {r['relabel_over_assess']:.1%}); "
             f"Monte Carlo 1000 draws {t_mc:.2f} s (goal <= 5 s); GUM-S1 §8: agree {agree:.0%}, disagree {disagree:.0%} of faces (rest inconclusive at 1000 draws); "
             f"median u {r['median_u_mm']:.3f} mm (calibration {r['median_u_calibration_mm']:.3f}, noise "
             f"{r['median_u_noise_mm']:.3f}), correlation length {r['length_mm']:.2f} mm"

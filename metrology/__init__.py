@@ -58,6 +58,7 @@ from .uncertainty import (
     coverage_check,
     en_number,
     is_difference,
+    label_index,
     run_budget,
     subsample_by_label,
 )
@@ -73,6 +74,7 @@ __all__ = [
     "coverage_check",
     "en_number",
     "is_difference",
+    "label_index",
     "run_budget",
     "subsample_by_label",
     "ASSESS_METHODS",

@@ -129,6 +129,11 @@ class Assessment:
         ``{method: reason}`` with an empty reason when the method is possible for this view.
     registration : Registration or None
         For ``cad``.
+    labels : ndarray (n_points,) int32 or None
+        Face index of every finite input point in input order (NaN/inf rows dropped), the
+        plate ``-2`` and ``-1`` for neither: the segmentation the statistics were computed
+        from, kept for the uncertainty budget (:func:`metrology.acquisition_budget`) so it does
+        not segment the cloud again.
     """
 
     faces: pd.DataFrame
@@ -140,6 +145,7 @@ class Assessment:
     diagnostics: dict = field(default_factory=dict)
     possible_methods: dict = field(default_factory=dict)
     registration: Registration | None = None
+    labels: np.ndarray | None = field(default=None, repr=False)
 
 
 def check_cloud(points_mm) -> tuple[np.ndarray, int]:
@@ -663,4 +669,5 @@ def assess(
         diagnostics=diag,
         possible_methods=possible_methods(counts, truth),
         registration=registration,
+        labels=labels,
     )

@@ -25,6 +25,7 @@ from .correlation import (
     gaussian_random_field,
 )
 from .decision import conformity, coverage_check, en_number, is_difference
+from .grouping import LabelIndex, label_index
 from .gum import GumResult, gum_propagate, linear_map, parameter_table, sensitivity_coefficients
 from .measurand import PlateDatumHeights, relative_matrix, subsample_by_label
 from .montecarlo import (
@@ -49,6 +50,7 @@ __all__ = [
     "CalibrationInput",
     "CorrelationModel",
     "GumResult",
+    "LabelIndex",
     "Measurand",
     "MonteCarloResult",
     "PlateDatumHeights",
@@ -73,6 +75,7 @@ __all__ = [
     "gaussian_random_field",
     "gum_propagate",
     "is_difference",
+    "label_index",
     "linear_map",
     "monte_carlo",
     "numerical_tolerance",

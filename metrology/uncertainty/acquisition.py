@@ -24,8 +24,9 @@ from _plenometry import as_generator
 from .artefact import artefact_uncertainty
 from .budget import budget_table, combine
 from .correlation import CorrelationModel
+from .grouping import LabelIndex, label_index
 from .gum import gum_propagate, linear_map, parameter_table, sensitivity_coefficients
-from .measurand import PlateDatumHeights, relative_matrix, subsample_by_label
+from .measurand import PlateDatumHeights, relative_matrix
 from .montecarlo import monte_carlo, validate_gum
 from .noise import face_noise, observation_xy
 from .registration import datum_covariance
@@ -193,9 +194,10 @@ def _budget_frames(ids, rel, h, truth, counts, noise, k, cal, reg, art, u_noise_
     relative.insert(1, "relative_mm", rel @ h)
     relative.insert(2, "relative_truth_mm", rel @ truth)
     for df in (out, relative):
-        num = df.select_dtypes("number").columns.drop(["n"], errors="ignore")
-        df.loc[empty, num] = np.nan
-        df.loc[empty, "dominant"] = "none"
+        if empty.any():  # column by column: pandas' masked .loc assignment costs more than the budget's maths
+            for c in df.select_dtypes("number").columns.drop(["n"], errors="ignore"):
+                df[c] = np.where(empty, np.nan, df[c].to_numpy(dtype=np.float64))
+            df["dominant"] = np.where(empty, "none", df["dominant"].to_numpy(dtype=object))
         df["status"] = np.where(empty, "too_few", "ok")
     return out, relative, terms
 
@@ -222,8 +224,8 @@ def acquisition_budget(
     temperature_offset_K: float = 0.0,
     u_temperature_K: float = 0.0,
     n_draws: int = 1000,
-    max_points_per_face: int = 2000,
-    max_plate_points: int = 20_000,
+    max_points_per_face: int = 1000,
+    max_plate_points: int = 5000,
     k: float = 2.0,
     rng=0,
 ) -> AcquisitionBudget:
@@ -233,8 +235,10 @@ def acquisition_budget(
     ----------
     points_mm : array_like (N, 3)
         Camera-frame cloud (all points), mm.
-    labels : array_like of int (N,)
-        Face index per point, ``plate_label`` for the plate, other negatives for neither.
+    labels : array_like of int (N,) or LabelIndex
+        Face index per point, ``plate_label`` for the plate, other negatives for neither (the
+        assessment's ``Assessment.labels``); or their :func:`label_index`, built once and shared
+        with the calibration's subsample.
     plate_label : int, default -2
         The label of plate points in ``labels``.
     faces : sequence of str (F,)
@@ -264,9 +268,10 @@ def acquisition_budget(
     n_draws : int
         Monte Carlo draws (``mode="mc"``).
     max_points_per_face, max_plate_points : int
-        The noise and datum terms work on a random subsample of about this many points per face
-        (default 2 000) and of the plate (20 000); n and n_eff stay those of all points
-        (:func:`noise.face_noise` ``counts``). Only the subsample is transformed. The
+        The noise and datum terms work on a random subsample of this many points per face
+        (default 1 000) and of the plate (5 000); n and n_eff stay those of all points
+        (:func:`noise.face_noise` ``counts``). With correlated noise a face holds a few dozen
+        independent points, so σ and ``E[ρ]`` from 1 000 of them are as precise as from all. Only the subsample is transformed. The
         ``"bootstrap"`` registration resamples the plate subsample, which over-states the datum
         term when the plate has more points (the ``"jacobian"`` one scales to all of them).
     k : float
@@ -282,35 +287,38 @@ def acquisition_budget(
     gen = as_generator(rng, error=UncertaintyError)
     ids = [str(f) for f in faces]
     nf = len(ids)
-    lab = np.asarray(labels)
+    index = label_index(labels)
     p_all = np.asarray(points_mm)
-    if p_all.ndim != 2 or p_all.shape[1] != 3 or lab.shape != (p_all.shape[0],):
+    if p_all.ndim != 2 or p_all.shape[1] != 3 or index.n_points != p_all.shape[0]:
         raise UncertaintyError(
-            f"points_mm (N, 3) and labels (N,): expected matching shapes, got {p_all.shape} and {lab.shape}"
+            f"points_mm (N, 3) and labels (N,): expected matching shapes, got {p_all.shape} and ({index.n_points},)"
         )
-    n_plate = int(np.count_nonzero(lab == plate_label))
+    n_plate = index.count(plate_label)
     datum_note = datum
     if datum in ("plate_plane", "plate_mean") and n_plate < 10:
         datum, datum_note = "faces_offset", f"faces_offset (only {n_plate} plate points in view)"
     nominal = np.asarray(nominal_height_mm, dtype=np.float64)
     if height_mm is None:
+        lab_all = index.labels() if isinstance(labels, LabelIndex) else np.asarray(labels)
         h = PlateDatumHeights(
-            lab, nf, board_from_camera, plate_top_z_mm, datum=datum, plate_label=plate_label, nominal_mm=nominal
+            lab_all, nf, board_from_camera, plate_top_z_mm, datum=datum, plate_label=plate_label, nominal_mm=nominal
         )(p_all)
     else:
         h = np.asarray(height_mm, dtype=np.float64).ravel()
         if h.shape != (nf,):
             raise UncertaintyError(f"height_mm: expected {nf} heights, got shape {h.shape}")
-    on_face = lab >= 0
-    counts = np.bincount(lab[on_face], minlength=nf)
-    sub = subsample_by_label(lab, max_points_per_face, rng=gen)
+    if index.offsets.size - 1 + index.low > nf:
+        raise UncertaintyError(f"labels: expected face labels < {nf}, got {index.offsets.size - 2 + index.low}")
+    counts = index.face_counts(nf)
+    sub, lab_sub = index.draw(max_points_per_face, rng=gen)
     t = np.asarray(board_from_camera, dtype=np.float64)
     b = np.asarray(p_all[sub], dtype=np.float64) @ t[:3, :3].T + t[:3, 3]
     b_plate = np.empty((0, 3))
     if n_plate >= 10:
-        plate_sub = subsample_by_label(np.where(lab == plate_label, 0, -1), max_plate_points, rng=gen)
-        b_plate = np.asarray(p_all[plate_sub], dtype=np.float64) @ t[:3, :3].T + t[:3, 3]
-    lab_sub = lab[sub]
+        plate = index.members(plate_label)
+        if plate.size > max_plate_points:
+            plate = np.sort(plate[gen.choice(plate.size, size=int(max_plate_points), replace=False)])
+        b_plate = np.asarray(p_all[plate], dtype=np.float64) @ t[:3, :3].T + t[:3, 3]
     art = artefact_uncertainty(
         ids,
         nominal_height_mm,

@@ -125,6 +125,7 @@ def empirical_variogram(
     k_neighbours: int = 8,
     n_random_pairs: int = 20_000,
     n_bins: int = 24,
+    max_groups: int | None = None,
     rng=0,
 ) -> pd.DataFrame:
     """Empirical semivariogram of residuals, pairs taken within each group only.
@@ -144,6 +145,9 @@ def empirical_variogram(
     n_bins : int
         Logarithmic lag bins between the 2nd percentile of the pair distances and half the
         largest group extent.
+    max_groups : int, optional
+        Use at most this many groups (drawn at random among those with >= 4 points): one
+        pooled model needs the pairs of a dozen faces, not of every face of a large board.
     rng : Generator or int
 
     Returns
@@ -161,10 +165,14 @@ def empirical_variogram(
         raise UncertaintyError(f"groups: expected shape {r.shape}, got {g.shape}")
     gen = as_generator(rng, error=UncertaintyError)
     d_all, sq_all, extent = [], [], 0.0
-    for key in np.unique(g):
-        idx = np.flatnonzero(g == key)
-        if idx.size < 4:
-            continue
+    keys, inverse, sizes = np.unique(g, return_inverse=True, return_counts=True)
+    order = np.argsort(inverse.ravel(), kind="stable")
+    bounds = np.concatenate([[0], np.cumsum(sizes)])
+    use = np.flatnonzero(sizes >= 4)
+    if max_groups is not None and use.size > int(max_groups):
+        use = np.sort(gen.choice(use, size=int(max_groups), replace=False))
+    for gi in use:
+        idx = order[bounds[gi] : bounds[gi + 1]]
         if idx.size > int(max_points):
             idx = gen.choice(idx, size=int(max_points), replace=False)
         i, j = _pairs(xy[idx], k_neighbours, n_random_pairs, gen)
@@ -258,11 +266,13 @@ def effective_number(
     (its nugget included). ``Σ_{i≠j} ρ_ij`` is evaluated
 
     - exactly over all pairs when ``n² ≤ max_pair_evaluations`` (default 1e5);
-    - else on a count grid of cell ``ℓ / 4`` convolved (FFT) with ρ truncated at its cutoff
+    - else on a count grid of cell ``ℓ / 4`` convolved with ρ truncated at its cutoff (two
+      banded matrix products for the separable Gaussian on a face-sized grid, FFT otherwise)
       (ρ < 3e-4 beyond 4 ℓ / 8.1 ℓ): points move by at most ``ℓ / 8`` per axis, which changes
-      ρ by under 1 %; used while the grid has at most ``max_grid`` cells per axis;
-    - else (ℓ tiny against the extent) over ``n_anchors`` random anchors, each with every point
-      within the cutoff.
+      ρ by under 1 %; used while the grid has at most ``max_grid`` cells per axis and at
+      most 16 cells per point;
+    - else (ℓ small against the extent: a sparse grid) over ``n_anchors`` random anchors (all
+      points when there are no more), each with every point within the cutoff.
 
     With ``n_total`` the positions are a random subsample of ``n_total`` points: ``E[ρ]`` over
     the subsample's pairs estimates it over all pairs (without bias), and ``n_eff`` is that of
@@ -306,7 +316,7 @@ def effective_number(
             d = np.hypot(*(xy[a : a + 512, None, :] - xy[None, :, :]).transpose(2, 0, 1))
             s += float(rho(d, ell).sum())
         off_diagonal = s - n  # ρ(0) = 1 on the diagonal
-    elif np.all(extent / cell + 1 <= int(max_grid)):
+    elif np.all(extent / cell + 1 <= int(max_grid)) and np.prod(extent / cell + 1) <= 16 * n:
         off_diagonal = _grid_pair_sum(xy, rho, ell, cell, cutoff) - n
     else:
         from scipy.spatial import cKDTree
@@ -323,15 +333,23 @@ def effective_number(
 
 
 def _grid_pair_sum(xy: np.ndarray, rho, ell: float, cell: float, cutoff: float) -> float:
-    """Σ_ij ρ(d_ij) (diagonal included) from a count grid convolved with ρ."""
-    from scipy.signal import fftconvolve
-
+    """Σ_ij ρ(d_ij) (diagonal included) from a count grid convolved with ρ (truncated at ``cutoff``)."""
     lo = xy.min(axis=0)
     ij = np.floor((xy - lo) / cell).astype(np.int64)
-    shape = tuple(ij.max(axis=0) + 1)
-    counts = np.zeros(shape[::-1])
-    np.add.at(counts, (ij[:, 1], ij[:, 0]), 1.0)
-    r = int(min(np.ceil(cutoff / cell), max(shape)))
+    nx, ny = (int(v) for v in ij.max(axis=0) + 1)
+    counts = np.bincount(ij[:, 1] * nx + ij[:, 0], minlength=nx * ny).reshape(ny, nx).astype(np.float64)
+    r = int(np.ceil(cutoff / cell))
+    if rho is _rho_gaussian and max(nx, ny) <= 400:  # small grids (a face); FFT wins on large ones
+        # exp(-(dx² + dy²) / 2ℓ²) = exp(-dx²/2ℓ²) exp(-dy²/2ℓ²): the 2-D convolution is two 1-D
+        # ones, here as banded (Toeplitz) matrices — Σ counts ⊙ (T_y counts T_x)
+        def band(n: int) -> np.ndarray:
+            lag = np.abs(np.arange(n)[:, None] - np.arange(n)[None, :])
+            return np.where(lag <= r, rho(lag * cell, ell), 0.0)
+
+        return float(np.sum(counts * (band(ny) @ counts @ band(nx))))
+    from scipy.signal import fftconvolve
+
+    r = min(r, max(nx, ny))
     k = np.arange(-r, r + 1) * cell
     kernel = rho(np.hypot(k[:, None], k[None, :]), ell)
     conv = fftconvolve(counts, kernel, mode="same")

@@ -20,8 +20,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from _plenometry import as_generator
-
+from .grouping import label_index
 from .types import UncertaintyError
 
 __all__ = ["DATUMS", "PlateDatumHeights", "relative_matrix", "subsample_by_label"]
@@ -30,18 +29,18 @@ DATUMS = ("plate_plane", "plate_mean", "faces_offset", "fixed")
 
 
 def subsample_by_label(labels, max_per_label: int, *, rng=0, keep=None) -> np.ndarray:
-    """Indices of a random subsample of about ``max_per_label`` points of every label.
+    """Indices of a random subsample of ``min(n_g, max_per_label)`` points of every label.
 
-    One pass: every point of a label with ``n_g`` points is kept with probability
-    ``min(1, max_per_label / n_g)`` (a Bernoulli subsample: each label keeps a binomial number of
-    points with mean ``min(n_g, max_per_label)``, never fewer than 3 while the label has 3).
+    Drawn without replacement within each label from the points grouped once by
+    :func:`metrology.uncertainty.grouping.label_index` (pass that index instead of the labels
+    to reuse it across several subsamples of one cloud).
 
     Parameters
     ----------
-    labels : array_like of int (N,)
+    labels : array_like of int (N,) or LabelIndex
         Face index per point; negative labels other than those in ``keep`` are dropped.
     max_per_label : int
-        Mean points kept per label (>= 3). A face mean's *sensitivity* to the calibration varies
+        Points kept per label (>= 3). A face mean's *sensitivity* to the calibration varies
         smoothly over a face, so a few hundred points estimate it well.
     rng : Generator or int
     keep : sequence of int, optional
@@ -51,31 +50,7 @@ def subsample_by_label(labels, max_per_label: int, *, rng=0, keep=None) -> np.nd
     -------
     ndarray of int, sorted
     """
-    lab = np.asarray(labels)
-    if lab.ndim != 1 or not np.issubdtype(lab.dtype, np.integer):
-        raise UncertaintyError(f"labels: expected a 1-D integer array, got {lab.dtype} of shape {lab.shape}")
-    m = int(max_per_label)
-    if m < 3:
-        raise UncertaintyError(f"max_per_label: expected an integer >= 3, got {max_per_label!r}")
-    gen = as_generator(rng, error=UncertaintyError)
-    lo = int(min(lab.min(initial=0), min((int(k) for k in (keep or ())), default=0)))
-    shifted = lab - lo
-    counts = np.bincount(shifted)
-    wanted = np.zeros(counts.size, dtype=bool)
-    wanted[-lo:] = True  # labels >= 0
-    for k in keep or ():
-        wanted[int(k) - lo] = True
-    rate = np.where(wanted & (counts > 0), np.minimum(1.0, m / np.maximum(counts, 1)), 0.0)
-    keep_mask = gen.random(lab.size) < rate[shifted]
-    idx = np.flatnonzero(keep_mask)
-    if idx.size == 0:
-        raise UncertaintyError("labels: no point carries a face label")
-    got = np.bincount(shifted[idx], minlength=counts.size)
-    short = np.flatnonzero(wanted & (counts >= 3) & (got < 3))
-    if short.size:  # a binomial draw left a label below 3 points: take its first three
-        extra = np.concatenate([np.flatnonzero(shifted == g)[:3] for g in short])
-        idx = np.union1d(idx, extra)
-    return idx
+    return label_index(labels).subsample(max_per_label, rng=rng, keep=keep)
 
 
 class PlateDatumHeights:

@@ -66,21 +66,37 @@ def face_residuals(points_board_mm, labels, n_faces: int, *, min_points: int = 4
         raise UncertaintyError(
             f"points_board_mm (N, 3) and labels (N,): expected matching shapes, got {p.shape} and {lab.shape}"
         )
+    nf = int(n_faces)
     res = np.full(p.shape[0], np.nan)
-    sigma = np.full(int(n_faces), np.nan)
-    order = np.argsort(lab, kind="stable")
-    bounds = np.searchsorted(lab[order], np.arange(int(n_faces) + 1))
-    for f in range(int(n_faces)):
-        idx = order[bounds[f] : bounds[f + 1]]
-        if idx.size < max(int(min_points), 4):
-            continue
-        q = p[idx]
-        c = q.mean(axis=0)  # centre before the fit
-        a = np.column_stack([np.ones(idx.size), q[:, 0] - c[0], q[:, 1] - c[1]])
-        coef, *_ = np.linalg.lstsq(a, q[:, 2], rcond=None)
-        r = q[:, 2] - a @ coef
-        res[idx] = r
-        sigma[f] = float(np.sqrt(np.sum(r**2) / (idx.size - 3)))
+    sigma = np.full(nf, np.nan)
+    on = np.flatnonzero((lab >= 0) & (lab < nf))
+    g = lab[on]
+    n = np.bincount(g, minlength=nf).astype(np.float64)
+    fit = n >= max(int(min_points), 4)
+    if not fit.any():
+        return res, sigma
+    # every face's plane at once from its centred moments (the normal equations of z = a + b dx + c dy)
+    q = p[on]
+    c = np.stack([np.bincount(g, weights=q[:, j], minlength=nf) for j in range(3)], axis=1) / np.maximum(n, 1)[:, None]
+    d = q - c[g]
+    sxx, sxy, syy, sxz, syz = (
+        np.bincount(g, weights=d[:, i] * d[:, j], minlength=nf) for i, j in ((0, 0), (0, 1), (1, 1), (0, 2), (1, 2))
+    )
+    det = sxx * syy - sxy**2
+    # collinear points (det ~ 0 at the scale of the moments) get the minimum-norm slope, as lstsq
+    good = det > 1e-12 * np.maximum(sxx * syy, 1e-300)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        slope_x = np.where(good, (syy * sxz - sxy * syz) / det, 0.0)
+        slope_y = np.where(good, (sxx * syz - sxy * sxz) / det, 0.0)
+    for f in np.flatnonzero(fit & ~good):
+        m = g == f
+        coef, *_ = np.linalg.lstsq(d[m][:, :2], d[m][:, 2], rcond=None)
+        slope_x[f], slope_y[f] = coef
+    r = d[:, 2] - slope_x[g] * d[:, 0] - slope_y[g] * d[:, 1]
+    keep = fit[g]
+    res[on[keep]] = r[keep]
+    ss = np.bincount(g, weights=r * r, minlength=nf)
+    sigma[fit] = np.sqrt(ss[fit] / (n[fit] - 3))
     return res, sigma
 
 
@@ -94,6 +110,7 @@ def face_noise(
     correlation: CorrelationModel | None = None,
     max_points_per_face: int = 400,
     n_random_pairs: int = 4000,
+    max_variogram_faces: int = 12,
     camera_centre_board_mm=None,
     counts=None,
     rng=0,
@@ -116,6 +133,9 @@ def face_noise(
     max_points_per_face, n_random_pairs : int
         Variogram subsample per face (defaults 400 points: 8 nearest-neighbour pairs each plus
         4 000 random pairs per face) — about 7 000 pairs per face, pooled over the faces.
+    max_variogram_faces : int
+        The pooled variogram uses at most this many faces, drawn at random (default 12, about
+        85 000 pairs; more faces add pairs, not information about one correlation model).
     camera_centre_board_mm : array_like (3,), optional
         The camera's projection centre in the board frame (``board_from_camera[:3, 3]``):
         positions are then taken on the viewing rays (module docstring). Default: the points'
@@ -149,7 +169,13 @@ def face_noise(
         sel &= ok_face[np.where(lab >= 0, lab, 0)]
         norm = res[sel] / sigma_data[lab[sel]]
         vg = empirical_variogram(
-            xy[sel], norm, lab[sel], max_points=max_points_per_face, n_random_pairs=n_random_pairs, rng=gen
+            xy[sel],
+            norm,
+            lab[sel],
+            max_points=max_points_per_face,
+            n_random_pairs=n_random_pairs,
+            max_groups=max_variogram_faces,
+            rng=gen,
         )
         correlation = fit_variogram(vg, model)
     if sigma_mm is None:
@@ -202,9 +228,9 @@ def observation_xy(points_board_mm, groups, camera_centre_board_mm) -> np.ndarra
     c = np.asarray(camera_centre_board_mm, dtype=np.float64).ravel()
     if c.shape != (3,) or not np.isfinite(c).all():
         raise UncertaintyError(f"camera_centre_board_mm: expected 3 finite coordinates, got {camera_centre_board_mm!r}")
-    _, inv = np.unique(np.asarray(groups), return_inverse=True)
-    inv = inv.ravel()
-    zbar = np.bincount(inv, weights=p[:, 2]) / np.bincount(inv)
+    g = np.asarray(groups).ravel()
+    inv = g - g.min(initial=0) if np.issubdtype(g.dtype, np.integer) else np.unique(g, return_inverse=True)[1].ravel()
+    zbar = np.bincount(inv, weights=p[:, 2]) / np.maximum(np.bincount(inv), 1)
     dz = p[:, 2] - c[2]
     if np.any(np.abs(dz) < 1e-9):
         raise UncertaintyError(

@@ -135,21 +135,24 @@ def calibration_input(
         Calibrated parameters (``ProjectionModel`` field names), their values and covariance.
     points_mm : ndarray (N, 3)
         Camera-frame cloud.
-    labels : ndarray (N,)
-        Per-point face labels (plate -2).
+    labels : ndarray (N,) or metrology.uncertainty.LabelIndex
+        Per-point face labels (plate -2), or their :func:`metrology.label_index` (built once
+        per acquisition and shared with :func:`metrology.acquisition_budget`).
     max_points_per_face : int
-        Subsample per face and of the plate (default 200, :func:`metrology.uncertainty.subsample_by_label`).
+        Subsample per face and of the plate (default 200, :meth:`metrology.uncertainty.LabelIndex.draw`).
+    rng : int or numpy.random.Generator
+        Subsample seed.
     """
-    from metrology import CalibrationInput, subsample_by_label
+    from metrology import CalibrationInput, label_index
 
     names = tuple(str(n) for n in names)
     bad = [n for n in names if not hasattr(model, n)]
     if bad:
         raise ValueError(f"covariance: parameter(s) {bad} are not fields of the camera model")
-    sub = subsample_by_label(labels, max_points_per_face, rng=rng, keep=[-2])
-    x_px, y_px, v = model.to_virtual(np.asarray(points_mm, dtype=np.float64)[sub])
+    sub, lab_sub = label_index(labels).draw(max_points_per_face, rng=rng, keep=[-2])
+    x_px, y_px, v = model.to_virtual(np.asarray(points_mm)[sub].astype(np.float64))
     ok = np.isfinite(x_px) & np.isfinite(y_px) & np.isfinite(v)
-    sub, x_px, y_px, v = sub[ok], x_px[ok], y_px[ok], v[ok]
+    lab_sub, x_px, y_px, v = lab_sub[ok], x_px[ok], y_px[ok], v[ok]
 
     def points_from_parameters(theta: np.ndarray) -> np.ndarray:
         return model.replace(**dict(zip(names, map(float, theta)))).to_metric(x_px, y_px, v)
@@ -158,7 +161,7 @@ def calibration_input(
         np.asarray(values, dtype=np.float64),
         np.asarray(covariance, dtype=np.float64),
         names,
-        np.asarray(labels)[sub],
+        lab_sub,
         points_from_parameters,
     )
 
@@ -245,7 +248,7 @@ def run_uncertainty(
     calibration_for : callable(row) -> (model, covariance) or None, optional
     rng : int
     """
-    from metrology import acquisition_budget, en_number, read_cloud, run_budget
+    from metrology import acquisition_budget, en_number, label_index, read_cloud, run_budget
 
     if mode not in UNCERTAINTY_MODES:
         raise ValueError(f"--uncertainty: expected one of {UNCERTAINTY_MODES}, got {mode!r}")
@@ -273,7 +276,7 @@ def run_uncertainty(
         pts = pts[np.isfinite(pts).all(axis=1)]
         pose = batch.board_from_camera(r.acquisition, r.method)
         diag = {k[5:]: getattr(r, k) for k in acq.columns if k.startswith("diag_")}
-        labels = face_labels(pts, truth, pose, diag)
+        labels = label_index(face_labels(pts, truth, pose, diag))  # grouped once for every subsample
         sel = (batch.faces["acquisition"] == r.acquisition) & (batch.faces["method"] == r.method)
         f = batch.faces[sel].set_index("face").reindex(faces_ids)
         cal, this_mode = None, cal_mode
