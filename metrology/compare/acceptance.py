@@ -51,6 +51,7 @@ import numpy as np
 import pandas as pd
 
 from ..planes import check_points, fit_plane, flatness, signed_distances
+from ..uncertainty.decision import conformity
 from .measured_truth import apply_measured_truth
 from .runs import Run, load_runs
 
@@ -111,8 +112,9 @@ def conformity_zone(value_mm, mpe_mm: float, u_expanded_mm) -> np.ndarray:
 
     Conformity is proven (``"pass"``) when ``|value| <= MPE - U``, non-conformity (``"fail"``)
     when ``|value| > MPE + U``; in between the uncertainty zone (``"undecided"``). With U = 0
-    it is the plain comparison with the MPE. Local to this module until the uncertainty package
-    provides the suite's one conformity decision.
+    it is the plain comparison with the MPE. The decision is the suite's one ISO 14253-1 rule,
+    :func:`metrology.uncertainty.conformity` (symmetric limits ±MPE), which ``compare`` uses too;
+    this wrapper adds the acceptance figures' input checks.
 
     Parameters
     ----------
@@ -133,7 +135,7 @@ def conformity_zone(value_mm, mpe_mm: float, u_expanded_mm) -> np.ndarray:
         raise AcceptanceError(f"mpe_mm: expected a finite value > 0 mm, got {mpe_mm!r}")
     if (~np.isfinite(u) | (u < 0)).any():
         raise AcceptanceError(f"u_expanded_mm: expected finite values >= 0 mm, got {u[~(u >= 0)][:3].tolist()}")
-    return np.where(v <= mpe_mm - u, "pass", np.where(v > mpe_mm + u, "fail", "undecided")).astype(object)
+    return conformity(v, u, upper_mm=float(mpe_mm))
 
 
 class AcceptanceError(ValueError):

@@ -8,6 +8,9 @@
 - :func:`conformity` — ISO 14253-1:2017 decision rule with guard bands: a deviation conforms
   (``"pass"``) when it lies inside the tolerance zone shrunk by U on each side, does not conform
   (``"fail"``) when it lies outside the zone widened by U, and is ``"undecided"`` in between.
+  The suite's one implementation of the rule: the acceptance figures
+  (:func:`metrology.compare.acceptance.conformity_zone`, ±MPE) and ``compare``'s uncertainty
+  decisions both call it.
 - :func:`coverage_check` — the share of results with ``|error| ≤ U`` and whether it is
   compatible with the nominal coverage probability (two-sided binomial test).
 """

@@ -99,6 +99,49 @@ def test_conformity_iso_14253_zones():
         conformity([0.0], 0.1, upper_mm=0.1, lower_mm=0.2)
 
 
+def test_conformity_band_edges_and_guard_bands():
+    # MPE 1.0, U 0.25 (binary fractions: the edges are exact in floating point)
+    edges = [0.75, 0.75 + 2**-20, 1.25, 1.25 + 2**-20]  # MPE - U, just past it, MPE + U, just past it
+    assert conformity(edges, 0.25, upper_mm=1.0).tolist() == ["pass", "undecided", "undecided", "fail"]
+    assert conformity(np.negative(edges), 0.25, upper_mm=1.0).tolist() == ["pass", "undecided", "undecided", "fail"]
+    assert conformity([1.0, 1.0 + 2**-20], 0.0, upper_mm=1.0).tolist() == ["pass", "fail"]  # U = 0: plain MPE test
+    # U per value (broadcast): the guard band of each value is its own U
+    assert conformity([0.5, 0.5], [0.4, 0.6], upper_mm=1.0).tolist() == ["pass", "undecided"]
+    # asymmetric limits [0.25, 0.75], U 0.125: the guard bands shrink/widen each limit by U
+    e = 2**-20
+    got = conformity(
+        [0.375, 0.375 - e, 0.625, 0.625 + e, 0.875, 0.875 + e, 0.125 - e, 0.125], 0.125, upper_mm=0.75, lower_mm=0.25
+    )
+    assert got.tolist() == ["pass", "undecided", "pass", "undecided", "undecided", "fail", "fail", "undecided"]
+    with pytest.raises(UncertaintyError, match="U_mm"):
+        conformity([0.0], -0.1, upper_mm=1.0)
+
+
+def test_conformity_decisions_are_wrong_at_most_at_the_one_sided_rate():
+    # ISO 14253-1's point: with U = 2u a "pass" (or "fail") is wrong only if the error of the
+    # measurement exceeds U in one direction, P(Z > 2) = 2.3 %; simulated with true values spread
+    # over the zone and its edges. 200 000 draws: the binomial sd of a 2.3 % share is < 0.1 %.
+    rng = np.random.default_rng(7)
+    u = 0.05
+    true = rng.uniform(-1.4, 1.4, 200_000)
+    measured = true + u * rng.standard_normal(true.size)
+    d = conformity(measured, 2 * u, upper_mm=1.0)
+    conforming = np.abs(true) <= 1.0
+    assert (~conforming[d == "pass"]).mean() < 0.023  # a conforming verdict on a non-conforming part
+    assert conforming[d == "fail"].mean() < 0.023  # and the reverse
+    assert 0.05 < (d == "undecided").mean() < 0.25  # the bands are 4U = 0.2 of the 2.8 wide range: ~ 0.14
+
+
+def test_acceptance_and_compare_share_the_decision():
+    from metrology.compare.acceptance import AcceptanceError, conformity_zone
+
+    rng = np.random.default_rng(3)
+    v, big_u = rng.normal(0.0, 1.0, 500), rng.uniform(0.0, 0.5, 500)
+    np.testing.assert_array_equal(conformity_zone(v, 1.0, big_u), conformity(v, big_u, upper_mm=1.0))
+    with pytest.raises(AcceptanceError, match="u_expanded_mm"):
+        conformity_zone([0.1], 1.0, np.nan)  # acceptance figures demand a finite U
+
+
 def test_coverage_check_binomial():
     e = np.r_[np.zeros(190), np.ones(10)]  # 190 of 200 covered by U = 0.5
     c = coverage_check(e, 0.5, probability=0.95)
