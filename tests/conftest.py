@@ -41,3 +41,18 @@ def run_cli(capsys):
         return CliResult(code, captured.out, captured.err)
 
     return _run
+
+
+def pytest_terminal_summary(terminalreporter):
+    """Show the figures tests record with ``record_property("figure: <name>", value)`` (e.g. the
+    uncertainty coverage of issue 15) at the end of the run, also under xdist (printing is captured)."""
+    lines = [
+        f"  {name[len('figure: ') :]}: {value}"
+        for rep in terminalreporter.stats.get("passed", [])
+        for name, value in getattr(rep, "user_properties", ())
+        if str(name).startswith("figure: ")
+    ]
+    if lines:
+        terminalreporter.write_sep("-", "recorded figures")
+        for line in lines:
+            terminalreporter.write_line(line)

@@ -37,13 +37,13 @@ def specified():
     return run(200, misspecified=False)
 
 
-def test_coverage_correctly_specified(specified):
+def test_coverage_correctly_specified(specified, record_property):
     one = specified[specified["face"] == FACES[specified["seed"] % 3]]  # one face per seed: independent
     assert len(one) == 200
     c = coverage_check(one["error_mm"], np.hypot(one["U_mm"], one["U_ref_mm"]), alpha=0.01)
-    print(
-        f"coverage (specified, 200 independent faces): {c['coverage']:.3f}, binomial 99 % range [{c['low']:.3f}, {c['high']:.3f}]"
-    )
+    text = f"{c['coverage']:.3f}, binomial 99 % range [{c['low']:.3f}, {c['high']:.3f}]"
+    print(f"coverage (specified, 200 independent faces): {text}")
+    record_property("figure: uncertainty coverage, correctly specified model (200 independent faces)", text)
     # 99 % two-sided binomial range around P(|Z| <= 2): a correct budget fails this 1 % of the time
     assert c["consistent"], c
     assert np.array_equal(one["En"].abs() <= 1, one["error_mm"].abs() <= np.hypot(one["U_mm"], one["U_ref_mm"]))
@@ -57,17 +57,18 @@ def test_every_term_is_present(specified):
     assert ratio.median() < 0.15 and ratio.max() < 0.3, ratio.describe()  # true ratio 56 / 576 = 0.10
 
 
-def test_sigma_over_sqrt_n_under_covers(specified):
+def test_sigma_over_sqrt_n_under_covers(specified, record_property):
     one = specified[specified["face"] == FACES[specified["seed"] % 3]]
     naive_noise = one["sigma_mm"] / np.sqrt(one["n"])
     u_naive = np.sqrt(
         one["u_calibration_mm"] ** 2 + naive_noise**2 + one["u_registration_mm"] ** 2 + one["u_artefact_mm"] ** 2
     )
     c = coverage_check(one["error_mm"], 2 * u_naive, alpha=0.01)
+    record_property("figure: uncertainty coverage with sigma/sqrt(n) instead of n_eff", f"{c['coverage']:.3f}")
     assert c["coverage"] < c["low"], c  # ignoring the correlation under-states U
 
 
-def test_misspecified_model_drops_coverage_and_en_flags():
+def test_misspecified_model_drops_coverage_and_en_flags(record_property):
     df = run(40, misspecified=True)
     one = df[df["face"] == FACES[df["seed"] % 3]]
     c = coverage_check(one["error_mm"], np.hypot(one["U_mm"], one["U_ref_mm"]), alpha=0.01)
@@ -76,5 +77,10 @@ def test_misspecified_model_drops_coverage_and_en_flags():
     flagged = (df["En"].abs() > 1).groupby(df["face"]).mean()
     bias = df.groupby("face")["error_mm"].mean().abs()
     # the face the unmodelled distortion moves most is flagged nearly always, the least moved rarely
+    record_property(
+        "figure: uncertainty coverage, mis-specified model (40 faces)",
+        f"{c['coverage']:.3f}; |E_n| > 1 on {flagged[bias.idxmax()]:.0%} of seeds at the most-shifted face, "
+        f"{flagged[bias.idxmin()]:.0%} at the least",
+    )
     assert flagged[bias.idxmax()] > 0.9
     assert flagged[bias.idxmin()] < 0.2
