@@ -9,7 +9,6 @@ the radial depth distortion; coverage collapses and E_n flags the faces the dist
 
 import numpy as np
 import pandas as pd
-import pytest
 
 from metrology.uncertainty import acquisition_budget, coverage_check
 
@@ -32,12 +31,15 @@ def run(n_seeds, *, misspecified):
     return pd.concat(rows, ignore_index=True)
 
 
-@pytest.fixture(scope="module")
-def specified():
-    return run(200, misspecified=False)
+def test_correctly_specified_model_covers_and_needs_every_term(record_property):
+    # one 200-seed simulation for the three checks below (one test, so xdist runs it once)
+    specified = run(200, misspecified=False)
+    _coverage_is_nominal(specified, record_property)
+    _every_term_is_present(specified)
+    _sigma_over_sqrt_n_under_covers(specified, record_property)
 
 
-def test_coverage_correctly_specified(specified, record_property):
+def _coverage_is_nominal(specified, record_property):
     one = specified[specified["face"] == FACES[specified["seed"] % 3]]  # one face per seed: independent
     assert len(one) == 200
     c = coverage_check(one["error_mm"], np.hypot(one["U_mm"], one["U_ref_mm"]), alpha=0.01)
@@ -49,7 +51,7 @@ def test_coverage_correctly_specified(specified, record_property):
     assert np.array_equal(one["En"].abs() <= 1, one["error_mm"].abs() <= np.hypot(one["U_mm"], one["U_ref_mm"]))
 
 
-def test_every_term_is_present(specified):
+def _every_term_is_present(specified):
     mean = specified[["u_calibration_mm", "u_noise_mm", "u_registration_mm", "u_artefact_mm"]].mean()
     assert (mean > 0.01).all(), mean  # the chain is built so that no term is negligible
     # the correlation matters: n_eff is far below n (625 points per face, l = 1.5 mm)
@@ -57,7 +59,7 @@ def test_every_term_is_present(specified):
     assert ratio.median() < 0.15 and ratio.max() < 0.3, ratio.describe()  # true ratio 56 / 576 = 0.10
 
 
-def test_sigma_over_sqrt_n_under_covers(specified, record_property):
+def _sigma_over_sqrt_n_under_covers(specified, record_property):
     one = specified[specified["face"] == FACES[specified["seed"] % 3]]
     naive_noise = one["sigma_mm"] / np.sqrt(one["n"])
     u_naive = np.sqrt(
