@@ -332,7 +332,7 @@ def _assess_batch(
             "units": units,
             "plausibility_gate": gate,
             "uncertainty": uncertainty,
-            "camera": None if camera is None else str(camera),
+            "camera": None if camera is None else {"file": str(camera)},  # a mapping, as the demo's
             "truth_csv": None if truth_file is None else str(truth_file),
         },
     )

@@ -81,3 +81,48 @@ def test_assess_refuses_an_unknown_uncertainty_mode_before_work(noisy_export, tm
     with pytest.raises(ValueError, match="--uncertainty"):
         assess_batch([str(noisy_export / "*.pcd")], tmp_path / "b", uncertainty="exact", workers=1)
     assert not (tmp_path / "b").exists()
+
+
+@pytest.fixture(scope="module")
+def camera_with_covariance(tmp_path_factory):
+    """The simulated export's camera as a camera file with a stated (not fitted) covariance."""
+    from plenoptic import ParameterCovariance
+    from reports.workflows.simulate import simulated_camera
+
+    model = simulated_camera(SimulateSettings(distance_mm=450.0, pixel_stride=8, seed=5, count=2)).model
+    names = ("focal_length_mm", "mla_sensor_distance_mm")
+    values = np.array([model.focal_length_mm, model.mla_sensor_distance_mm])
+    # u(f) = 0.02 mm, u(B) = 0.2 µm, correlation 0.5: of the order circle-grid calibrations give
+    cov = np.array([[4e-4, 0.5 * 0.02 * 2e-4], [0.5 * 0.02 * 2e-4, 4e-8]])
+    path = tmp_path_factory.mktemp("cam") / "camera.toml"
+    model.to_toml(path, covariance=ParameterCovariance(names, values, cov, ("mm", "mm")))
+    return path
+
+
+@pytest.mark.parametrize("mode", ["gum", "mc", "none"])
+def test_cli_assess_uncertainty_modes_write_columns_table_and_figure(
+    mode, noisy_export, camera_with_covariance, tmp_path, run_cli
+):
+    out = tmp_path / mode
+    r = run_cli(
+        "assess", str(noisy_export / "acq_001.pcd"), "--out", str(out), "--method", "tls",
+        "--uncertainty", mode, "--camera", str(camera_with_covariance), "--workers", "1", "--no-minimum-zone",
+    )  # fmt: skip
+    assert r.code == 0, r
+    faces = pd.read_csv(next(out.glob("**/faces.csv")))
+    ok = faces[faces["status"] == "ok"]
+    budget = out / "tables" / "uncertainty_budget.csv"
+    if mode == "none":
+        assert "u_mm" not in faces.columns and not budget.exists()
+        return
+    for col in ("u_mm", "U_mm", "En", "u_calibration_mm", "u_noise_mm"):
+        assert ok[col].notna().all(), col
+    assert (ok["u_calibration_mm"] > 0).all()  # the camera file's covariance enters the budget
+    np.testing.assert_allclose(ok["En"], ok["error_mm"] / np.hypot(ok["U_mm"], ok["U_ref_mm"]), rtol=1e-9)
+    table = pd.read_csv(budget)
+    assert set(table["term"]) == {"calibration", "noise", "registration", "artefact"}
+    shares = table.groupby("face")["share"].sum()
+    np.testing.assert_allclose(shares[shares.notna()], 1.0, atol=1e-9)  # the shares of u_error² add up
+    assert list(out.glob("figures/*uncertainty*.png")) or list(out.glob("figures/*budget*.png"))
+    gum_vs_mc = out / "tables" / "uncertainty_gum_vs_mc.csv"
+    assert gum_vs_mc.exists() == (mode == "mc")  # the GUM-S1 §8 check only where Monte Carlo ran
