@@ -38,6 +38,7 @@ __all__ = [
     "CORRELATION_MODELS",
     "CorrelationModel",
     "effective_number",
+    "effective_numbers",
     "empirical_variogram",
     "fit_variogram",
     "gaussian_random_field",
@@ -330,6 +331,79 @@ def effective_number(
     mean_rho = max(off_diagonal, 0.0) / (n * (n - 1))
     n_eff = big_n / (1.0 + (big_n - 1) * frac * mean_rho)
     return float(min(max(n_eff, 1.0), big_n))
+
+
+def effective_numbers(xy_mm, groups, n_groups: int, correlation: CorrelationModel, *, n_totals, rng=0) -> np.ndarray:
+    """:func:`effective_number` of every group 0 … ``n_groups`` − 1 at once (NaN for a group without points).
+
+    Faces of one board share the correlation model and have similar extents, so the Gaussian
+    count-grid sums of all groups that take that path are one stacked pair of banded matrix
+    products; every other group goes through :func:`effective_number` (same result).
+
+    Parameters
+    ----------
+    xy_mm : array_like (n, 2)
+        Point positions, mm.
+    groups : array_like of int (n,)
+        Group per point (negative: ignored).
+    n_groups : int
+    correlation : CorrelationModel
+    n_totals : array_like of int (n_groups,)
+        Points each group's positions are a random subsample of (:func:`effective_number`'s
+        ``n_total``).
+    rng : Generator or int
+    """
+    xy = _check_xy(xy_mm, "xy_mm")
+    g = np.asarray(groups).ravel()
+    ng = int(n_groups)
+    totals = np.asarray(n_totals, dtype=np.int64).ravel()
+    if g.shape != (xy.shape[0],) or totals.shape != (ng,):
+        raise UncertaintyError(
+            f"groups, n_totals: expected shapes ({xy.shape[0]},), ({ng},), got {g.shape}, {totals.shape}"
+        )
+    gen = as_generator(rng, error=UncertaintyError)
+    out = np.full(ng, np.nan)
+    sel = (g >= 0) & (g < ng)
+    order = np.flatnonzero(sel)[np.argsort(g[sel], kind="stable")]
+    bounds = np.searchsorted(g[order], np.arange(ng + 1))
+    frac, ell = correlation.correlated_fraction, correlation.length_mm
+    batch = []
+    if correlation.model == "gaussian" and frac > 0:
+        cell = ell / 4.0
+        for f in range(ng):
+            idx = order[bounds[f] : bounds[f + 1]]
+            n = idx.size
+            if n < 2 or n * n <= 100_000 or totals[f] < n:  # the exact path, or an error: effective_number's
+                continue
+            shape = np.ptp(xy[idx], axis=0) / cell + 1
+            if shape.max() <= 400 and np.prod(shape) <= 16 * n:
+                batch.append(f)
+    if batch:
+        cell = ell / 4.0
+        parts = [order[bounds[f] : bounds[f + 1]] for f in batch]
+        which = np.repeat(np.arange(len(batch)), [p.size for p in parts])
+        pts = xy[np.concatenate(parts)]
+        lo = np.stack([xy[p].min(axis=0) for p in parts])
+        ij = np.floor((pts - lo[which]) / cell).astype(np.int64)
+        nx, ny = (int(v) for v in ij.max(axis=0) + 1)
+        cnt = np.bincount((which * ny + ij[:, 1]) * nx + ij[:, 0], minlength=len(batch) * ny * nx)
+        cnt = cnt.reshape(len(batch), ny, nx).astype(np.float64)
+        r = int(np.ceil(_CUTOFF["gaussian"] * ell / cell))
+
+        def band(m: int) -> np.ndarray:  # the truncated separable kernel, as in _grid_pair_sum
+            lag = np.abs(np.arange(m)[:, None] - np.arange(m)[None, :])
+            return np.where(lag <= r, _rho_gaussian(lag * cell, ell), 0.0)
+
+        sums = np.sum(cnt * (band(ny) @ cnt @ band(nx)), axis=(1, 2))
+        n = np.array([p.size for p in parts], dtype=np.float64)
+        big_n = totals[batch].astype(np.float64)
+        mean_rho = np.maximum(sums - n, 0.0) / (n * (n - 1))
+        out[batch] = np.clip(big_n / (1.0 + (big_n - 1) * frac * mean_rho), 1.0, big_n)
+    for f in range(ng):
+        idx = order[bounds[f] : bounds[f + 1]]
+        if idx.size and not np.isfinite(out[f]):
+            out[f] = effective_number(xy[idx], correlation, n_total=int(totals[f]), rng=gen)
+    return out
 
 
 def _grid_pair_sum(xy: np.ndarray, rho, ell: float, cell: float, cutoff: float) -> float:

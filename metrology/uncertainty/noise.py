@@ -27,7 +27,7 @@ import pandas as pd
 
 from _plenometry import as_generator
 
-from .correlation import CorrelationModel, effective_number, empirical_variogram, fit_variogram
+from .correlation import CorrelationModel, effective_numbers, empirical_variogram, fit_variogram
 from .types import UncertaintyError
 
 __all__ = ["NOISE_COLUMNS", "face_noise", "face_residuals", "observation_xy"]
@@ -189,12 +189,15 @@ def face_noise(
     counts = given if counts is None else np.asarray(counts, dtype=np.int64).ravel()
     if counts.shape != given.shape or np.any(counts < given):
         raise UncertaintyError(f"counts: expected {n_faces} face counts >= the points given per face, got {counts!r}")
-    n_eff = np.full(int(n_faces), np.nan)
-    order = np.argsort(lab, kind="stable")
-    bounds = np.searchsorted(lab[order], np.arange(int(n_faces) + 1))
-    for f in np.flatnonzero(np.isfinite(sigma_data)):
-        idx = order[bounds[f] : bounds[f + 1]]
-        n_eff[f] = effective_number(xy[idx], correlation, n_total=int(counts[f]), rng=gen)
+    fitted = np.isfinite(sigma_data)
+    n_eff = effective_numbers(
+        xy,
+        np.where(fitted[np.clip(lab, 0, None)] & (lab >= 0), lab, -1),
+        int(n_faces),
+        correlation,
+        n_totals=counts,
+        rng=gen,
+    )
     u = np.where(np.isfinite(sigma_data), sigma / np.sqrt(n_eff), np.nan)
     out = pd.DataFrame(
         {

@@ -135,3 +135,21 @@ def test_errors_name_the_parameter():
         effective_number(np.zeros((3, 3)), CorrelationModel("gaussian", 1.0, 0.0, 1.0))
     with pytest.raises(UncertaintyError, match="model"):
         fit_variogram(empirical_variogram(grid_xy(10, 1.0), np.random.default_rng(0).normal(size=100)), "spherical")
+
+
+def test_n_eff_of_all_faces_at_once_equals_face_by_face():
+    from metrology.uncertainty.correlation import effective_numbers
+
+    rng = np.random.default_rng(4)
+    corr = CorrelationModel("gaussian", 1.2, 0.3, 0.7)
+    # three faces of different sizes and places, one too small for the grid, one empty group
+    xy = np.concatenate([rng.uniform(0, 20, (1500, 2)), rng.uniform(40, 52, (900, 2)), rng.uniform(0, 3, (50, 2))])
+    groups = np.repeat([0, 2, 3], [1500, 900, 50])
+    totals = np.array([6000, 0, 2000, 50])
+    got = effective_numbers(xy, groups, 4, corr, n_totals=totals)
+    assert np.isnan(got[1])
+    for f in (0, 2, 3):
+        one = effective_number(xy[groups == f], corr, n_total=int(totals[f]))
+        exact = effective_number(xy[groups == f], corr, n_total=int(totals[f]), max_pair_evaluations=10**8)
+        assert got[f] == pytest.approx(one, rel=1e-9)  # the stacked grid is the per-face grid
+        assert got[f] == pytest.approx(exact, rel=0.01)  # and within the grid's 1 % of the exact double sum
