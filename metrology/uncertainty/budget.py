@@ -107,28 +107,27 @@ def budget_table(faces, terms: dict, inputs: dict | None = None) -> pd.DataFrame
         "artefact": "reference height of the face",
     }
     names.update(inputs or {})
-    wide = combine(faces, terms)
-    rows = []
-    for t in BUDGET_TERMS:
-        if t not in terms:
-            continue
-        u_in, c = (np.broadcast_to(np.asarray(v, dtype=np.float64), (len(wide),)) for v in terms[t])
-        rows.append(
-            pd.DataFrame(
-                {
-                    "face": wide["face"],
-                    "term": t,
-                    "input": names[t],
-                    "u_input": u_in,
-                    "sensitivity": c,
-                    "u_mm": wide[f"u_{t}_mm"],
-                    "share": wide[f"share_{t}"],
-                }
-            )
-        )
-    if not rows:
+    present = [t for t in BUDGET_TERMS if t in terms]
+    if not present:
         raise UncertaintyError("terms: expected at least one term, got none")
-    return pd.concat(rows, ignore_index=True)
+    wide = combine(faces, terms)
+    f = len(wide)
+    u_in, c = (
+        np.concatenate([np.broadcast_to(np.asarray(terms[t][j], dtype=np.float64), (f,)) for t in present])
+        for j in (0, 1)
+    )
+    # one frame, term-major (all faces of the first term, then the next), not one per term
+    return pd.DataFrame(
+        {
+            "face": np.tile(wide["face"].to_numpy(dtype=object), len(present)),
+            "term": np.repeat(present, f),
+            "input": np.repeat([names[t] for t in present], f),
+            "u_input": u_in,
+            "sensitivity": c,
+            "u_mm": np.concatenate([wide[f"u_{t}_mm"].to_numpy() for t in present]),
+            "share": np.concatenate([wide[f"share_{t}"].to_numpy() for t in present]),
+        }
+    )
 
 
 def run_budget(

@@ -166,7 +166,11 @@ def empirical_variogram(
         raise UncertaintyError(f"groups: expected shape {r.shape}, got {g.shape}")
     gen = as_generator(rng, error=UncertaintyError)
     d_all, sq_all, extent = [], [], 0.0
-    keys, inverse, sizes = np.unique(g, return_inverse=True, return_counts=True)
+    if np.issubdtype(g.dtype, np.integer):  # labels: a shift and a count (np.unique hashes, slowly)
+        inverse = g - g.min(initial=0)
+        sizes = np.bincount(inverse)
+    else:
+        _, inverse, sizes = np.unique(g, return_inverse=True, return_counts=True)
     order = np.argsort(inverse.ravel(), kind="stable")
     bounds = np.concatenate([[0], np.cumsum(sizes)])
     use = np.flatnonzero(sizes >= 4)
@@ -257,6 +261,7 @@ def effective_number(
     *,
     max_pair_evaluations: int = 100_000,
     max_grid: int = 1024,
+    max_cells_per_point: float = 4.0,
     n_anchors: int = 2000,
     n_total: int | None = None,
     rng=0,
@@ -271,7 +276,8 @@ def effective_number(
       banded matrix products for the separable Gaussian on a face-sized grid, FFT otherwise)
       (ρ < 3e-4 beyond 4 ℓ / 8.1 ℓ): points move by at most ``ℓ / 8`` per axis, which changes
       ρ by under 1 %; used while the grid has at most ``max_grid`` cells per axis and at
-      most 16 cells per point;
+      most ``max_cells_per_point`` cells per point (default 4: a sparser grid costs more than
+      the pairs it sums);
     - else (ℓ small against the extent: a sparse grid) over ``n_anchors`` random anchors (all
       points when there are no more), each with every point within the cutoff.
 
@@ -288,6 +294,8 @@ def effective_number(
         Exact double sum up to this many pairs (default 1e5).
     max_grid : int
         Largest count grid per axis (default 1024).
+    max_cells_per_point : float
+        Densest use of the grid path (default 4 cells per point).
     n_anchors : int
         Anchors of the cutoff path (default 2000).
     n_total : int, optional
@@ -317,7 +325,7 @@ def effective_number(
             d = np.hypot(*(xy[a : a + 512, None, :] - xy[None, :, :]).transpose(2, 0, 1))
             s += float(rho(d, ell).sum())
         off_diagonal = s - n  # ρ(0) = 1 on the diagonal
-    elif np.all(extent / cell + 1 <= int(max_grid)) and np.prod(extent / cell + 1) <= 16 * n:
+    elif np.all(extent / cell + 1 <= int(max_grid)) and np.prod(extent / cell + 1) <= max_cells_per_point * n:
         off_diagonal = _grid_pair_sum(xy, rho, ell, cell, cutoff) - n
     else:
         from scipy.spatial import cKDTree
@@ -376,7 +384,7 @@ def effective_numbers(xy_mm, groups, n_groups: int, correlation: CorrelationMode
             if n < 2 or n * n <= 100_000 or totals[f] < n:  # the exact path, or an error: effective_number's
                 continue
             shape = np.ptp(xy[idx], axis=0) / cell + 1
-            if shape.max() <= 400 and np.prod(shape) <= 16 * n:
+            if shape.max() <= 400 and np.prod(shape) <= 4 * n:
                 batch.append(f)
     if batch:
         cell = ell / 4.0

@@ -76,7 +76,7 @@ def test_n_eff_three_paths_agree():
     rng = np.random.default_rng(4)
     xy = rng.uniform(0, 28, (1500, 2))
     m = CorrelationModel("exponential", 0.8, 0.2, 0.8)
-    grid = effective_number(xy, m)
+    grid = effective_number(xy, m, max_cells_per_point=16)  # 140² cells for 1 500 points: forced onto the grid
     exact = effective_number(xy, m, max_pair_evaluations=10**8)
     anchors = effective_number(xy, m, max_grid=2, n_anchors=1500)
     assert grid == pytest.approx(exact, rel=0.01)  # binning to l/4 cells
