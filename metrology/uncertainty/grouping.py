@@ -24,7 +24,7 @@ _KERNEL: list = []
 
 
 def _counting_sort_kernel():
-    """numba counting sort ``(shifted labels (N,) int, n_groups) -> (order (N,) i8, offsets (G+1,) i8)``, or None."""
+    """numba counting sort ``(labels (N,) int, low, n_groups) -> (order (N,) i8, offsets (G+1,) i8)``, or None."""
     if _KERNEL:
         return _KERNEL[0]
     try:
@@ -34,16 +34,16 @@ def _counting_sort_kernel():
         return None
 
     @numba.njit(cache=True, nogil=True)
-    def kernel(shifted, n_groups):
+    def kernel(labels, low, n_groups):
         offsets = np.zeros(n_groups + 1, dtype=np.int64)
-        for i in range(shifted.size):
-            offsets[shifted[i] + 1] += 1
+        for i in range(labels.size):
+            offsets[labels[i] - low + 1] += 1
         for g in range(n_groups):
             offsets[g + 1] += offsets[g]
         fill = offsets[:-1].copy()
-        order = np.empty(shifted.size, dtype=np.int64)
-        for i in range(shifted.size):
-            g = shifted[i]
+        order = np.empty(labels.size, dtype=np.int64)
+        for i in range(labels.size):
+            g = labels[i] - low
             order[fill[g]] = i
             fill[g] += 1
         return order, offsets
@@ -180,7 +180,7 @@ def label_index(labels) -> LabelIndex:
     n_groups = high - low + 1
     kernel = _counting_sort_kernel()
     if kernel is not None:
-        order, offsets = kernel(np.ascontiguousarray(lab, dtype=np.int32) - np.int32(low), n_groups)
+        order, offsets = kernel(np.ascontiguousarray(lab), low, n_groups)
     else:
         shifted = (lab - low).astype(np.int16 if n_groups < 2**15 else np.int64)  # 16 bits: numpy's radix sort
         order = np.argsort(shifted, kind="stable").astype(np.int64)

@@ -49,7 +49,10 @@ def _jacobian(q, face_xy, correlation, datum, *, rng, n_total=None, **_) -> np.n
     sigma2 = float(r @ r) / (n - k)
     big_n = n if n_total is None else int(n_total)
     # (AᵀA)⁻¹ of all points ≈ that of the subsample × n / N; the correlation inflates by N / n_eff
-    n_eff = big_n if correlation is None else effective_number(q[:, :2], correlation, n_total=big_n, rng=rng)
+    # 500 anchors: a plate point's neighbour sum varies little, so E[ρ] is to ~1 % from them
+    n_eff = (
+        big_n if correlation is None else effective_number(q[:, :2], correlation, n_total=big_n, n_anchors=500, rng=rng)
+    )
     cov = sigma2 * (n / n_eff) * np.linalg.inv(a.T @ a)
     g = _design(face_xy, centre, datum)
     return g @ cov @ g.T
