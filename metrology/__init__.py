@@ -42,7 +42,7 @@ from .faces import face_grid, sample_board_surface, segment_faces
 from .io import Cloud, CloudReadError, CloudWriteError, UnitsWarning, read_cloud, read_e57_clouds, write_cloud
 from .minzone import MinimumZone, MinimumZoneError, minimum_zone
 from .pick import pick_plate_points
-from .pipeline import ASSESS_METHODS, Assessment, AssessmentError, PoseWarning, assess, possible_methods
+from .pipeline import ASSESS_METHODS, Assessment, AssessmentError, PoseWarning, assess, label_cloud, possible_methods
 from .planes import Plane, PlaneFitError, fit_plane, flatness
 from .plausibility import PlausibilityLimits, plausibility
 from .stats import FACE_COLUMNS, aggregate, face_statistics
@@ -126,6 +126,7 @@ __all__ = [
     "plausibility",
     "pose_json",
     "possible_methods",
+    "label_cloud",
     "read_cloud",
     "read_e57_clouds",
     "register_to_cad",

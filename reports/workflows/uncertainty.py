@@ -169,6 +169,11 @@ def calibration_input(
 def face_labels(points_mm: np.ndarray, truth: Any, board_from_camera: np.ndarray, diagnostics: dict) -> np.ndarray:
     """Per-point labels under the assessed pose, with the assessment's margin and gate.
 
+    For a batch, whose results keep no per-point labels (``Assessment.labels`` would hold a
+    cloud's worth of memory per acquisition × method): the pipeline's own one-pass labelling
+    (:func:`metrology.label_cloud`) with the gate centred on the CAD heights (the assessment
+    centred it on measured medians; the labels agree to about one point in a million).
+
     Parameters
     ----------
     points_mm : ndarray (N, 3)
@@ -179,19 +184,19 @@ def face_labels(points_mm: np.ndarray, truth: Any, board_from_camera: np.ndarray
     diagnostics : dict
         The assessment's diagnostics (``margin_mm``, ``height_gate_mm``).
     """
-    from metrology import segment_faces
+    from metrology import face_grid, label_cloud, segment_faces
 
+    def given(key):
+        v = diagnostics.get(key)
+        return None if v is None or not np.isfinite(v) else float(v)
+
+    margin, gate = given("margin_mm"), given("height_gate_mm")
     t = np.asarray(board_from_camera, dtype=np.float64)
-    b = np.asarray(points_mm, dtype=np.float64) @ t[:3, :3].T + t[:3, 3]
-    margin = diagnostics.get("margin_mm")
-    gate = diagnostics.get("height_gate_mm")
-    seg = segment_faces(
-        b,
-        truth,
-        margin_mm=None if margin is None or not np.isfinite(margin) else float(margin),
-        height_gate_mm=None if gate is None or not np.isfinite(gate) else float(gate),
-    )
-    return seg.labels
+    if margin is None:  # no recorded margin: the segmentation's own default
+        b = np.asarray(points_mm, dtype=np.float64) @ t[:3, :3].T + t[:3, 3]
+        return segment_faces(b, truth, height_gate_mm=gate).labels
+    labels, _, _ = label_cloud(np.asarray(points_mm), t, truth, face_grid(truth), "footprint", margin, gate, None)
+    return labels
 
 
 @dataclass(frozen=True)
