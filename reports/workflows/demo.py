@@ -419,8 +419,9 @@ def _run_demo(
 
 
 #: Acquisitions per distance the demo's uncertainty budget is computed on (the terms of one set-up
-#: differ little between acquisitions; the run budget still averages over all of them).
-_BUDGET_ACQUISITIONS = 5
+#: differ little between acquisitions; the run budget still averages over all of them). Ten since
+#: the budget stopped re-segmenting with segment_faces: they cost less than five did.
+_BUDGET_ACQUISITIONS = 10
 
 
 def _demo_uncertainty(batch: Any, sim: _Simulated, camera: Any, truth: Any, sc: dict, config: Any, prog: Any) -> Any:
