@@ -110,7 +110,7 @@ def face_noise(
     correlation: CorrelationModel | None = None,
     max_points_per_face: int = 400,
     n_random_pairs: int = 4000,
-    max_variogram_faces: int = 12,
+    max_variogram_faces: int | None = None,
     camera_centre_board_mm=None,
     counts=None,
     rng=0,
@@ -133,9 +133,11 @@ def face_noise(
     max_points_per_face, n_random_pairs : int
         Variogram subsample per face (defaults 400 points: 8 nearest-neighbour pairs each plus
         4 000 random pairs per face) — about 7 000 pairs per face, pooled over the faces.
-    max_variogram_faces : int
-        The pooled variogram uses at most this many faces, drawn at random (default 12, about
-        85 000 pairs; more faces add pairs, not information about one correlation model).
+    max_variogram_faces : int, optional
+        Pool at most this many faces, drawn at random (default: every face). Fewer faces are
+        faster but the fit becomes fragile: on the quick demo's 750 mm clouds, 12 faces gave
+        a degenerate fit (ℓ at the search's upper bound, n_eff ≈ 1) for 6 of 60 subsample seeds,
+        all 49 faces for none.
     camera_centre_board_mm : array_like (3,), optional
         The camera's projection centre in the board frame (``board_from_camera[:3, 3]``):
         positions are then taken on the viewing rays (module docstring). Default: the points'
