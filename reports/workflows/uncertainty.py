@@ -13,10 +13,10 @@ Where the covariance comes from: the ``CalibrationResult`` of :func:`plenoptic.c
 (/tmp/arch/REQUESTS.md); :func:`write_covariance` / :func:`read_covariance` keep it in a sidecar
 ``<camera>.covariance.csv`` beside the camera TOML, written by ``plenometry calibrate``.
 
-``--uncertainty`` modes: ``gum`` (default: first order costs ≈ 20 % of ``assess`` per
-acquisition and answers "± what?" for every face), ``mc`` (adds 1000 Monte Carlo draws through
-the projection model, ≈ 3 s per acquisition, and the GUM-S1 §8 check that first order is good
-enough), ``none``.
+``--uncertainty`` modes: ``gum`` (default: first order costs 7–28 % of ``assess`` per
+acquisition in ``benchmarks/bench_uncertainty.py``, and answers "± what?" for every face), ``mc``
+(adds 1000 Monte Carlo draws through the projection model, 3–7 s per acquisition on the shared
+2-core machine, and the GUM-S1 §8 check that first order is good enough), ``none``.
 """
 
 from __future__ import annotations
