@@ -110,6 +110,7 @@ def face_noise(
     correlation: CorrelationModel | None = None,
     max_points_per_face: int = 400,
     n_random_pairs: int = 4000,
+    k_neighbours: int = 8,
     max_variogram_faces: int | None = None,
     camera_centre_board_mm=None,
     counts=None,
@@ -133,6 +134,8 @@ def face_noise(
     max_points_per_face, n_random_pairs : int
         Variogram subsample per face (defaults 400 points: 8 nearest-neighbour pairs each plus
         4 000 random pairs per face) — about 7 000 pairs per face, pooled over the faces.
+    k_neighbours : int
+        Nearest-neighbour pairs per point in the variogram (default 8; they resolve the short lags).
     max_variogram_faces : int, optional
         Pool at most this many faces, drawn at random (default: every face). Fewer faces are
         faster but the fit becomes fragile: on the quick demo's 750 mm clouds, 12 faces gave
@@ -176,6 +179,7 @@ def face_noise(
             lab[sel],
             max_points=max_points_per_face,
             n_random_pairs=n_random_pairs,
+            k_neighbours=k_neighbours,
             max_groups=max_variogram_faces,
             rng=gen,
         )
