@@ -712,10 +712,10 @@ class ProjectionModel:
                 doc = tomllib.load(fh)
             except tomllib.TOMLDecodeError as exc:
                 raise CameraFileError(f"{path}: not valid TOML ({exc})") from None
-        unknown = sorted(set(doc) - {"camera", "calibration"})
+        unknown = sorted(set(doc) - {"camera", "calibration", "mla"})  # [mla]: plenoptic.raw.camera_file
         if unknown:
             raise CameraFileError(
-                f"{path}: unknown table(s)/key(s) {', '.join(unknown)}; expected [camera] and optionally [calibration]"
+                f"{path}: unknown table(s)/key(s) {', '.join(unknown)}; expected [camera] and optionally [calibration], [mla]"
             )
         if "camera" not in doc:
             raise CameraFileError(f"{path}: missing the [camera] table")

@@ -18,8 +18,16 @@ from plenoptic.raw.camera import (
     r12_like_camera,
     spc_camera,
 )
+from plenoptic.raw.camera_file import (
+    has_mla_table,
+    mla_table,
+    raw_camera_from_tables,
+    raw_camera_from_toml,
+    write_raw_camera,
+)
 from plenoptic.raw.scenes import (
     Scene,
+    board_height_field,
     circle_grid,
     facing_camera,
     random_texture,
@@ -38,6 +46,12 @@ __all__ = [
     "Scene",
     "SensorNoise",
     "bayer_colours",
+    "board_height_field",
+    "has_mla_table",
+    "mla_table",
+    "raw_camera_from_tables",
+    "raw_camera_from_toml",
+    "write_raw_camera",
     "circle_grid",
     "expose",
     "facing_camera",

@@ -31,6 +31,7 @@ __all__ = [
     "stepped_board",
     "circle_grid",
     "uniform_scene",
+    "board_height_field",
 ]
 
 
@@ -326,3 +327,47 @@ def uniform_scene(distance_mm: float = 1000.0, reflectance: float = 1.0, *, illu
         facing_camera(distance_mm), [[0.0]], (-s, -s), (2 * s, 2 * s), np.full((1, 1), float(reflectance)),
         (-s, -s), 2 * s, 0.0, illuminance, {"kind": "uniform", "distance_mm": float(distance_mm)},
     )  # fmt: skip
+
+
+def board_height_field(plate_size_mm, plate_top_mm: float, blocks_mm, block_tops_mm) -> tuple[np.ndarray, tuple]:
+    """A board's height field on a regular grid: plate top everywhere, each block's top over its footprint.
+
+    The tracer's height field has one cell size, so the cell is the largest of 1, 0.5, 0.25, 0.1
+    and 0.05 mm that divides every block edge and the plate size (the thesis board's 28 mm blocks,
+    1 mm gaps and 4 mm margins give 1 mm cells, 210 × 210 of them). The targets package stays
+    unimported: the footprints arrive as numbers.
+
+    Parameters
+    ----------
+    plate_size_mm : (float, float)
+        Plate size ``(x, y)`` (mm, board frame, corner at the origin).
+    plate_top_mm : float
+        Board-frame z of the plate top.
+    blocks_mm : array_like (N, 4)
+        Block footprints ``(x_min, x_max, y_min, y_max)`` (mm).
+    block_tops_mm : array_like (N,)
+        Board-frame z of each block's top.
+
+    Returns
+    -------
+    heights_mm : ndarray (ny, nx)
+        For :func:`stepped_board` (``grid_origin_mm = (0, 0)``).
+    cell_size_mm : (float, float)
+    """
+    sx, sy = (float(v) for v in plate_size_mm)
+    b = np.asarray(blocks_mm, dtype=np.float64).reshape(-1, 4)
+    tops = np.asarray(block_tops_mm, dtype=np.float64).ravel()
+    if len(tops) != len(b):
+        raise RawError(f"block_tops_mm: expected one per block ({len(b)}), got {len(tops)}")
+    edges = np.concatenate([b.ravel(), [sx, sy]])
+    for cell in (1.0, 0.5, 0.25, 0.1, 0.05):
+        q = edges / cell
+        if np.all(np.abs(q - np.rint(q)) < 1e-6):
+            break
+    else:
+        raise RawError("blocks_mm: block edges are not on a 0.05 mm grid; the height field needs one cell size")
+    nx, ny = int(round(sx / cell)), int(round(sy / cell))
+    h = np.full((ny, nx), float(plate_top_mm))
+    for (x0, x1, y0, y1), top in zip(np.rint(b / cell).astype(int), tops):
+        h[max(y0, 0) : y1, max(x0, 0) : x1] = top
+    return h, (cell, cell)

@@ -68,7 +68,9 @@ module here imports this package's ``__init__``):
   :data:`THESIS_SCENE` and the one thesis-camera builder :func:`thesis_camera`;
 - :mod:`plenoptic.simulate.acquisition` — poses, ray casting, acquisition, the σ theory;
 - :mod:`plenoptic.simulate.calibration` — the simulated camera's own calibration;
-- :mod:`plenoptic.simulate.export` — PCD files and ``manifest.json``.
+- :mod:`plenoptic.simulate.export` — PCD files and ``manifest.json``;
+- :mod:`plenoptic.simulate.raw_capture` — raw fidelity: rendered micro images, estimated virtual
+  depth (the path a real camera takes, issue 11 §4).
 
 Every public name is re-exported here.
 """
@@ -87,6 +89,7 @@ from plenoptic.simulate.acquisition import (
 from plenoptic.simulate.calibration import CALIBRATION_MODES, CameraCalibration, camera_calibration
 from plenoptic.simulate.camera import THESIS_SCENE, SimulatedCamera, SimulationError, model_to_dict, thesis_camera
 from plenoptic.simulate.export import write_acquisitions, write_pcd
+from plenoptic.simulate.raw_capture import RawAcquisition, RawFidelity, board_window_px, iter_raw_capture
 from plenoptic.simulate.fit import (
     SCENE_PROVENANCE,
     THESIS_STD_MM,
@@ -120,4 +123,8 @@ __all__ = [
     "cross_distance_fit",
     "provenance_table",
     "sensitivity_table",
+    "RawAcquisition",
+    "RawFidelity",
+    "board_window_px",
+    "iter_raw_capture",
 ]

@@ -87,6 +87,14 @@ def simulate_cmd(
     pixel_stride: int = typer.Option(1, "--pixel-stride", help="Cast one ray every N pixels (faster, fewer points)."),
     prefix: str = typer.Option("acq", "--prefix", help="File name prefix: PREFIX_001.pcd, ..."),
     seed: int = typer.Option(0, "--seed", help="Seed of all the simulation's randomness."),
+    fidelity: str = typer.Option(
+        "analytic",
+        "--fidelity",
+        help="analytic: exact virtual depth plus the theory's noise (fast); raw: render the raw micro images with "
+        "the ray tracer and estimate virtual depth from them (slow; also writes the raw, the XML, the vdepth map "
+        "and the total-focus image; --camera must then carry an [mla] table).",
+    ),
+    rays_per_pixel: int = typer.Option(8, "--rays-per-pixel", help="--fidelity raw: rays per pixel of the tracer."),
     overwrite: bool = typer.Option(
         False,
         "--overwrite",

@@ -130,6 +130,8 @@ class SimulateSettings:
     pixel_stride: int = 1
     prefix: str = "acq"
     seed: int = 0
+    fidelity: str = "analytic"
+    rays_per_pixel: int = 8
 
     def to_toml_string(self) -> str:
         """The settings as a commented ``[simulate]`` TOML table (every key documented)."""
@@ -187,6 +189,8 @@ _SIM_KINDS: dict[str, Any] = {
     "pixel_stride": int,
     "prefix": str,
     "seed": int,
+    "fidelity": str,
+    "rays_per_pixel": int,
 }
 
 _SIM_DOCS: dict[str, tuple[str, Any]] = {
@@ -231,4 +235,10 @@ _SIM_DOCS: dict[str, tuple[str, Any]] = {
     "pixel_stride": ("cast one ray every N pixels (faster, fewer points)", 1),
     "prefix": ("file name prefix: PREFIX_001.pcd, ...", "acq"),
     "seed": ("seed of all the simulation's randomness", 0),
+    "fidelity": (
+        "analytic (exact virtual depth + the theory's noise) or raw (rendered micro images, estimated virtual "
+        "depth; slow)",
+        "analytic",
+    ),
+    "rays_per_pixel": ("raw fidelity: rays per pixel of the tracer", 8),
 }

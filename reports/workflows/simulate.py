@@ -17,6 +17,7 @@ from typing import Any
 from reports.workflows.run_config import SimulateSettings
 
 __all__ = [
+    "FIDELITIES",
     "SimulationOutput",
     "calibration_mode",
     "check_prefix",
@@ -139,10 +140,34 @@ def _check(settings: SimulateSettings) -> float:
             raise ValueError(f"{flag}: expected {want}, got {value!r}")
     if settings.pixel_stride < 1:
         raise ValueError(f"--pixel-stride: expected an integer >= 1, got {settings.pixel_stride}")
+    if settings.fidelity not in FIDELITIES:
+        raise ValueError(f"--fidelity: expected one of {', '.join(FIDELITIES)}, got {settings.fidelity!r}")
+    if settings.fidelity == "raw":
+        _check_raw(settings)
     distance_mm = settings.distance_mm
     if not (math.isfinite(distance_mm) and distance_mm > 0):
         raise ValueError(f"--distance-mm: expected a finite distance > 0 mm, got {distance_mm:g}")
     return distance_mm
+
+
+#: ``--fidelity``: analytic (exact virtual depth + the theory's noise), raw (rendered micro images)
+FIDELITIES = ("analytic", "raw")
+
+
+def _check_raw(settings: SimulateSettings) -> None:
+    """Raw fidelity's noise comes from the images: the analytic noise flags have no meaning there."""
+    for flag, value in (
+        ("--sigma-px", settings.sigma_px),
+        ("--noise-floor-mm", settings.noise_floor_mm),
+        ("--correlated-noise-mm", settings.correlated_noise_mm),
+        ("--dropout", settings.dropout),
+    ):
+        if value is not None:
+            raise ValueError(f"{flag}: an analytic-fidelity setting; at --fidelity raw the noise comes from the images")
+    if settings.pose_jitter_mm or settings.pose_jitter_deg:
+        raise ValueError("--pose-jitter-mm/--pose-jitter-deg: not supported at --fidelity raw (one render per pose)")
+    if settings.rays_per_pixel < 1:
+        raise ValueError(f"--rays-per-pixel: expected an integer >= 1, got {settings.rays_per_pixel}")
 
 
 def simulate(
@@ -178,6 +203,11 @@ def simulate(
         if clash:
             raise ValueError(f"--out: {str(clash[0])!r} exists; give --overwrite to replace it, or another --prefix")
     with output_dir(out, "simulate", overwrite=overwrite, names=()):
+        if settings.fidelity == "raw":
+            from reports.workflows.simulate_raw import simulate_raw
+
+            manifest, mode = simulate_raw(settings, distance_mm, out, overwrite, progress)
+            return SimulationOutput(count=settings.count, out_dir=out, manifest=manifest, calibration_mode=mode)
         return _simulate(settings, distance_mm, out, overwrite, progress)
 
 
