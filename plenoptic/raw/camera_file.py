@@ -134,13 +134,14 @@ def raw_camera_from_tables(model: ProjectionModel, table: dict[str, Any], *, sou
         if float(getattr(model, name)) != 0.0:
             raise RawError(f"{source}: [camera] {name}: the tracer models ideal thin lenses; expected 0 for raw fidelity")
     t = table
+    types = _lens_types(t["lens_type"], source)
     try:
         grid = MicroLensArray(
             t["pitch_px"],
             (t["offset_x_px"], t["offset_y_px"]),
             t.get("rotation_rad", 0.0),
             **{k: t[k] for k in ("lens_base_x", "lens_base_y", "sub_grid_base") if k in t},
-            lens_types=_lens_types(t["lens_type"], source),
+            lens_types=types,
             lens_border_px=t.get("lens_border_px", 0.0),
         )
         return RawCamera(

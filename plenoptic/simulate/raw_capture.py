@@ -44,9 +44,12 @@ class RawFidelity:
     ----------
     rays_per_pixel : int, default 8
         Rays per pixel and sampled lens (issue 11 §6's figure).
-    feature_mm : float, default 1.0
-        Feature size of the board's printed random texture (mm): a laser-printed speckle a few
-        micro-image footprints across at 450 mm (a micro lens sees ≈ 2.2 mm of the board there).
+    feature_mm : float, default 2.5
+        Feature size of the board's printed random texture (mm). A micro image of the R12-like
+        camera sees ≈ 10–11 mm of the board at 450–750 mm (23 px × v of virtual image), so 2.5 mm
+        features are 5–6 px in the micro images, above the 3 px blur limit of the lens types and
+        larger than the 4 px matching window's half-width (1 mm features, 2.3 px, are smeared by
+        the out-of-focus types: σ_px doubles). A sampling argument, not a fit to the thesis' errors.
     contrast : float, default 0.8
         Texture contrast (reflectance spread about its mean; a matt print on white).
     texel_mm : float, default 0.1
@@ -64,7 +67,7 @@ class RawFidelity:
     """
 
     rays_per_pixel: int = 8
-    feature_mm: float = 1.0
+    feature_mm: float = 2.5
     contrast: float = 0.8
     texel_mm: float = 0.1
     illuminance: float = 1.0
