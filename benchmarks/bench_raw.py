@@ -8,8 +8,17 @@
    matching window radius {2.5, 3, 4, 5} px against the median relative error and the robust spread
    of v, and the render / estimate time.
 
-Writes ``benchmarks/results/bench_raw.csv``, ``bench_raw_trade.csv`` and ``bench_raw_trade.png``.
-``--quick`` runs a quarter-size sensor and a smaller grid.
+3. End to end at raw fidelity (``e2e``): two fronto-parallel faces 20 mm apart on a 480 × 400 px
+   sensor of the same optics at 400–900 mm; the per-face within-face std of the exported cloud
+   (plane-fit residual) against seed 001 eq. 2.10 on eq. 2.8 with the estimator's own σ_px over
+   its pairs (``LensDepth.sigma_v``) — predicted, not fitted — and their ratio.
+4. ``--thesis``: the thesis experiment at raw fidelity, ``plenometry simulate --fidelity raw`` on
+   the full R12-like sensor at 450 and 750 mm (one acquisition each), per-face std against the
+   true pose beside the thesis' 0.865–0.9 / 0.87–0.95 mm (heavy: minutes).
+
+Writes ``benchmarks/results/bench_raw.csv``, ``bench_raw_trade.csv``, ``bench_raw_trade.png``,
+``bench_raw_e2e.csv`` (and ``bench_raw_thesis.csv``). ``--quick`` runs a quarter-size sensor and a
+smaller grid; ``--e2e`` runs only part 3 (and 4 with ``--thesis``).
 """
 
 from __future__ import annotations
@@ -90,6 +99,77 @@ def trade(rows: list[dict], quick: bool) -> None:
                 )  # fmt: skip
 
 
+def _face_std(points_mm: np.ndarray) -> float:
+    c = points_mm - points_mm.mean(axis=0)  # centre before fitting
+    a = np.c_[c[:, 0], c[:, 1], np.ones(len(c))]
+    coef, *_ = np.linalg.lstsq(a, c[:, 2], rcond=None)
+    return float(np.std(c[:, 2] - a @ coef))
+
+
+def e2e(rows: list[dict], quick: bool) -> None:
+    from plenoptic import iter_raw_capture, stepped_board
+    from plenoptic.depth import sigma_object_distance_mm
+    from plenoptic.raw import facing_camera
+
+    cam = r12_like_camera(sensor_size_px=(480, 400))
+    model = cam.projection_model()
+    for distance in (450.0, 750.0) if quick else (400.0, 450.0, 525.0, 600.0, 675.0, 750.0, 900.0):
+        shift = np.array([[1, 0, 0, -100.0], [0, 1, 0, -100.0], [0, 0, 1, 0], [0, 0, 0, 1]])
+        board = facing_camera(distance) @ shift
+        sc = stepped_board(np.array([[0.0, 20.0]]), (100.0, 200.0), board, feature_mm=2.5, texel_mm=0.1, rng=5)
+        acq = next(iter_raw_capture(cam, sc, board, model, window_px=(0, 0, 480, 400), rng=1))
+        lens = acq.lenses
+        lx = lens.lens_centres_px[:, 0] - cam.principal_point_px[0]
+        for near in (False, True):
+            p = acq.points_mm
+            q = p[p[:, 0] > 3.0] if near else p[p[:, 0] < -3.0]
+            sel = (lens.reason == HoleReason.OK) & ((lx > 30) if near else (lx < -30))
+            a_mm = distance - (20.0 if near else 0.0)
+            sv = float(np.median(lens.sigma_v[sel]))
+            pred = float(sigma_object_distance_mm(a_mm, 25.0, cam.mla_sensor_distance_mm, sv))
+            meas = _face_std(q)
+            rows.append(
+                {
+                    "case": "e2e", "distance_mm": a_mm, "virtual_depth": float(np.median(lens.virtual_depth[sel])),
+                    "sigma_px": float(np.median(lens.sigma_px[sel])), "n_pairs": float(np.median(lens.n_pairs[sel])),
+                    "sigma_v_eq_2_8": sv, "std_mm": meas, "predicted_eq_2_10_mm": pred, "ratio": meas / pred,
+                }
+            )  # fmt: skip
+
+
+def thesis(rows: list[dict]) -> None:
+    import tempfile
+
+    import open3d as o3d
+
+    from reports.workflows import SimulateSettings, simulate
+    from targets import BoardSpec, board_truth
+
+    truth = board_truth(BoardSpec())
+    for distance in (450.0, 750.0):
+        with tempfile.TemporaryDirectory() as tmp:
+            st = SimulateSettings(distance_mm=distance, count=1, fidelity="raw", tilt_x_deg=2.0, tilt_y_deg=-1.5)
+            res, t_run = timed(lambda: simulate(st, tmp))
+            entry = __import__("json").loads(res.manifest.read_text())["acquisitions"][0]
+            bfc = np.array(entry["board_from_camera"])
+            p = np.asarray(o3d.io.read_point_cloud(str(Path(tmp) / entry["file"])).points)
+        q = p @ bfc[:3, :3].T + bfc[:3, 3]
+        stds = []
+        for _, f in truth.faces.iterrows():  # 1 mm inside each face: walls are not the face
+            sel = (q[:, 0] > f.x_min_mm + 1) & (q[:, 0] < f.x_max_mm - 1) & (q[:, 1] > f.y_min_mm + 1)
+            sel &= q[:, 1] < f.y_max_mm - 1
+            e = q[sel, 2] - f.z_mm
+            e = e[np.abs(e - np.median(e)) < 15.0]  # gross outliers (edge smear) out, as a plane fit's gate
+            stds.append(float(np.std(e)))
+        rows.append(
+            {
+                "case": "thesis", "distance_mm": distance, "run_s": round(t_run, 1), "n_points": len(p),
+                "face_std_median_mm": float(np.median(stds)), "face_std_min_mm": float(np.min(stds)),
+                "face_std_max_mm": float(np.max(stds)), "thesis_std_mm": "0.865-0.9" if distance == 450 else "0.87-0.95",
+            }
+        )  # fmt: skip
+
+
 def plot(rows: list[dict], path: Path) -> None:
     import matplotlib
 
@@ -117,16 +197,24 @@ def main() -> int:
     out = HERE / "results"
     out.mkdir(exist_ok=True)
     rows: list[dict] = []
-    full_size(rows, quick)
-    print(rows[-1])
-    trade(rows, quick)
-    for name, sel in (("bench_raw.csv", "full"), ("bench_raw_trade.csv", "trade")):
+    if "--e2e" not in sys.argv:
+        full_size(rows, quick)
+        print(rows[-1])
+        trade(rows, quick)
+    e2e(rows, quick)
+    if "--thesis" in sys.argv:
+        thesis(rows)
+    names = (("bench_raw.csv", "full"), ("bench_raw_trade.csv", "trade"), ("bench_raw_e2e.csv", "e2e"))
+    for name, sel in (*names, ("bench_raw_thesis.csv", "thesis")):
         sub = [r for r in rows if r["case"] == sel]
+        if not sub:
+            continue
         with open(out / name, "w", newline="") as fh:
             w = csv.DictWriter(fh, fieldnames=list(sub[0]))
             w.writeheader()
             w.writerows(sub)
-    plot(rows, out / "bench_raw_trade.png")
+    if any(r["case"] == "trade" for r in rows):
+        plot(rows, out / "bench_raw_trade.png")
     for r in rows[1:]:
         print(r)
     return 0

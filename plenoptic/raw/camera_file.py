@@ -132,7 +132,9 @@ def raw_camera_from_tables(model: ProjectionModel, table: dict[str, Any], *, sou
         raise RawError(f"{source}: missing key(s) in [mla]: {', '.join(missing)}")
     for name in _IDEAL:
         if float(getattr(model, name)) != 0.0:
-            raise RawError(f"{source}: [camera] {name}: the tracer models ideal thin lenses; expected 0 for raw fidelity")
+            raise RawError(
+                f"{source}: [camera] {name}: the tracer models ideal thin lenses; expected 0 for raw fidelity"
+            )
     t = table
     types = _lens_types(t["lens_type"], source)
     try:

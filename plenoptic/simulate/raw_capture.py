@@ -92,7 +92,9 @@ class RawFidelity:
         import dataclasses
 
         return {
-            f.name: (dataclasses.asdict(getattr(self, f.name)) if f.name in ("noise", "depth") else getattr(self, f.name))
+            f.name: (
+                dataclasses.asdict(getattr(self, f.name)) if f.name in ("noise", "depth") else getattr(self, f.name)
+            )
             for f in dataclasses.fields(self)
         }
 

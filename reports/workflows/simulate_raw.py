@@ -119,7 +119,9 @@ def simulate_raw(
         cam, mode=mode, distance_mm=distance_mm, sigma_px=st.calibration_sigma_px, perturbation=pert,
         terms="none" if st.calibration_terms is None else st.calibration_terms, rng=gen,
     )  # fmt: skip
-    pose = board_pose(truth, distance_mm, tilt_x_rad=math.radians(st.tilt_x_deg), tilt_y_rad=math.radians(st.tilt_y_deg))
+    pose = board_pose(
+        truth, distance_mm, tilt_x_rad=math.radians(st.tilt_x_deg), tilt_y_rad=math.radians(st.tilt_y_deg)
+    )
     scene, corners = board_scene(truth, pose, fid)
     window = board_window_px(rc, corners)
     out = Path(out)

@@ -58,7 +58,11 @@ def _edit(tmp_path, old: str, new: str):
         ("pitch_px = 23.0", "pitch_px = 23.0\nbogus_mm = 1.0", r"unknown key\(s\) in \[mla\]: bogus_mm"),
         ("pitch_px = 23.0", "pitch_px = -23.0", r"\[mla\] diameter_px: expected a finite number > 0"),
         ("focal_length_mm = 0.4", "focal_mm = 0.4", r"lens_type\]\] #1: unknown key\(s\) \['focal_mm'\]"),
-        ("exit_pupil_diameter_mm = ", "# exit_pupil_diameter_mm = ", r"missing key\(s\) in \[mla\]: exit_pupil_diameter_mm"),
+        (
+            "exit_pupil_diameter_mm = ",
+            "# exit_pupil_diameter_mm = ",
+            r"missing key\(s\) in \[mla\]: exit_pupil_diameter_mm",
+        ),
     ],
 )
 def test_malformed_mla_tables_name_the_key(tmp_path, old, new, message):
