@@ -283,14 +283,15 @@ from plenoptic.raw import (  # noqa: E402
     board_height_field,
     circle_grid,
     has_mla_table,
-    raw_camera_from_toml,
-    write_raw_camera,
+    mla_table,
     r12_like_camera,
+    raw_camera_from_toml,
     render,
     spc_camera,
     stepped_board,
     textured_plane,
     uniform_scene,
+    write_raw_camera,
 )
 
 __all__ += [
@@ -319,6 +320,7 @@ __all__ += [
     "write_calib_xml",
     "board_height_field",
     "has_mla_table",
+    "mla_table",
     "raw_camera_from_toml",
     "write_raw_camera",
     "RawAcquisition",

@@ -89,7 +89,6 @@ from plenoptic.simulate.acquisition import (
 from plenoptic.simulate.calibration import CALIBRATION_MODES, CameraCalibration, camera_calibration
 from plenoptic.simulate.camera import THESIS_SCENE, SimulatedCamera, SimulationError, model_to_dict, thesis_camera
 from plenoptic.simulate.export import write_acquisitions, write_pcd
-from plenoptic.simulate.raw_capture import RawAcquisition, RawFidelity, board_window_px, iter_raw_capture
 from plenoptic.simulate.fit import (
     SCENE_PROVENANCE,
     THESIS_STD_MM,
@@ -97,6 +96,7 @@ from plenoptic.simulate.fit import (
     provenance_table,
     sensitivity_table,
 )
+from plenoptic.simulate.raw_capture import RawAcquisition, RawFidelity, board_window_px, iter_raw_capture
 
 __all__ = [
     "SimulationError",

@@ -206,7 +206,9 @@ def simulate(
         if settings.fidelity == "raw":
             from reports.workflows.simulate_raw import simulate_raw
 
-            manifest, mode = simulate_raw(settings, distance_mm, out, overwrite, progress)
+            mode = calibration_mode(settings.calibration, 0.0)  # auto -> true at raw fidelity (simulate_raw's notes)
+            pert = parse_perturbation(settings.perturb) if mode == "perturbed" else {}
+            manifest, mode = simulate_raw(settings, distance_mm, out, overwrite, progress, mode=mode, perturbation=pert)
             return SimulationOutput(count=settings.count, out_dir=out, manifest=manifest, calibration_mode=mode)
         return _simulate(settings, distance_mm, out, overwrite, progress)
 

@@ -75,7 +75,14 @@ def _with_side_files(acqs: Iterator[Any], out: Path, prefix: str, overwrite: boo
 
 
 def simulate_raw(
-    st: SimulateSettings, distance_mm: float, out: Path, overwrite: bool, progress: Callable[[int, str], None] | None
+    st: SimulateSettings,
+    distance_mm: float,
+    out: Path,
+    overwrite: bool,
+    progress: Callable[[int, str], None] | None,
+    *,
+    mode: str,
+    perturbation: dict[str, float],
 ) -> tuple[Path, str]:
     """Run the raw-fidelity capture (see the module notes); returns the manifest path and the calibration mode.
 
@@ -91,6 +98,10 @@ def simulate_raw(
         Replace files of the same names.
     progress : callable(done, name), optional
         Called after each acquisition.
+    mode : str
+        The calibration mode, ``auto`` resolved (to ``true`` here, see the module notes).
+    perturbation : dict
+        ``--perturb`` parsed (for ``mode == "perturbed"``).
     """
     from plenoptic import (
         RawFidelity,
@@ -99,12 +110,11 @@ def simulate_raw(
         board_window_px,
         camera_calibration,
         iter_raw_capture,
+        mla_table,
         write_acquisitions,
         write_calib_xml,
         write_raw_camera,
     )
-    from plenoptic.raw import mla_table
-    from reports.workflows.simulate import calibration_mode, parse_perturbation
     from targets import BoardSpec, board_truth
 
     spec = BoardSpec.from_toml(Path(st.board)) if st.board is not None else BoardSpec()
@@ -112,11 +122,9 @@ def simulate_raw(
     rc = raw_camera(st)
     fid = RawFidelity(rays_per_pixel=st.rays_per_pixel, step_px=st.pixel_stride)
     cam = SimulatedCamera(model=rc.projection_model(), micro_lens_diameter_px=rc.micro_image_grid().diameter_px)
-    mode = calibration_mode(st.calibration, 0.0)  # auto -> true (module notes)
-    pert = parse_perturbation(st.perturb) if mode == "perturbed" else {}
     gen = np.random.default_rng(st.seed)
     cal = camera_calibration(
-        cam, mode=mode, distance_mm=distance_mm, sigma_px=st.calibration_sigma_px, perturbation=pert,
+        cam, mode=mode, distance_mm=distance_mm, sigma_px=st.calibration_sigma_px, perturbation=perturbation,
         terms="none" if st.calibration_terms is None else st.calibration_terms, rng=gen,
     )  # fmt: skip
     pose = board_pose(
