@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["FigureBytes", "sharpness_curves_figure"]
+__all__ = ["FigureBytes", "sharpness_curves_figure", "raw_views_figure"]
 
 
 @dataclass(frozen=True)
@@ -155,6 +155,66 @@ def refocused_image_png(image: Any, roi_boxes: Any = (), *, scale: int = 1, titl
     fig.savefig(buf, format="png", dpi=90, bbox_inches="tight", metadata={"Software": None})
     plt.close(fig)
     return buf.getvalue()
+
+
+def raw_views_figure(
+    raw: Any, virtual_depth: Any, total_focus: Any, crop_px: Any, *, step_px: int = 1, name: str = "raw_views"
+) -> FigureBytes:
+    """A focused plenoptic camera's three views: a raw crop (its micro images), the virtual-depth map, total focus.
+
+    Parameters
+    ----------
+    raw : ndarray (H, W)
+        The raw image (any dtype; shown normalised).
+    virtual_depth : ndarray (h, w)
+        The per-pixel virtual-depth map on the sensor grid at ``step_px`` (NaN = none, shown white).
+    total_focus : ndarray (h, w)
+        The total-focus image on the same grid.
+    crop_px : (x0, y0, width, height)
+        The raw crop shown (sensor pixels), outlined on the two maps.
+    step_px : int, default 1
+        Grid step of the maps (px).
+    name : str, default "raw_views"
+        File stem of the figure.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg", force=True)
+    import matplotlib.pyplot as plt
+    from matplotlib.patches import Rectangle
+
+    x0, y0, cw, ch = (int(v) for v in crop_px)
+    crop = np.asarray(raw, dtype=np.float64)[y0 : y0 + ch, x0 : x0 + cw]
+    vmap = np.asarray(virtual_depth, dtype=np.float64)
+    tf = np.asarray(total_focus, dtype=np.float64)
+    fig, axes = plt.subplots(1, 3, figsize=(12.0, 4.2))
+    axes[0].imshow(crop, cmap="gray", interpolation="nearest")
+    axes[0].set_title(f"raw crop {cw} x {ch} px at ({x0}, {y0})", fontsize=9)
+    fin = vmap[np.isfinite(vmap)]
+    lo, hi = np.percentile(fin, [1, 99]) if fin.size else (2.0, 3.0)
+    im = axes[1].imshow(np.ma.masked_invalid(vmap), cmap="viridis", vmin=lo, vmax=hi, interpolation="nearest")
+    fig.colorbar(im, ax=axes[1], fraction=0.046, label="virtual depth v")
+    axes[1].set_title("virtual-depth map (white: no depth)", fontsize=9)
+    axes[2].imshow(np.nan_to_num(tf, nan=0.0), cmap="gray", interpolation="nearest")
+    axes[2].set_title("total-focus image", fontsize=9)
+    for ax in axes[1:]:
+        ax.add_patch(
+            Rectangle((x0 / step_px - 0.5, y0 / step_px - 0.5), cw / step_px, ch / step_px, fill=False, ec="r")
+        )
+    for ax in axes:
+        ax.set_axis_off()
+    fig.tight_layout()
+    out = {}
+    for ext in ("png", "svg"):
+        buf = io.BytesIO()
+        fig.savefig(buf, format=ext, dpi=90, metadata={"Software": None} if ext == "png" else {"Date": None})
+        out[ext] = buf.getvalue()
+    plt.close(fig)
+    caption = (
+        "What the camera recorded and estimated (raw fidelity): the micro images of a raw crop, the virtual "
+        "depth estimated from them (seed 001 §2.2) and the total-focus image; the red box is the crop."
+    )
+    return FigureBytes(name, "Raw micro images, virtual depth, total focus", caption, out["png"], out["svg"])
 
 
 def focus_experiment_html(sections: Any) -> str:

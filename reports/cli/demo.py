@@ -22,6 +22,12 @@ def demo_cmd(
         False, "--quick", help="A fast run: 3 acquisitions per distance, one ray every 3 pixels."
     ),
     seed: int = typer.Option(2021, "--seed", help="Root seed of the whole simulation."),
+    fidelity: str = typer.Option(
+        "analytic",
+        "--fidelity",
+        help="analytic (exact virtual depth + the theory's noise) or raw (rendered raw micro images, virtual depth "
+        "estimated from them; slow: use with --quick). The report says which, and at raw shows the raw views.",
+    ),
     workers: int | None = typer.Option(None, "--workers", help="Assessment worker processes (default: one per core)."),
     calibration: str = typer.Option(
         "calibrated", "--calibration", help="calibrated (circle-grid calibration per distance) | true | perturbed."
@@ -61,7 +67,7 @@ def demo_cmd(
     kw: dict = {}
     if spec is None or given_on_command_line(ctx, "distances"):
         kw["distances_mm"] = tuple(float(d) for d in parse_float_list(distances, "--distances"))
-    for name, value in (("seed", seed), ("workers", workers), ("calibration", calibration)):
+    for name, value in (("seed", seed), ("workers", workers), ("calibration", calibration), ("fidelity", fidelity)):
         if spec is None or given_on_command_line(ctx, name):
             kw[name] = value
     if acquisitions is not None:

@@ -274,6 +274,7 @@ def _write_demo_report(
     parameters: dict,
     benchmark_dir: Any,
     unc: Any = None,
+    raw_sections: Any = (),
 ) -> Path:
     """The report of the run (HTML and PDF): σ curve, refocus and calibration tables, deviation map,
     the comparison's tables."""
@@ -286,9 +287,15 @@ def _write_demo_report(
         **validity_tables(parameters.get("scene")),
     }
     notes = [_camera_note(camera)]
+    fidelity = parameters.get("config", {}).get("fidelity", "analytic")
+    if fidelity == "raw":
+        from reports.workflows.demo_raw import raw_fidelity_note
+
+        cfg = parameters["config"]
+        notes.insert(0, raw_fidelity_note(cfg["pixel_stride"], cfg["calibration"]))
     tables = _comparison_tables(batch.faces, camera, notes)
     faces = batch.faces
-    sections = []
+    sections = list(raw_sections)
     if unc is not None and len(unc.run):
         from reports.report import write_output
         from reports.uncertainty_report import budget_figure, uncertainty_summary
@@ -312,7 +319,7 @@ def _write_demo_report(
     return write_report(
         out,
         faces,
-        title="plenometry demo — the thesis experiment, simulated",
+        title="plenometry demo — the thesis experiment, simulated" + (" at raw fidelity" if fidelity == "raw" else ""),
         failures=batch.failures,
         acquisitions=batch.acquisitions,
         sigma_curve=sigma_theory_table(camera),
@@ -383,7 +390,16 @@ def _run_demo(
     camera = thesis_camera(sc, pixel_stride=int(config.pixel_stride))
 
     t0 = time.perf_counter()
-    sim = _simulate(camera, truth, spec, sc, config, acq_dir, prog)
+    raw_sections: list = []
+    if config.fidelity == "raw":  # rendered micro images, estimated depth (reports.workflows.demo_raw)
+        from reports.workflows.demo_raw import simulate_raw_demo
+
+        files, cals, seeds, camera, raw_sections = simulate_raw_demo(
+            truth, spec, sc, config, acq_dir, prog, calibration_sigma_px
+        )
+        sim = _Simulated(files, cals, seeds)
+    else:
+        sim = _simulate(camera, truth, spec, sc, config, acq_dir, prog)
     timings["simulate_s"] = time.perf_counter() - t0
 
     t0 = time.perf_counter()
@@ -404,7 +420,7 @@ def _run_demo(
     }
     if benchmark_dir is None:
         benchmark_dir = _default_benchmark_dir()
-    report = _write_demo_report(out, batch, sim, camera, truth, parameters, benchmark_dir, unc)
+    report = _write_demo_report(out, batch, sim, camera, truth, parameters, benchmark_dir, unc, raw_sections)
     timings["report_s"] = time.perf_counter() - t0
     timings["total_s"] = time.perf_counter() - t_start
     prog("report", 1, 1)

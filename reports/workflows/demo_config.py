@@ -62,6 +62,9 @@ class DemoConfig:
     scene : dict
         Overrides of :data:`plenoptic.THESIS_SCENE` (``sigma_px``, ``noise_floor_mm``,
         ``dropout``, ``lighting_flicker``, ``tilt_x_rad``, ``tilt_y_rad``, ...).
+    fidelity : {"analytic", "raw"}
+        ``raw``: render the raw micro images and estimate virtual depth from them
+        (:mod:`reports.workflows.demo_raw`); the scene's noise settings do not apply.
     """
 
     distances_mm: tuple[float, ...] = (450.0, 750.0)
@@ -72,6 +75,7 @@ class DemoConfig:
     workers: int | None = None
     calibration: str = "calibrated"
     scene: dict = field(default_factory=dict)
+    fidelity: str = "analytic"
 
     @classmethod
     def quick(cls, **changes: Any) -> DemoConfig:
@@ -117,6 +121,8 @@ class DemoConfig:
         if self.calibration not in CALIBRATION_MODES:
             raise ValueError(f"calibration: expected one of {CALIBRATION_MODES}, got {self.calibration!r}")
         resolve_methods(self.methods)  # raises naming an unknown method
+        if self.fidelity not in ("analytic", "raw"):
+            raise ValueError(f"fidelity: expected analytic or raw, got {self.fidelity!r}")
 
 
 _DEMO_HEADER = """\
@@ -139,6 +145,10 @@ _DEMO_DOCS: dict[str, tuple[str, Any]] = {
     "calibration": (
         "how the camera gets its model: calibrated (circle-grid calibration per distance), true or perturbed",
         "calibrated",
+    ),
+    "fidelity": (
+        "analytic (exact virtual depth + the theory's noise) or raw (rendered micro images; slow)",
+        "analytic",
     ),
 }
 
@@ -233,6 +243,8 @@ def _demo_kwargs(path: str | os.PathLike[str]) -> dict[str, Any]:
         from plenoptic import CALIBRATION_MODES
 
         kw["calibration"] = as_str(f"{w} calibration", table["calibration"], CALIBRATION_MODES)
+    if "fidelity" in table:
+        kw["fidelity"] = as_str(f"{w} fidelity", table["fidelity"], ("analytic", "raw"))
     if "scene" in table:
         scene = table["scene"]
         if not isinstance(scene, dict):

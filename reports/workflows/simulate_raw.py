@@ -24,7 +24,7 @@ import numpy as np
 
 from reports.workflows.run_config import SimulateSettings
 
-__all__ = ["raw_camera", "simulate_raw", "board_scene"]
+__all__ = ["raw_camera", "simulate_raw", "board_scene", "with_side_files"]
 
 
 def raw_camera(settings: SimulateSettings) -> Any:
@@ -60,8 +60,19 @@ def board_scene(truth: Any, board_from_camera: np.ndarray, fidelity: Any) -> tup
     return scene, corners_b @ cfb[:3, :3].T + cfb[:3, 3]
 
 
-def _with_side_files(acqs: Iterator[Any], out: Path, prefix: str, overwrite: bool) -> Iterator[Any]:
-    """Write each acquisition's raw, virtual-depth map and total-focus image as it passes."""
+def with_side_files(acqs: Iterator[Any], out: Path, prefix: str, overwrite: bool) -> Iterator[Any]:
+    """Write each acquisition's raw, virtual-depth map and total-focus image as it passes.
+
+    Parameters
+    ----------
+    acqs : iterator of RawAcquisition
+    out : Path
+        Output directory.
+    prefix : str
+        File-name stem (``PREFIX_001_raw.png``, ...).
+    overwrite : bool
+        Replace files of the same names.
+    """
     from plenoptic import write_depth_map, write_image
 
     for i, acq in enumerate(acqs):
@@ -138,7 +149,7 @@ def simulate_raw(
     write_raw_camera(out / f"{st.prefix}_camera.toml", rc, overwrite=overwrite)
     acqs = iter_raw_capture(rc, scene, pose, cal, window_px=window, count=st.count, fidelity=fid, rng=gen)
     manifest = write_acquisitions(
-        out, _with_side_files(acqs, out, st.prefix, overwrite), camera=cam, calibration=cal, board_spec=spec,
+        out, with_side_files(acqs, out, st.prefix, overwrite), camera=cam, calibration=cal, board_spec=spec,
         distance_mm=distance_mm, prefix=st.prefix, seeds={"seed": st.seed}, overwrite=overwrite, progress=progress,
         extra={
             "board_tilt_deg": [st.tilt_x_deg, st.tilt_y_deg], "fidelity": "raw", "raw": fid.to_dict(),
