@@ -293,7 +293,10 @@ def _write_demo_report(
 
         cfg = parameters["config"]
         notes.insert(0, raw_fidelity_note(cfg["pixel_stride"], cfg["calibration"]))
-    tables = _comparison_tables(batch.faces, camera, notes)
+    compared = batch.faces
+    if fidelity == "raw":  # raw clouds leave faces empty (holes, refused registrations): compare the measured ones
+        compared = compared[np.isfinite(compared["error_mm"])]
+    tables = _comparison_tables(compared, camera, notes)
     faces = batch.faces
     sections = list(raw_sections)
     if unc is not None and len(unc.run):

@@ -27,3 +27,16 @@ def test_ticks_can_carry_the_predicted_distances():
     )
     svg = fig.svg.decode()
     assert "918 cm" in svg and "460 cm" in svg and "∞" in svg
+
+
+def test_raw_views_figure_shows_the_crop_and_both_maps():
+    import numpy as np
+
+    from reports.lightfield_figures import raw_views_figure
+
+    raw = (np.arange(200 * 240, dtype=np.uint16).reshape(200, 240) % 4096).astype(np.uint16)
+    vmap = np.full((100, 120), 3.0, dtype=np.float32)
+    vmap[:10] = np.nan  # holes are allowed (shown white)
+    fig = raw_views_figure(raw, vmap, np.ones((100, 120)), (40, 30, 60, 50), step_px=2)
+    assert fig.png.startswith(b"\x89PNG") and b"<svg" in fig.svg
+    assert "crop" in fig.caption and fig.name == "raw_views"

@@ -196,8 +196,12 @@ def test_defocus_blur_per_lens_type_follows_the_thin_lens():
     grid = CAM.micro_image_grid()
     ij, centres, types = grid.lenses((4080, 3068))
     # lenses 15-42 px off the axis (the spot stays inside each cell). OPEN: the lens on the axis
-    # itself shows a 10 % larger second moment for the type in focus at v = 3.6 when the dot sits
-    # exactly on the axis (with the dot 3 mm off axis the same lens agrees) — not understood yet
+    # itself (type in focus at v = 3.6) shows a 5-7 % larger second moment when the dot sits on the
+    # axis (1024 rays, three seeds; 10 % was one 256-ray draw). Ruled out (session 2): pixel phase
+    # (the pixel-sampled variance of disc ⊗ disc is within 0.3 % of r²/4 + r_dot²/4 + 1/12 at nine
+    # sub-pixel positions of the spot), the stratified pairing of pixel and aperture strata (pure
+    # random rays, 512 seeds × 1 ray, give +7 %), the rim stop (none: +5 %); type-1 lenses 40 px off
+    # the axis agree to 0.6 % in the same image. Not understood yet
     r_off = np.linalg.norm(centres - CAM.principal_point_px, axis=1)
     near = (r_off > 15) & (r_off < 42)
     win = (1985, 1480, 110, 110)
