@@ -16,8 +16,12 @@
    the full R12-like sensor at 450 and 750 mm (one acquisition each), per-face std against the
    true pose beside the thesis' 0.865–0.9 / 0.87–0.95 mm (heavy: minutes).
 
+5. ``fidelity``: one raw-fidelity acquisition of the thesis board at 750 mm on the full sensor
+   (only the board's window rendered): render, then the estimate twice (the second reuses the
+   flat-field's radius bins, as every acquisition after the first does), as ratios to the baseline.
+
 Writes ``benchmarks/results/bench_raw.csv``, ``bench_raw_trade.csv``, ``bench_raw_trade.png``,
-``bench_raw_e2e.csv`` (and ``bench_raw_thesis.csv``). ``--quick`` runs a quarter-size sensor and a
+``bench_raw_e2e.csv``, ``bench_raw_fidelity.csv`` (and ``bench_raw_thesis.csv``). ``--quick`` runs a quarter-size sensor and a
 smaller grid; ``--e2e`` runs only part 3 (and 4 with ``--thesis``).
 """
 
@@ -137,6 +141,32 @@ def e2e(rows: list[dict], quick: bool) -> None:
             )  # fmt: skip
 
 
+def fidelity(rows: list[dict]) -> None:
+    from plenoptic import RawFidelity, board_pose, board_window_px
+    from plenoptic.raw import expose, render_irradiance
+    from reports.workflows.simulate_raw import board_scene
+    from targets import BoardSpec, board_truth
+
+    truth, cam, fid = board_truth(BoardSpec()), r12_like_camera(), RawFidelity()
+    sc, corners = board_scene(truth, board_pose(truth, 750.0), fid)
+    win = board_window_px(cam, corners)
+    render_irradiance(cam, sc, rays_per_pixel=1, window_px=(2000, 1500, 16, 16), truth=False)  # warm-up
+    (e, _, _), t_render = timed(lambda: render_irradiance(cam, sc, rays_per_pixel=8, window_px=win, truth=False))
+    raw = np.zeros(cam.sensor_size_px[::-1], dtype=np.uint16)
+    raw[win[1] : win[1] + win[3], win[0] : win[0] + win[2]] = expose(e, fid.noise, 1, origin_px=win[:2])[0]
+    _, t_first = timed(lambda: estimate_virtual_depth(raw, cam.calib_data()))
+    _, t_again = timed(lambda: estimate_virtual_depth(raw, cam.calib_data()))
+    img = raw.astype(np.float64)
+    _, t_base = timed(lambda: np.sqrt(img * 1.0001))
+    rows.append(
+        {
+            "case": "fidelity", "window_mp": round(win[2] * win[3] / 1e6, 2), "render_s": round(t_render, 2),
+            "estimate_first_s": round(t_first, 2), "estimate_again_s": round(t_again, 2), "baseline_s": round(t_base, 4),
+            "render_over_baseline": round(t_render / t_base, 1), "estimate_over_baseline": round(t_again / t_base, 1),
+        }
+    )  # fmt: skip
+
+
 def thesis(rows: list[dict]) -> None:
     import tempfile
 
@@ -202,10 +232,11 @@ def main() -> int:
         print(rows[-1])
         trade(rows, quick)
     e2e(rows, quick)
+    fidelity(rows)
     if "--thesis" in sys.argv:
         thesis(rows)
     names = (("bench_raw.csv", "full"), ("bench_raw_trade.csv", "trade"), ("bench_raw_e2e.csv", "e2e"))
-    for name, sel in (*names, ("bench_raw_thesis.csv", "thesis")):
+    for name, sel in (*names, ("bench_raw_fidelity.csv", "fidelity"), ("bench_raw_thesis.csv", "thesis")):
         sub = [r for r in rows if r["case"] == sel]
         if not sub:
             continue

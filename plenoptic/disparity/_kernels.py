@@ -249,8 +249,13 @@ def estimate_kernel(
 
 
 @njit(parallel=True, cache=True)
-def total_focus_kernel(img, lens_xy, mi_xy, v, conf, lookup, lk_off, basis_inv, off, nbr, radius, step, out_v, out_i):
+def total_focus_kernel(
+    img, lens_xy, mi_xy, v, conf, lookup, lk_off, basis_inv, off, nbr, radius, step, r0, c0, out_v, out_i
+):
     """Virtual-depth map and total-focus image on the sensor grid (every ``step`` px).
+
+    ``out_v[r, c]`` is output grid pixel ``(r0 + r, c0 + c)``: the caller passes only the block that
+    lenses with a depth can reach.
 
     Output pixel X (px) is the virtual image's lateral position; lens j with virtual depth v_j shows it
     at u = c_j + (X − c_j) / v_j (pinhole through the lens centre c_j); lenses whose micro image
@@ -261,8 +266,8 @@ def total_focus_kernel(img, lens_xy, mi_xy, v, conf, lookup, lk_off, basis_inv, 
     nl0, nl1 = lookup.shape
     for r in prange(ho):
         for c in range(wo):
-            x = c * step
-            y = r * step
+            x = (c0 + c) * step
+            y = (r0 + r) * step
             qx = basis_inv[0, 0] * (x - off[0]) + basis_inv[0, 1] * (y - off[1])
             qy = basis_inv[1, 0] * (x - off[0]) + basis_inv[1, 1] * (y - off[1])
             i0 = int(math.floor(qx + 0.5))

@@ -335,14 +335,42 @@ def total_focus(image: np.ndarray, lenses: LensDepth, calib: CalibData, *, step_
     nbr = grid.neighbour_offsets(2.0)
     nbr = np.ascontiguousarray(np.vstack([[0, 0], nbr]), dtype=np.int64)
     ho, wo = (h + step - 1) // step, (w + step - 1) // step
-    out_v = np.empty((ho, wo))
-    out_i = np.empty((ho, wo))
-    K.total_focus_kernel(
-        img, np.ascontiguousarray(lenses.lens_centres_px), np.ascontiguousarray(lenses.centres_px),
-        lenses.virtual_depth, lenses.confidence, table, lo.astype(np.int64), np.linalg.inv(lens_grid.basis_px()),
-        np.asarray(lens_grid.offset_px, dtype=np.float64), nbr, grid.diameter_px / 2.0 - border_px, step, out_v, out_i,
-    )  # fmt: skip
+    out_v = np.full((ho, wo), np.nan)
+    out_i = np.full((ho, wo), np.nan)
+    (r0, r1), (c0, c1) = _reach(lenses, lens_grid.diameter_px, step, (ho, wo))
+    if r1 > r0 and c1 > c0:
+        bv, bi = np.empty((r1 - r0, c1 - c0)), np.empty((r1 - r0, c1 - c0))
+        K.total_focus_kernel(
+            img, np.ascontiguousarray(lenses.lens_centres_px), np.ascontiguousarray(lenses.centres_px),
+            lenses.virtual_depth, lenses.confidence, table, lo.astype(np.int64), np.linalg.inv(lens_grid.basis_px()),
+            np.asarray(lens_grid.offset_px, dtype=np.float64), nbr, grid.diameter_px / 2.0 - border_px, step,
+            r0, c0, bv, bi,
+        )  # fmt: skip
+        out_v[r0:r1, c0:c1], out_i[r0:r1, c0:c1] = bv, bi
     return out_v.astype(np.float32), out_i
+
+
+def _reach(lenses: LensDepth, lens_pitch_px: float, step: int, shape) -> tuple[tuple[int, int], tuple[int, int]]:
+    """Output rows and columns a lens with a depth can contribute to (the rest stays NaN).
+
+    A map pixel takes the lenses within 2 pitches of its nearest lens (the kernel's ``nbr``), so
+    nothing beyond 3 pitches (+ 1 px) of a lens centre with a finite depth receives a value: on a
+    raw that shows the scene in part of the sensor (raw fidelity), the dark rest is skipped.
+    """
+    fin = np.isfinite(lenses.virtual_depth)
+    if not fin.any():
+        return (0, 0), (0, 0)
+    c = lenses.lens_centres_px[fin]
+    reach = 3.0 * lens_pitch_px + 1.0
+    (x0, y0), (x1, y1) = c.min(axis=0) - reach, c.max(axis=0) + reach
+    ho, wo = shape
+    rows = (max(int(np.floor(y0 / step)), 0), min(int(np.ceil(y1 / step)) + 1, ho))
+    cols = (max(int(np.floor(x0 / step)), 0), min(int(np.ceil(x1 / step)) + 1, wo))
+    return rows, cols
+
+
+#: radius bins of the last micro-image grid and image size (see :func:`_flat_radial`)
+_BINS: dict = {}
 
 
 def _flat_radial(img: np.ndarray, calib: CalibData) -> np.ndarray:
@@ -355,9 +383,15 @@ def _flat_radial(img: np.ndarray, calib: CalibData) -> np.ndarray:
 
     g = calib.grid
     h, w = img.shape
-    bins = np.empty((h, w), dtype=np.int64)
     basis = g.basis_px()
-    K.radial_bins(h, w, basis, np.linalg.inv(basis), np.asarray(g.offset_px, dtype=np.float64), 0.25, bins)
+    key = (h, w, basis.tobytes(), tuple(g.offset_px))
+    bins = _BINS.get(key)
+    if bins is None:  # the same camera, image after image (raw fidelity, a batch of raws): compute once
+        bins = np.empty((h, w), dtype=np.int64)
+        K.radial_bins(h, w, basis, np.linalg.inv(basis), np.asarray(g.offset_px, dtype=np.float64), 0.25, bins)
+        bins.setflags(write=False)
+        _BINS.clear()  # one entry: a 12.5 MP sensor's bins are 100 MB
+        _BINS[key] = bins
     flat = bins.ravel()
     n = int(flat.max()) + 1
     profile = np.bincount(flat, img.ravel(), n) / np.maximum(np.bincount(flat, minlength=n), 1)

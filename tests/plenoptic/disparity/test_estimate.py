@@ -162,3 +162,28 @@ def test_settings_are_validated():
         DepthSettings(cost="mutual-information")
     with pytest.raises(DisparityError, match="virtual_depth_range"):
         DepthSettings(virtual_depth_range=(0.5, 3))
+
+
+def test_total_focus_skips_only_what_no_measured_lens_can_reach():
+    import dataclasses
+
+    from plenoptic.disparity import total_focus
+
+    # a 24 x 20 mm plane in the middle of the ~45 x 37 mm view: the sensor's rim sees black
+    im = render(CAM, textured_plane(450.0, size_mm=(24, 20), feature_mm=2.5, texel_mm=0.05, rng=7), seed=7)
+    res = estimate_virtual_depth(im.raw, im.calib)
+    lens = res.lenses
+    img = luminance(im.raw)
+    vmap, tf = total_focus(img, lens, im.calib)
+    assert np.isnan(vmap[:, :20]).all() and np.isfinite(vmap).mean() > 0.2  # the dark rim: no depth
+    # give the four corner lenses a depth: the whole sensor is then within reach, nothing is skipped
+    corners = [int(np.argmin(s * lens.centres_px[:, 0] + t * lens.centres_px[:, 1])) for s in (1, -1) for t in (1, -1)]
+    v = lens.virtual_depth.copy()
+    v[corners] = 3.0
+    full_v, full_tf = total_focus(img, dataclasses.replace(lens, virtual_depth=v), im.calib)
+    yy, xx = np.mgrid[: vmap.shape[0], : vmap.shape[1]]
+    far = np.ones(vmap.shape, dtype=bool)
+    for k in corners:  # away from the corner lenses (3 pitches + their micro image), the maps are equal
+        far &= np.hypot(xx - lens.centres_px[k, 0], yy - lens.centres_px[k, 1]) > 4 * CAM.mla.diameter_px
+    np.testing.assert_array_equal(vmap[far], full_v[far])  # NaN where neither has a value
+    np.testing.assert_array_equal(tf[far], full_tf[far])
