@@ -11,7 +11,8 @@ depth and adds noise of a tuned size, this path does what a focused plenoptic ca
 2. **Expose** each acquisition with fresh sensor noise (:func:`plenoptic.raw.expose`: shot noise,
    read noise, ADC) — so the noise of the depth comes from the images, not from a σ.
 3. **Estimate** the virtual depth from the micro images (:func:`plenoptic.disparity.estimate_virtual_depth`,
-   seed 001 §2.2), holes with their reasons.
+   seed 001 §2.2), holes with their reasons; map pixels whose total-focus intensity is black
+   (below the estimator's ``min_level``) get none.
 4. **Convert** the per-pixel virtual-depth map with the camera's own calibration
    (``calibration.to_metric``; seed 001 §2.4), as the analytic path does.
 
@@ -201,8 +202,16 @@ def iter_raw_capture(
         win_raw, _ = expose(e, fidelity.noise, np.random.default_rng(seed), origin_px=(x0, y0))
         raw = np.zeros((h, w), dtype=np.uint16)
         raw[y0 : y0 + hh, x0 : x0 + ww] = win_raw
-        res = estimate_virtual_depth(raw, calib, settings=fidelity.depth, step_px=fidelity.step_px)
-        pts, n_flagged = _points(conv, res.virtual_depth_map, fidelity.step_px)
+        # the camera knows its ADC: digital numbers as a fraction of full scale (a 12-bit raw in a
+        # 16-bit container would otherwise sit at 1/16 of the estimator's levels)
+        full_scale = float(2 ** int(fidelity.noise.adc_bits) - 1)
+        res = estimate_virtual_depth(raw / full_scale, calib, settings=fidelity.depth, step_px=fidelity.step_px)
+        # black pixels (nothing to see: the background beside the board) get no depth, as the micro
+        # lenses that saw the board's edge would otherwise lend them its depth (a halo ~ a micro
+        # image's footprint wide)
+        vmap = np.where(np.nan_to_num(res.total_focus) >= fidelity.depth.min_level, res.virtual_depth_map, np.nan)
+        vmap = vmap.astype(np.float32)
+        pts, n_flagged = _points(conv, vmap, fidelity.step_px)
         lc = res.lenses.counts()
         counts = {
             "n_rendered_px": int(ww * hh),
@@ -217,7 +226,7 @@ def iter_raw_capture(
             seed=seed,
             counts=counts,
             raw=raw,
-            virtual_depth_map=res.virtual_depth_map,
+            virtual_depth_map=vmap,
             total_focus=res.total_focus,
             lenses=res.lenses,
         )
