@@ -92,7 +92,8 @@ def simulate_cmd(
         "--fidelity",
         help="analytic: exact virtual depth plus the theory's noise (fast); raw: render the raw micro images with "
         "the ray tracer and estimate virtual depth from them (slow; also writes the raw, the XML, the vdepth map "
-        "and the total-focus image; --camera must then carry an [mla] table).",
+        "and the total-focus image; --camera must then carry an [mla] table; --pixel-stride is the virtual-depth "
+        "map's step).",
     ),
     rays_per_pixel: int = typer.Option(8, "--rays-per-pixel", help="--fidelity raw: rays per pixel of the tracer."),
     overwrite: bool = typer.Option(
