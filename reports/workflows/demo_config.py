@@ -91,6 +91,9 @@ class DemoConfig:
         Maximum permissible error per acceptance figure (``flatness, flatness_minzone,
         probing_form, probing_size, step_height``; one number: every figure), mm; the report's
         verdict, labelled as the demo's example (default :data:`DEMO_MPE_MM`). None: no verdict.
+    fidelity : {"analytic", "raw"}
+        ``raw``: render the raw micro images and estimate virtual depth from them
+        (:mod:`reports.workflows.demo_raw`); the scene's noise settings do not apply.
     """
 
     distances_mm: tuple[float, ...] = (450.0, 750.0)
@@ -102,6 +105,7 @@ class DemoConfig:
     calibration: str = "calibrated"
     scene: dict = field(default_factory=dict)
     mpe_mm: dict | float | None = field(default_factory=lambda: dict(DEMO_MPE_MM))
+    fidelity: str = "analytic"
 
     @classmethod
     def quick(cls, **changes: Any) -> DemoConfig:
@@ -147,6 +151,8 @@ class DemoConfig:
         if self.calibration not in CALIBRATION_MODES:
             raise ValueError(f"calibration: expected one of {CALIBRATION_MODES}, got {self.calibration!r}")
         resolve_methods(self.methods)  # raises naming an unknown method
+        if self.fidelity not in ("analytic", "raw"):
+            raise ValueError(f"fidelity: expected analytic or raw, got {self.fidelity!r}")
         _check_mpe(self.mpe_mm)
 
 
@@ -189,6 +195,10 @@ _DEMO_DOCS: dict[str, tuple[str, Any]] = {
         "maximum permissible error per acceptance figure, mm (one number: every figure; {} = no verdict); "
         "the default is an example tolerance chosen for the demo, not a specification",
         DEMO_MPE_MM,
+    ),
+    "fidelity": (
+        "analytic (exact virtual depth + the theory's noise) or raw (rendered micro images; slow)",
+        "analytic",
     ),
 }
 
@@ -295,6 +305,8 @@ def _demo_kwargs(path: str | os.PathLike[str]) -> dict[str, Any]:
             _check_mpe(kw["mpe_mm"])
         except ValueError as exc:
             raise RunConfigError(f"{w} {exc}") from None
+    if "fidelity" in table:
+        kw["fidelity"] = as_str(f"{w} fidelity", table["fidelity"], ("analytic", "raw"))
     if "scene" in table:
         scene = table["scene"]
         if not isinstance(scene, dict):
