@@ -15,13 +15,26 @@ Local workers are *spawned* (open3d's thread pools make ``fork`` unsafe), so a s
 When a ``manifest.json`` written by :func:`plenoptic.simulate.write_acquisitions` sits next to a
 file, its ``distance_mm`` and ``run`` (and the run's recorded conditions ``setup_id``,
 ``calibration_id``, ``date``, ``operator``) are added to that file's rows.
+
+An E57 file of several scans is one acquisition per scan, labelled ``<file label>#<index>:<scan
+name>`` (the index 0-based in file order, so two scans of one name stay apart).
+
+Resuming (``journal=``): each finished acquisition's result is written, atomically and as soon
+as it arrives, to one file of a journal folder. A run that is killed leaves the finished ones
+there; the next run with the same journal reads them back instead of assessing them again and
+assesses only the rest, so no acquisition is lost or counted twice and the tables equal those of
+an uninterrupted run. An entry is used only when its key matches: acquisition label, file path,
+size and modification time, scan, methods, options and the truth table — a file that changed, or
+a run with other options, is assessed afresh.
 """
 
 from __future__ import annotations
 
 import glob
+import hashlib
 import json
 import os
+import pickle
 import time
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
@@ -31,6 +44,10 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from _plenometry import atomic_write_bytes
+
+from .io.cloud import CloudReadError
+from .io.e57 import e57_scan_names
 from .pipeline import ASSESS_METHODS
 from .truth import BoardTruth
 
@@ -83,6 +100,8 @@ class BatchResult:
     acquisitions: pd.DataFrame
     failures: pd.DataFrame
     poses: dict[tuple[str, str], np.ndarray] = field(default_factory=dict)
+    #: Acquisitions read back from the journal of an interrupted run instead of assessed again.
+    n_resumed: int = 0
 
     def board_from_camera(self, acquisition: str, method: str) -> np.ndarray:
         """The estimated (4, 4) pose of one acquisition assessed by one method.
@@ -249,9 +268,10 @@ def _assess_one(
 
     options = dict(options)
     units = options.pop("units", None)  # the file's unit, for the reader (not an assess option)
+    scan = options.pop("scan", None)  # the scan of a multi-scan E57 file
     out: dict[str, Any] = {"path": path, "acquisition": label, "ok": False, "results": []}
     try:
-        cloud = read_cloud(path, units=units)
+        cloud = read_cloud(path, units=units, scan=scan)
     except Exception as exc:  # noqa: BLE001 - any unreadable file is reported, not fatal
         out.update(stage="read", error_type=type(exc).__name__, error=str(exc))
         return out
@@ -283,15 +303,64 @@ def _assess_one(
     return out
 
 
-def _run_local(tasks: list[tuple], workers: int, progress: ProgressFn | None) -> list[dict]:
+def _scan_tasks(files: Sequence[Path], labels: Sequence[str]) -> list[tuple[Path, str, int | None]]:
+    """(file, label, scan) per acquisition: one per file, one per scan of a multi-scan E57 file."""
+    out: list[tuple[Path, str, int | None]] = []
+    for f, label in zip(files, labels):
+        names: list[str] = []
+        if f.suffix.lower() == ".e57":
+            try:
+                names = e57_scan_names(f)
+            except (CloudReadError, OSError):
+                names = []  # the read in the worker reports why
+        if len(names) > 1:
+            out += [(f, f"{label}#{i}:{name}" if name else f"{label}#{i}", i) for i, name in enumerate(names)]
+        else:
+            out.append((f, label, None))
+    return out
+
+
+def _journal_key(task: tuple) -> str:
+    """What makes a journal entry valid for a task (module docstring), as a hex digest."""
+    path, label, truth, methods, reference_face, options = task
+    try:
+        st = os.stat(path)
+        stamp = [st.st_size, st.st_mtime_ns]
+    except OSError:
+        stamp = None
+    truth_digest = hashlib.sha256(truth.faces.to_csv(index=False).encode("utf-8")).hexdigest()
+    ident = [label, str(Path(path).resolve()), stamp, list(methods), reference_face, truth_digest]
+    ident.append(sorted((str(k), repr(v)) for k, v in options.items()))
+    return hashlib.sha256(json.dumps(ident, default=str).encode("utf-8")).hexdigest()[:32]
+
+
+def _journal_read(journal: Path, key: str) -> dict | None:
+    """The result recorded under ``key``, or None (absent or unreadable: it is assessed again)."""
+    entry = journal / f"{key}.pkl"
+    if not entry.is_file():
+        return None
+    try:
+        # pickle keeps the faces table's dtypes and the poses' floats exactly; the journal is
+        # read only from the run's own output folder, which this library wrote
+        data = pickle.loads(entry.read_bytes())
+    except Exception:  # noqa: BLE001 - a damaged entry is recomputed, never fatal
+        return None
+    return data.get("result") if isinstance(data, dict) and data.get("key") == key else None
+
+
+def _journal_write(journal: Path, key: str, result: dict) -> None:
+    payload = pickle.dumps({"key": key, "result": result}, protocol=pickle.HIGHEST_PROTOCOL)
+    atomic_write_bytes(journal / f"{key}.pkl", payload, overwrite=True, make_parents=True)
+
+
+def _run_local(tasks: list[tuple], workers: int, on_result: Callable[[dict], None]) -> list[dict]:
     total = len(tasks)
     results: list[dict] = []
     if workers <= 1 or total <= 1:
-        for i, t in enumerate(tasks):
+        for t in tasks:
             r = _assess_one(*t)
             results.append(r)
-            if progress is not None:
-                progress(i + 1, total, r["path"], r["ok"])
+            on_result(r)
         return results
     import multiprocessing as mp
     from concurrent.futures import ProcessPoolExecutor, as_completed
@@ -300,11 +369,10 @@ def _run_local(tasks: list[tuple], workers: int, progress: ProgressFn | None) ->
     ctx = mp.get_context("spawn")
     with ProcessPoolExecutor(max_workers=min(workers, total), mp_context=ctx) as pool:
         futs = [pool.submit(_assess_one, *t) for t in tasks]
-        for i, fut in enumerate(as_completed(futs)):
+        for fut in as_completed(futs):
             r = fut.result()
             results.append(r)
-            if progress is not None:
-                progress(i + 1, total, r["path"], r["ok"])
+            on_result(r)
     return results
 
 
@@ -344,7 +412,7 @@ def _connect(address: str, timeout_s: float):
         ) from None
 
 
-def _run_dask(tasks: list[tuple], scheduler: Any, progress: ProgressFn | None) -> list[dict]:
+def _run_dask(tasks: list[tuple], scheduler: Any, on_result: Callable[[dict], None]) -> list[dict]:
     """Run the tasks on a Dask cluster; a task on a worker that dies is re-run elsewhere by Dask.
 
     Each acquisition is one future, so each is counted exactly once whatever the retries.
@@ -358,11 +426,10 @@ def _run_dask(tasks: list[tuple], scheduler: Any, progress: ProgressFn | None) -
         futs = [client.submit(_assess_one, t[0], t[1], truth_f, *t[3:], pure=False) for t in tasks]
         results = []
         # loop= : the client is not the process default (set_as_default=False)
-        for i, fut in enumerate(as_completed(futs, loop=client.loop)):
+        for fut in as_completed(futs, loop=client.loop):
             r = fut.result()
             results.append(r)
-            if progress is not None:
-                progress(i + 1, len(tasks), r["path"], r["ok"])
+            on_result(r)
         return results
     finally:
         if own:
@@ -379,6 +446,7 @@ def assess_files(
     scheduler: Any = None,
     progress: ProgressFn | None = None,
     assess_options: dict | None = None,
+    journal: str | os.PathLike | None = None,
 ) -> BatchResult:
     """Assess every cloud in ``inputs`` against a board's CAD truth.
 
@@ -404,6 +472,11 @@ def assess_files(
     assess_options : dict, optional
         Extra keyword arguments for :func:`metrology.pipeline.assess`; its key ``units`` (the
         coordinates' unit in the files: ``"mm"``, ``"m"``, ...) goes to :func:`metrology.read_cloud`.
+    journal : path, optional
+        Folder of the resume journal (module docstring): each finished acquisition is recorded
+        there, and those already recorded by an interrupted run are read back, not assessed
+        again (counted in ``BatchResult.n_resumed``). The caller removes it once the outputs
+        are written.
 
     Returns
     -------
@@ -434,14 +507,18 @@ def assess_files(
     labels = _labels(files)
     info = _manifest_info(files)
     opts = dict(assess_options or {})
-    tasks = [(str(f), lab, truth, meths, reference_face, opts) for f, lab in zip(files, labels)]
-    if scheduler is not None:
-        results = _run_dask(tasks, scheduler, progress)
-    else:
+    tasks = [
+        (str(f), lab, truth, meths, reference_face, opts if scan is None else {**opts, "scan": scan})
+        for f, lab, scan in _scan_tasks(files, labels)
+    ]
+    results, todo, on_done = _resume(tasks, journal, progress)
+    if todo and scheduler is not None:
+        results += _run_dask(todo, scheduler, on_done)
+    elif todo:
         n = int(workers) if workers is not None else max(1, os.cpu_count() or 1)
-        results = _run_local(tasks, n, progress)
-    order = {str(f): i for i, f in enumerate(files)}
-    results.sort(key=lambda r: order[r["path"]])
+        results += _run_local(todo, n, on_done)
+    order = {t[1]: i for i, t in enumerate(tasks)}
+    results.sort(key=lambda r: order[r["acquisition"]])
     face_frames, acq_rows, poses = [], [], {}
     for r in results:
         p = Path(r["path"])
@@ -505,4 +582,38 @@ def assess_files(
         acquisitions=pd.DataFrame(acq_rows),
         failures=pd.DataFrame(failures, columns=fail_cols),
         poses=poses,
+        n_resumed=len(tasks) - len(todo),
     )
+
+
+def _resume(
+    tasks: list[tuple], journal: str | os.PathLike | None, progress: ProgressFn | None
+) -> tuple[list[dict], list[tuple], Callable[[dict], None]]:
+    """(results read back from ``journal``, tasks still to run, the callback for each new result).
+
+    The callback records a new result in the journal before it reports progress, so what was
+    reported done survives a kill.
+    """
+    folder = None if journal is None else Path(journal)
+    keys = {t[1]: _journal_key(t) for t in tasks} if folder is not None else {}
+    done: list[dict] = []
+    todo: list[tuple] = []
+    for t in tasks:
+        r = _journal_read(folder, keys[t[1]]) if folder is not None else None
+        if r is not None and r.get("acquisition") == t[1]:
+            done.append(r)
+        else:
+            todo.append(t)
+    total = len(tasks)
+    if progress is not None and done:
+        progress(len(done), total, done[-1]["path"], done[-1]["ok"])
+    count = [len(done)]
+
+    def on_result(r: dict) -> None:
+        if folder is not None:
+            _journal_write(folder, keys[r["acquisition"]], r)
+        count[0] += 1
+        if progress is not None:
+            progress(count[0], total, r["path"], r["ok"])
+
+    return done, todo, on_result

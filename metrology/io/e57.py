@@ -5,7 +5,8 @@ metres by the standard. :func:`read_e57_scans` gives one column dict per scan wi
 applied (the file's common frame), ``intensity``, colour (to [0, 1]), validity
 (``cartesianInvalidState`` = 0 is valid) and the sensor origin (the scan pose's translation,
 ``_sensor_origin``). :func:`read_e57` is the registry reader: a file of one scan, or the scan
-``scan`` of a file of several.
+``scan`` of a file of several. :func:`e57_scan_names` lists the scans (from the headers only, no
+points read), so a batch can make one acquisition of each.
 """
 
 from __future__ import annotations
@@ -14,7 +15,7 @@ import numpy as np
 
 from .cloud import CloudWriteError, read_error
 
-__all__ = ["E57_UNITS", "read_e57", "read_e57_scans", "write_e57"]
+__all__ = ["E57_UNITS", "e57_scan_names", "read_e57", "read_e57_scans", "write_e57"]
 
 #: The unit of E57 coordinates (the standard's).
 E57_UNITS = "m"
@@ -60,6 +61,42 @@ def read_e57_scans(path, data: bytes | None = None) -> list[dict]:
         e57 = pye57.E57(str(path))
         try:
             return [_scan_columns(e57, i) for i in range(e57.scan_count)]
+        finally:
+            e57.close()
+    except Exception as exc:  # noqa: BLE001 - libE57Format raises its own exception types
+        raise read_error(path, f"not a readable E57 file ({type(exc).__name__}: {exc})") from None
+
+
+def e57_scan_names(path) -> list[str]:
+    """The name of each scan of an E57 file, in file order, read from the headers alone.
+
+    Parameters
+    ----------
+    path : path-like
+        The E57 file.
+
+    Returns
+    -------
+    list of str
+        One name per scan (``""`` where a scan has none); its length is the scan count.
+
+    Raises
+    ------
+    CloudReadError
+        Not an E57 file, or libE57Format cannot open it (the message names ``path``).
+    """
+    with open(path, "rb") as fh:
+        if fh.read(8) != _MAGIC:
+            raise read_error(path, "not an E57 file (no 'ASTM-E57' signature)")
+    pye57 = _pye57(path)
+    try:
+        e57 = pye57.E57(str(path))
+        try:
+            names = []
+            for i in range(e57.scan_count):
+                node = e57.data3d[i]
+                names.append(str(node["name"].value()) if node.isDefined("name") else "")
+            return names
         finally:
             e57.close()
     except Exception as exc:  # noqa: BLE001 - libE57Format raises its own exception types

@@ -140,8 +140,12 @@ def main(argv: list[str] | None = None) -> int:
         The process exit code.
     """
     args = sys.argv[1:] if argv is None else list(argv)
+    previous = _sigterm_as_interrupt()
     try:
-        app(args=args, prog_name="plenometry", standalone_mode=False)
+        code = app(args=args, prog_name="plenometry", standalone_mode=False)
+        if code == _INTERRUPTED:  # typer turns a KeyboardInterrupt into this return value
+            typer.echo("interrupted", err=True)
+            return _INTERRUPTED
     except SystemExit as exc:  # raised by typer.Exit / --help
         return int(exc.code or 0)
     except typer.Exit as exc:
@@ -159,4 +163,31 @@ def main(argv: list[str] | None = None) -> int:
             typer.echo(f"error: {user_message(exc)}", err=True)
             return 2
         raise
+    finally:
+        _restore_sigterm(previous)
     return 0
+
+
+#: Exit code of a run ended by Ctrl-C or SIGTERM (128 + SIGINT, the shell's convention).
+_INTERRUPTED = 130
+
+
+def _interrupt(signum: int, frame: object) -> None:
+    raise KeyboardInterrupt
+
+
+def _sigterm_as_interrupt() -> object:
+    """SIGTERM ends a run like Ctrl-C: temp files are removed and a batch's journal kept for --resume."""
+    import signal
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        return None
+    return signal.signal(signal.SIGTERM, _interrupt)
+
+
+def _restore_sigterm(previous: object) -> None:
+    import signal
+
+    if previous is not None:
+        signal.signal(signal.SIGTERM, previous)

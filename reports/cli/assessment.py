@@ -64,6 +64,12 @@ def assess_cmd(
     overwrite: bool = typer.Option(
         False, "--overwrite", help="Replace the tables and report of an earlier assess in --out."
     ),
+    resume: bool = typer.Option(
+        False,
+        "--resume",
+        help="Continue an assess into --out that was interrupted (Ctrl-C, kill): the acquisitions it finished "
+        "are kept, the rest assessed; the tables equal an uninterrupted run's.",
+    ),
     units: str | None = typer.Option(
         None,
         "--units",
@@ -118,7 +124,10 @@ def assess_cmd(
             pixel_stride=pixel_stride,
             truth_file=truth,
             uncertainty=uncertainty,
+            resume=resume,
         )
+    if result.n_resumed:
+        typer.echo(f"resumed {result.n_resumed} acquisition(s) finished by the interrupted run")
     if no_report:
         typer.echo(f"assessed {result.n_ok} acquisition(s), {result.n_skipped} skipped")
     else:

@@ -4,6 +4,12 @@
 CAD truth and writes ``faces``/``summary`` tables (and ``failures`` with ``report=False``) or the
 accuracy report with :func:`reports.write_report`. Unreadable inputs are handed to
 ``on_skipped`` and skipped; when none could be assessed it raises.
+
+While it runs, each finished acquisition is recorded in ``<out>/.assess-journal/``
+(:func:`metrology.assess_files`, ``journal=``). A run that is killed leaves that journal (and no
+table); ``resume=True`` assesses only what it lacks, and a run without ``resume`` or
+``overwrite`` refuses the folder, saying how many acquisitions are waiting there. The journal is
+removed when the outputs are written.
 """
 
 from __future__ import annotations
@@ -13,7 +19,10 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-__all__ = ["AssessmentOutput", "assess_batch"]
+__all__ = ["JOURNAL_DIR", "AssessmentOutput", "assess_batch"]
+
+#: The folder in ``out`` holding the finished acquisitions of a run not yet written out.
+JOURNAL_DIR = ".assess-journal"
 
 
 @dataclass(frozen=True)
@@ -24,6 +33,7 @@ class AssessmentOutput:
     n_skipped: int
     methods: tuple[str, ...]
     path: Path
+    n_resumed: int = 0
 
 
 def _inputs(result: Any) -> list[str]:
@@ -117,6 +127,7 @@ def assess_batch(
     pixel_stride: int = 1,
     truth_file: str | Path | None = None,
     uncertainty: str = "gum",
+    resume: bool = False,
 ) -> AssessmentOutput:
     """Assess ``clouds`` against the board's CAD truth and write the results into ``out``.
 
@@ -166,6 +177,10 @@ def assess_batch(
         ``gum`` is the default: first order costs about a fifth of ``assess`` and answers
         "± what?" for every face; ``mc`` adds 1000 Monte Carlo draws (≈ 3 s per acquisition)
         and the GUM-S1 check that first order suffices. The truth file's ``u_mm`` is U_ref of E_n.
+    resume : bool, default False
+        Continue a run into the same ``out`` that was interrupted (module docstring): the
+        acquisitions its journal holds are read back, the rest assessed, the tables and report
+        written as by an uninterrupted run. Without a journal in ``out`` it is a plain run.
 
     Returns
     -------
@@ -182,7 +197,9 @@ def assess_batch(
 
     if units is not None and units not in _UNITS:
         raise ValueError(f"--units: expected one of {', '.join(_UNITS)}, got {units!r}")
-    with output_dir(out, "assess", overwrite=overwrite):
+    journal = _journal(Path(out), resume=resume, overwrite=overwrite)
+    # an interrupted run may have died while writing its tables: resuming it replaces them
+    with output_dir(out, "assess", overwrite=overwrite or (resume and journal.is_dir())):
         return _assess_batch(
             clouds,
             Path(out),
@@ -201,7 +218,34 @@ def assess_batch(
             pixel_stride=pixel_stride,
             truth_file=truth_file,
             uncertainty=uncertainty,
+            journal=journal,
         )
+
+
+def _journal(out: Path, *, resume: bool, overwrite: bool) -> Path:
+    """The journal folder of ``out``; an interrupted run's journal needs ``resume`` or ``overwrite``."""
+    import shutil
+
+    journal = out / JOURNAL_DIR
+    if not journal.is_dir():
+        return journal
+    if resume:
+        return journal
+    n = sum(1 for _ in journal.glob("*.pkl"))
+    if not overwrite:
+        raise ValueError(
+            f"--out: {str(out)!r} holds an interrupted assess ({n} acquisition(s) done); give --resume to "
+            "continue it, or --overwrite to start again"
+        )
+    shutil.rmtree(journal)
+    return journal
+
+
+def _drop_journal(journal: Path) -> None:
+    import shutil
+
+    if journal.is_dir():
+        shutil.rmtree(journal)
 
 
 _UNITS = ("mm", "m", "cm", "um", "in", "ft", "us_ft")
@@ -263,6 +307,7 @@ def _assess_batch(
     pixel_stride: int,
     truth_file: str | Path | None,
     uncertainty: str,
+    journal: Path,
 ) -> AssessmentOutput:
     from metrology import assess_files, measured_board_truth, resolve_methods
     from reports.report import write_report
@@ -285,6 +330,7 @@ def _assess_batch(
         scheduler=scheduler,
         progress=progress,
         assess_options={"minimum_zone": minimum_zone, "units": units},
+        journal=journal,
     )
     if truth_file is not None and len(result.faces):
         u = dict(zip(truth.faces["face"].astype(str), truth.faces["u_mm"]))
@@ -296,6 +342,7 @@ def _assess_batch(
         if on_skipped is not None:
             on_skipped(f.input, f.stage, f.error)
     if not len(result.faces):
+        _drop_journal(journal)  # nothing to resume: every input failed for a reason given above
         raise ValueError("assess: no input could be assessed (see the messages above)")
     n_skipped = len(result.failures)
     unc = None
@@ -308,7 +355,8 @@ def _assess_batch(
         path = _write_tables(out, result, inputs)
         if unc is not None:
             _write_uncertainty_tables(out, unc, inputs)
-        return AssessmentOutput(result.n_ok, n_skipped, methods, path)
+        _drop_journal(journal)
+        return AssessmentOutput(result.n_ok, n_skipped, methods, path, result.n_resumed)
     sections, extra_tables, notes = _uncertainty_report_parts(unc, out, inputs)
     path = write_report(
         out,
@@ -336,7 +384,8 @@ def _assess_batch(
             "truth_csv": None if truth_file is None else str(truth_file),
         },
     )
-    return AssessmentOutput(result.n_ok, n_skipped, methods, path)
+    _drop_journal(journal)
+    return AssessmentOutput(result.n_ok, n_skipped, methods, path, result.n_resumed)
 
 
 def _uncertainty_inputs(mode: str, camera: str | Path | None, truth_csv: str | Path | None) -> dict:
