@@ -66,6 +66,34 @@ def camera_cmd(
 #: Limits of ``simulate-observations`` (a larger run takes hours in ``calibrate``).
 MAX_OBSERVATION_POSES = 1000
 MAX_GRID_DOTS = 10_000
+#: Most poses ``calibrate`` takes: its time and memory grow linearly with them (fitted here: about
+#: 0.13 s and 1 MB per pose of 77 dots on a loaded 2-core machine), so 10^5 poses would take
+#: hours and gigabytes. Two thousand poses are ~4 min; far more than a calibration needs.
+MAX_CALIBRATION_POSES = 2000
+#: Above this many poses ``calibrate`` prints what it fits and an estimate of the time.
+PROGRESS_POSES = 100
+_S_PER_POSE = 0.13
+
+
+def _count_poses(observations: Path) -> int | None:
+    """Poses in an observation CSV (its ``pose`` column), or None when that cannot be told cheaply."""
+    import pandas as pd
+
+    try:
+        return int(pd.read_csv(observations, usecols=["pose"])["pose"].nunique())
+    except (ValueError, OSError, UnicodeDecodeError):
+        return None  # the calibration's own reader says what is wrong with the file
+
+
+def _check_pose_count(observations: Path) -> int | None:
+    n = _count_poses(observations)
+    if n is not None and n > MAX_CALIBRATION_POSES:
+        raise ValueError(
+            f"OBSERVATIONS: {observations} holds {n} poses; the limit is {MAX_CALIBRATION_POSES} "
+            f"(about {_S_PER_POSE * n / 3600:.2g} h and {n / 1000:.3g} GB for this file); "
+            "calibrate from a subset of the poses"
+        )
+    return n
 
 
 def simulate_cmd(
@@ -173,6 +201,9 @@ def calibrate_cmd(
             raise FileExistsError(f"{p}: output exists; pass --overwrite to replace it")
     if images is not None:
         observations = _detect_for_calibration(images, grid, out, nominal, polarity, overwrite)
+    n_poses = _check_pose_count(observations)
+    if n_poses is not None and n_poses > PROGRESS_POSES:
+        typer.echo(f"calibrate: fitting {n_poses} poses (estimate {_S_PER_POSE * n_poses:.0f} s) ...", err=True)
     result = calibrate(
         observations,
         nominal,

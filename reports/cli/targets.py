@@ -54,6 +54,59 @@ def _check_outputs(spec: Path | None, outputs: list[Path]) -> None:
 MIN_TOLERANCE_MM = 1e-4
 #: Most dots of one circle grid (each is a CAD solid; 10^10 dots exhausted memory).
 MAX_TARGET_DOTS = 20_000
+#: Most blocks of a board written as a CAD solid (STEP, 3MF). Its one general fuse grows about as
+#: blocks^2.4 (fitted: 8.8 s for 20 x 20, 246 s for 40 x 40 blocks on a loaded 2-core machine), so
+#: 300 x 300 would take weeks. Larger boards are written as STL from the exact mesh instead.
+MAX_SOLID_BLOCKS = 1_600
+#: Above this many blocks a board's STL is written from its exact CAD-truth mesh (every face is
+#: planar, so the mesh *is* the surface and needs no tolerance) rather than by CadQuery.
+MESH_STL_BLOCKS = 400
+#: Seconds per block of the exact mesh (fitted: 79 s for 300 x 300 blocks here), for the estimate.
+_MESH_S_PER_BLOCK = 9e-4
+#: Fitted constants of the CAD fuse time t = a (blocks / 400)^b, for the estimate.
+_FUSE_S_AT_400, _FUSE_EXPONENT = 8.8, 2.4
+
+
+def _stage(text: str) -> None:
+    """One progress line of a long step on stderr (seen in logs and pipes, unlike a live bar)."""
+    typer.echo(f"board: {text}", err=True)
+
+
+def _duration(seconds: float) -> str:
+    for unit, size in (("days", 86400.0), ("h", 3600.0), ("min", 60.0)):
+        if seconds >= size:
+            return f"{seconds / size:.3g} {unit}"
+    return f"{seconds:.2g} s"
+
+
+def _check_board_size(board: Any, outputs: list[Path]) -> None:
+    """A CAD solid of more than MAX_SOLID_BLOCKS blocks is refused before any work, with the estimate."""
+    n = board.n_rows * board.n_cols
+    solid = [p for p in outputs if Path(p).suffix.lower() in (".step", ".stp", ".3mf")]
+    if solid and n > MAX_SOLID_BLOCKS:
+        estimate = _FUSE_S_AT_400 * (n / 400.0) ** _FUSE_EXPONENT
+        raise ValueError(
+            f"--out: {solid[0]}: a CAD solid of {board.n_rows} x {board.n_cols} = {n} blocks would take about "
+            f"{_duration(estimate)} (the fuse grows as blocks^2.4); the limit is {MAX_SOLID_BLOCKS} blocks. "
+            "Write .stl (from the exact mesh), .svg/.pdf/.dxf or --truth-csv for a board this large"
+        )
+
+
+def _write_mesh_stl(path: Path, vertices_mm: Any, triangles: Any, overwrite: bool) -> Path:
+    """Binary STL of a triangle mesh (little-endian: 80-byte header, count, 50 bytes per triangle)."""
+    import numpy as np
+
+    from _plenometry import atomic_write_bytes
+
+    tri = np.asarray(vertices_mm, dtype=np.float64)[np.asarray(triangles)]
+    normal = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    length = np.linalg.norm(normal, axis=1, keepdims=True)
+    normal = np.divide(normal, length, out=np.zeros_like(normal), where=length > 0)
+    record = np.zeros(len(tri), dtype=[("n", "<f4", 3), ("v", "<f4", (3, 3)), ("attr", "<u2")])
+    record["n"], record["v"] = normal, tri
+    header = b"plenometry board, exact mesh, mm".ljust(80, b" ")
+    data = header + np.uint32(len(tri)).astype("<u4").tobytes() + record.tobytes()
+    return atomic_write_bytes(_prepare(path, overwrite), data, overwrite=overwrite, make_parents=False)
 
 
 def _check_suffixes(outputs: list[Path], tolerance_mm: float) -> None:
@@ -109,6 +162,7 @@ def board_cmd(
             "board: nothing to do; give --out FILE (.step/.stl/.svg/.pdf/.dxf), --write-spec FILE or --truth-csv FILE"
         )
     _check_suffixes(out, tolerance_mm)
+    _check_board_size(board, out)
     outputs = [*out, *(p for p in (write_spec, truth_csv) if p is not None)]
     _check_outputs(spec, outputs)
     for target in outputs:
@@ -116,7 +170,18 @@ def board_cmd(
     if write_spec is not None:
         path = board.to_toml(_prepare(write_spec, overwrite), overwrite=overwrite)
         typer.echo(f"wrote board spec   {path}")
+    n_blocks = board.n_rows * board.n_cols
+    if n_blocks > MESH_STL_BLOCKS:
+        _stage(f"{n_blocks} blocks: computing the exact mesh (estimate {_duration(_MESH_S_PER_BLOCK * n_blocks)})")
+    t0 = time.perf_counter()
     truth = board_truth(board)
+    if n_blocks > MESH_STL_BLOCKS:
+        _stage(f"mesh of {len(truth.triangles)} triangles done in {_duration(time.perf_counter() - t0)}")
+        for target in [p for p in out if Path(p).suffix.lower() == ".stl"]:
+            _stage(f"writing {target}")
+            path = _write_mesh_stl(target, truth.vertices_mm, truth.triangles, overwrite)
+            typer.echo(f"wrote board mesh   {path}  ({len(truth.triangles)} triangles, exact)")
+        out = [p for p in out if Path(p).suffix.lower() != ".stl"]
     if truth_csv is not None:
         path = _write_truth_csv(truth.faces, truth_csv, overwrite)
         typer.echo(f"wrote CAD truth    {path}  ({len(truth.faces)} faces)")
@@ -129,6 +194,9 @@ def board_cmd(
 
         from targets import board_solid
 
+        if n_blocks > MESH_STL_BLOCKS:
+            estimate = _FUSE_S_AT_400 * (n_blocks / 400.0) ** _FUSE_EXPONENT
+            _stage(f"building the CAD solid of {n_blocks} blocks (estimate {_duration(estimate)})")
         t0 = time.perf_counter()
         solid = board_solid(board)
         bb = solid.BoundingBox()
