@@ -14,7 +14,10 @@ are imported inside the command bodies, so ``plenometry --help`` stays fast.
 
 from __future__ import annotations
 
+import math
+import re
 import sys
+from pathlib import Path
 
 import typer
 
@@ -142,6 +145,7 @@ def main(argv: list[str] | None = None) -> int:
     args = sys.argv[1:] if argv is None else list(argv)
     previous = _sigterm_as_interrupt()
     try:
+        _refuse_empty_and_nan(args)
         code = app(args=args, prog_name="plenometry", standalone_mode=False)
         if code == _INTERRUPTED:  # typer turns a KeyboardInterrupt into this return value
             typer.echo("interrupted", err=True)
@@ -160,12 +164,96 @@ def main(argv: list[str] | None = None) -> int:
             return int(getattr(exc, "exit_code", 2))
         if isinstance(exc, (ValueError, OSError)):
             # a KeyError/IndexError/TypeError is a programming error: its traceback is shown
-            typer.echo(f"error: {user_message(exc)}", err=True)
+            typer.echo(f"error: {_in_cli_words(user_message(exc), args)}", err=True)
             return 2
         raise
     finally:
         _restore_sigterm(previous)
     return 0
+
+
+def _options(args: list[str]) -> tuple[object | None, dict[str, object]]:
+    """The invoked command and its option strings -> parameters (None, {} for no known command)."""
+    if not args or args[0].startswith("-"):
+        return None, {}
+    command = typer.main.get_command(app).commands.get(args[0])
+    if command is None:
+        return None, {}
+    table = {}
+    for p in command.params:
+        if p.param_type_name == "option":
+            table.update({o: p for o in [*p.opts, *p.secondary_opts]})
+    return command, table
+
+
+def _given(args: list[str]) -> list[tuple[str, object | None, str]]:
+    """(option string or argument name, parameter, value) of each value on the command line."""
+    command, table = _options(args)
+    if command is None:
+        return []
+    positional = [p for p in command.params if p.param_type_name == "argument"]
+    out, i = [], 1
+    while i < len(args):
+        a = args[i]
+        if a == "--":
+            out += [(positional[0].name.upper() if positional else "ARG", None, v) for v in args[i + 1 :]]
+            break
+        name, eq, inline = a.partition("=")
+        if a.startswith("--") and eq and name in table:
+            out.append((name, table[name], inline))
+        elif a in table:
+            p = table[a]
+            if not (getattr(p, "is_flag", False) or getattr(p, "count", False)) and i + 1 < len(args):
+                out.append((a, p, args[i + 1]))
+                i += 1
+        elif not a.startswith("-") or a == "":
+            arg = positional[0] if positional else None
+            out.append((arg.name.upper() if arg is not None else "ARG", arg, a))
+        i += 1
+    return out
+
+
+def _refuse_empty_and_nan(args: list[str]) -> None:
+    """No option or argument takes an empty value, and no number option takes NaN: say which.
+
+    An empty string for a path is the working folder (so ``--out ""`` wrote into it) and for a
+    name an empty name; NaN compares false with every limit a command checks. Both are always a
+    mistake, so they are refused here, for every command, before it starts.
+    """
+    for name, p, value in _given(args):
+        if not value.strip():
+            raise ValueError(f"{name}: expected a value, got an empty string")
+        if p is not None and "float" in str(p.bare_type()):
+            try:
+                number = float(value)
+            except ValueError:
+                continue  # the parser's own message follows
+            if math.isnan(number):
+                raise ValueError(f"{name}: expected a number, got {value!r}")
+
+
+#: Library parameter names that differ from the CLI option carrying them.
+_LIBRARY_NAMES = {"methods": "--method", "split_by": "--split", "n_poses": "--calibration-poses"}
+
+
+def _in_cli_words(message: str, args: list[str]) -> str:
+    """A message that starts with a library parameter or a file given to an option names that option."""
+    given = _given(args)
+    _, table = _options(args)
+    names = {p.name: p.opts[0] for p in table.values()}
+    head, sep, rest = message.partition(": ")
+    if not sep or head.startswith("-"):
+        return message
+    if re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*", head):
+        flag = names.get(head) or (_LIBRARY_NAMES.get(head) if _LIBRARY_NAMES.get(head) in table else None)
+        if flag is not None:
+            return f"{flag}: {rest}"
+    for name, _p, value in given:
+        if not value:
+            continue
+        if head == value or Path(head) == Path(value) or value.startswith(head.rstrip("/") + "/"):
+            return f"{name}: {message}"
+    return message
 
 
 #: Exit code of a run ended by Ctrl-C or SIGTERM (128 + SIGINT, the shell's convention).

@@ -44,3 +44,13 @@ def refuse_flag_values(arguments: list[str], flags: tuple[str, ...]) -> None:
         if arg.lower() in _FLAG_WORDS and not Path(arg).exists():
             pairs = ", ".join(f"{f} / --no-{f[2:]}" for f in flags)
             raise ValueError(f"{arg!r} is not an input file; on/off options are flags without a value ({pairs})")
+
+
+def check_int_range(value: int | None, name: str, low: int, high: int) -> None:
+    """An integer option within ``low..high`` (None: not given), else a ValueError naming ``name``.
+
+    The upper limits keep a typo (``--count 1000000000000``) from starting hours of work or a
+    memory error; each command states its own.
+    """
+    if value is not None and not low <= int(value) <= high:
+        raise ValueError(f"{name}: expected an integer {low}..{high}, got {value}")

@@ -122,8 +122,13 @@ def demo_files_cmd(
     quiet: bool = typer.Option(False, "--quiet", help="Print only the report path."),
 ) -> None:
     """The demo on a camera's files: simulated images and depth maps -> detect -> calibrate -> project -> assess."""
-    from reports.cli.common import parse_float_list
+    from reports.cli.camera import MAX_OBSERVATION_POSES
+    from reports.cli.common import check_int_range, parse_float_list
     from reports.workflows import run_file_demo
+
+    check_int_range(acquisitions, "--acquisitions", 1, 1000)
+    check_int_range(calibration_poses, "--calibration-poses", 1, MAX_OBSERVATION_POSES)
+    check_int_range(pixel_stride, "--pixel-stride", 1, 100_000)
 
     def _progress(stage: str, done: int, total: int) -> None:
         if not quiet:

@@ -53,6 +53,10 @@ def refocus_stack_cmd(
     from reports.cli.optics import parse_list
     from reports.workflows import run_refocus_stack
 
+    from reports.cli.common import check_int_range
+
+    check_int_range(micro_image_px, "--micro-image-px", 3, 1000)  # a micro image needs a centre and a ring
+    check_int_range(upsample, "--upsample", 1, 64)
     a_values = [Fraction(v).limit_denominator(1000) for v in parse_list(a, "--a")]
     rois = [parse_roi(r) for r in roi]
     res = run_refocus_stack(
@@ -94,6 +98,9 @@ def focus_experiment_cmd(
     """Seed 000's experiment in software: objects at the predicted d_a are sharpest at slice a (tables, figures, HTML)."""
     from reports.workflows import run_focus_experiment
 
+    from reports.cli.common import check_int_range
+
+    check_int_range(rays_per_pixel, "--rays-per-pixel", 1, 4096)
     res = run_focus_experiment(list(setting), renderer, out, overwrite=overwrite, rays_per_pixel=rays_per_pixel)
     for key, t in res["tables"].items():
         on = t[~t["between"]]

@@ -176,6 +176,8 @@ def dof(
     out_fmt = _check_format(fmt)
     fns = parse_list(f_number, "--f-number")
     us = parse_list(distance_mm, "--distance-mm", allow_inf=True)
+    if not 0.0 < coc_mm < math.inf:
+        raise ValueError(f"--coc-mm: expected a finite diameter > 0, got {coc_mm:g}")
     table = depth_of_field_table(focal_mm, fns, coc_mm, us)
     decimals = {"focal_mm": 4, "f_number": 4, "distance_mm": 4, "near_mm": 4, "far_mm": 4, "depth_mm": 4}
     typer.echo(render(_frame_rows(table), DOF_COLUMNS, out_fmt, decimals), nl=False)

@@ -123,6 +123,9 @@ def simulate_cmd(
         return
     if out is None:
         raise ValueError("--out: expected an output directory (required unless --write-spec)")
+    from reports.cli.common import check_int_range
+
+    check_int_range(settings.count, "--count", 1, 10_000)  # each is a full cloud on disk
     count = settings.count
     with Progress(disable=quiet, transient=True) as bar:
         label = "?" if settings.distance_mm is None else f"{settings.distance_mm:g}"

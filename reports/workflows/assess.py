@@ -197,6 +197,9 @@ def assess_batch(
 
     if units is not None and units not in _UNITS:
         raise ValueError(f"--units: expected one of {', '.join(_UNITS)}, got {units!r}")
+    if isinstance(pixel_stride, bool) or not isinstance(pixel_stride, int) or not 1 <= pixel_stride <= 100_000:
+        # checked even without --camera: a stride of 0 is a mistake whether or not maps come
+        raise ValueError(f"--pixel-stride: expected an integer 1..100000, got {pixel_stride!r}")
     journal = _journal(Path(out), resume=resume, overwrite=overwrite)
     # an interrupted run may have died while writing its tables: resuming it replaces them
     with output_dir(out, "assess", overwrite=overwrite or (resume and journal.is_dir())):

@@ -83,7 +83,7 @@ def test_dof_csv_and_json_agree(run_cli):
 
 def test_dof_errors(run_cli):
     r = run_cli("dof", "--focal-mm", "50", "--f-number", "2", "--coc-mm", "0.05", "--distance-mm", "40")
-    assert r.code == 2 and "error: distance_mm" in r.err and "Traceback" not in r.err
+    assert r.code == 2 and "error: --distance-mm" in r.err and "Traceback" not in r.err
     r = run_cli("dof", "--focal-mm", "50", "--f-number", "x", "--coc-mm", "0.05", "--distance-mm", "400")
     assert r.code == 2 and "--f-number" in r.err
     r = run_cli(

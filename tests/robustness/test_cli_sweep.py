@@ -88,25 +88,35 @@ def _values(kind: str, files: Path, first_input: Path | None) -> tuple[str, ...]
 @pytest.fixture(scope="module")
 def files(tmp_path_factory):
     """Small valid inputs of every command (made once for the module)."""
-    from plenoptic import r12_like_camera, write_calib_xml, write_image
-    from plenoptic.images import write_depth_map
+    from plenoptic import default_camera, r12_like_camera, target_poses, write_calib_xml, write_image
+    from plenoptic.images import PlanarDotGrid, render_dot_grid_capture, write_depth_map
+    from targets import CircleGridSpec
 
     d = tmp_path_factory.mktemp("sweep_inputs")
     (d / "adir").mkdir()
     (d / "plain.txt").write_text("a regular file\n")
     quiet = ["--quiet"]
-    assert main(["simulate", "--out", str(d / "sim"), "--distance-mm", "450", "--pixel-stride", "16", *quiet]) == 0
+    sim = ["simulate", "--out", str(d / "sim"), "--distance-mm", "450", "--pixel-stride", "16", "--count", "2"]
+    assert main([*sim, *quiet]) == 0
     shutil.copy(d / "sim" / "acq_001.pcd", d / "cloud.pcd")
-    assert main(["camera", "--write-spec", str(d / "camera.toml")]) == 0
-    assert main(["target", "--rows", "5", "--cols", "8", "--write-spec", str(d / "grid.toml")]) == 0
-    assert main(["simulate-observations", str(d / "obs.csv"), "--poses", "4", "--seed", "1"]) == 0
-    run = ["assess", str(d / "cloud.pcd"), "--workers", "1", "--no-minimum-zone", "--uncertainty", "none", *quiet]
+    run = ["assess", str(d / "sim"), "--workers", "1", "--no-minimum-zone", "--uncertainty", "none", *quiet]
     assert main([*run, "--out", str(d / "run1")]) == 0
     shutil.copytree(d / "run1", d / "run2")
-    write_image(d / "shot.png", np.full((60, 80), 128, np.uint8), bit_depth=8)
-    write_depth_map(d / "depth.tif", np.full((600, 960), 3.0))
-    cam = r12_like_camera(sensor_size_px=(120, 100))
-    write_calib_xml(d / "raw.xml", cam.calib_data())
+    grid = CircleGridSpec(rows=5, cols=8, pitch_mm=25.0, dot_diameter_mm=10.0)
+    grid.to_toml(d / "grid.toml")
+    cam = default_camera().replace(pixel_size_mm=0.024, sensor_size_px=(960, 600), principal_point_px=(479.5, 299.5))
+    cam.to_toml(d / "camera.toml")
+    g = grid
+    dots = PlanarDotGrid(
+        g.rows, g.cols, g.pitch_mm, g.dot_diameter_mm, g.mark_row, g.mark_col, g.resolved_mark_diameter_mm,
+        g.plate_size_mm,
+    )  # fmt: skip
+    cap = render_dot_grid_capture(cam, dots, target_poses(1, model=cam, rng=2)[0], blur_sigma_px=0.8, rng=1)
+    write_image(d / "shot.png", cap.total_focus * 65535, bit_depth=16)
+    write_depth_map(d / "depth.tif", cap.virtual_depth)
+    assert main(["simulate-observations", str(d / "obs.csv"), "--camera", str(d / "camera.toml"), "--poses", "4"]) == 0
+    raw_cam = r12_like_camera(sensor_size_px=(120, 100))
+    write_calib_xml(d / "raw.xml", raw_cam.calib_data())
     write_image(d / "raw.png", np.full((100, 120), 900, np.uint16), bit_depth=16)
     np.save(d / "lf.npy", np.zeros((4, 4, 9, 9)))
     return d

@@ -70,9 +70,9 @@ def test_mistakes_in_outputs_are_refused_before_anything_is_written(run_cli, tmp
     assert r.code == 2 and "same file" in r.err and not list(tmp_path.iterdir())
     # the drawing's page is checked before the (earlier listed) solid is written
     r = run_cli("target", "--out", tmp_path / "t.step", "--out", tmp_path / "t.svg", "--page", "B5")
-    assert r.code == 2 and r.err.startswith("error: page") and not list(tmp_path.iterdir())
+    assert r.code == 2 and r.err.startswith("error: --page") and not list(tmp_path.iterdir())
     r = run_cli("board", "--out", tmp_path / "b.svg", "--out", tmp_path / "b.stl", "--tolerance-mm", "0")
-    assert r.code == 2 and r.err.startswith("error: tolerance_mm") and not list(tmp_path.iterdir())
+    assert r.code == 2 and r.err.startswith("error: --tolerance-mm") and not list(tmp_path.iterdir())
     # --propose chooses the size: a size flag given with it would be silently dropped
     r = run_cli("target", "--propose", "--rows", "5", "--dot-mm", "3", "--out", tmp_path / "t.svg")
     assert r.code == 2 and r.err.startswith("error: --rows/--dot-mm") and not list(tmp_path.iterdir())
@@ -102,7 +102,7 @@ def test_board_errors_are_one_line(run_cli, tmp_path):
     r = run_cli("board", "--out", tmp_path / "b.step", "--out", tmp_path / "b.obj")
     assert r.code == 2 and "unsupported suffix" in r.err and not list(tmp_path.glob("b.*"))
     r = run_cli("board", "--layer-height-mm", "2", "--out", tmp_path / "b.step")
-    assert r.code == 2 and "layer_height_mm" in r.err
+    assert r.code == 2 and "--layer-height-mm" in r.err
 
 
 def test_target_end_to_end(run_cli, tmp_path):
