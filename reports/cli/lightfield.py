@@ -50,10 +50,9 @@ def refocus_stack_cmd(
 ) -> None:
     """Refocus a standard-plenoptic light field over a list of a and measure sharpness per RoI (seed 000 eq. 14-15, 38-41)."""
     from plenoptic import parse_roi
+    from reports.cli.common import check_int_range
     from reports.cli.optics import parse_list
     from reports.workflows import run_refocus_stack
-
-    from reports.cli.common import check_int_range
 
     check_int_range(micro_image_px, "--micro-image-px", 3, 1000)  # a micro image needs a centre and a ring
     check_int_range(upsample, "--upsample", 1, 64)
@@ -96,9 +95,8 @@ def focus_experiment_cmd(
     overwrite: bool = typer.Option(False, "--overwrite", help="Replace the files of a non-empty --out."),
 ) -> None:
     """Seed 000's experiment in software: objects at the predicted d_a are sharpest at slice a (tables, figures, HTML)."""
-    from reports.workflows import run_focus_experiment
-
     from reports.cli.common import check_int_range
+    from reports.workflows import run_focus_experiment
 
     check_int_range(rays_per_pixel, "--rays-per-pixel", 1, 4096)
     res = run_focus_experiment(list(setting), renderer, out, overwrite=overwrite, rays_per_pixel=rays_per_pixel)
