@@ -213,27 +213,53 @@ def _given(args: list[str]) -> list[tuple[str, object | None, str]]:
     return out
 
 
+#: Largest magnitude of a number option: 1e12 mm is a million km, 1e12 px or degrees no less
+#: absurd; beyond it a value is a typo (1e308 overflowed fits and meshes into tracebacks or hangs).
+MAX_NUMBER = 1e12
+
+
 def _refuse_empty_and_nan(args: list[str]) -> None:
-    """No option or argument takes an empty value, and no number option takes NaN: say which.
+    """What no command takes: an empty value, NaN, ±inf (unless the option says so), |x| > 1e12, a negative seed.
 
     An empty string for a path is the working folder (so ``--out ""`` wrote into it) and for a
-    name an empty name; NaN compares false with every limit a command checks. Both are always a
-    mistake, so they are refused here, for every command, before it starts.
+    name an empty name; NaN compares false with every limit a command checks; an infinite or
+    astronomically large number is no length, angle or count. All are always a mistake, so they
+    are refused here, for every command, before it starts, naming the option.
     """
     for name, p, value in _given(args):
         if not value.strip():
             raise ValueError(f"{name}: expected a value, got an empty string")
-        if p is not None and "float" in str(p.bare_type()):
-            try:
-                number = float(value)
-            except ValueError:
-                continue  # the parser's own message follows
-            if math.isnan(number):
-                raise ValueError(f"{name}: expected a number, got {value!r}")
+        kind = str(p.bare_type()) if p is not None else ""
+        if "float" not in kind and "int" not in kind:
+            continue
+        try:
+            number = float(value)
+        except ValueError:
+            continue  # the parser's own message follows
+        if math.isnan(number):
+            raise ValueError(f"{name}: expected a number, got {value!r}")
+        if math.isinf(number) and "'inf' allowed" not in (p.help or ""):
+            raise ValueError(f"{name}: expected a finite number, got {value!r}")
+        if math.isfinite(number) and abs(number) > MAX_NUMBER:
+            raise ValueError(f"{name}: {value} is beyond any meaningful value (|x| <= {MAX_NUMBER:g})")
+        if p.name == "seed" and number < 0:
+            raise ValueError(f"{name}: expected an integer >= 0, got {value}")
 
 
 #: Library parameter names that differ from the CLI option carrying them.
-_LIBRARY_NAMES = {"methods": "--method", "split_by": "--split", "n_poses": "--calibration-poses"}
+_LIBRARY_NAMES = {
+    "methods": "--method",
+    "split_by": "--split",
+    "n_poses": "--calibration-poses",
+    "window_radius_px": "--window-px",
+    "virtual_depth_range": "--v-min/--v-max",
+    "focal_length_mm": "--focal-mm",
+    "micro_lens_diameter_px": "--micro-lens-px",
+    "rows/cols/pitch_mm": "--rows/--cols/--pitch-mm",
+    "max_tilt_rad": "--max-tilt-deg",
+    "dot_diameter_mm": "--dot-mm",
+    "out_dir": "--out",
+}
 
 
 def _in_cli_words(message: str, args: list[str]) -> str:
@@ -244,14 +270,22 @@ def _in_cli_words(message: str, args: list[str]) -> str:
     head, sep, rest = message.partition(": ")
     if not sep or head.startswith("-"):
         return message
-    if re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*", head):
-        flag = names.get(head) or (_LIBRARY_NAMES.get(head) if _LIBRARY_NAMES.get(head) in table else None)
+    if re.fullmatch(r"[A-Za-z_][A-Za-z0-9_/]*", head):
+        alias = _LIBRARY_NAMES.get(head, "")
+        known = alias and all(part in table for part in alias.split("/"))
+        flag = names.get(head) or (alias if known else None)
         if flag is not None:
             return f"{flag}: {rest}"
     for name, _p, value in given:
-        if not value:
+        if not value or len(value) < 2:
             continue
-        if head == value or Path(head) == Path(value) or value.startswith(head.rstrip("/") + "/"):
+        # the file itself, a folder above it, or a file named after it (<out>_overlays)
+        if (
+            head == value
+            or Path(head) == Path(value)
+            or value.startswith(head.rstrip("/") + "/")
+            or head.startswith(value)
+        ):
             return f"{name}: {message}"
     return message
 

@@ -192,6 +192,12 @@ def calibrate_cmd(
         raise ValueError("calibrate: give either an OBSERVATIONS file or --images DIR (with --grid)")
     if images is not None and grid is None:
         raise ValueError("--grid: required with --images (the circle-grid spec TOML)")
+    if grid is not None and images is None:
+        raise ValueError("--grid: only with --images (an observation file carries the grid coordinates)")
+    from reports.cli.common import check_output_path
+
+    check_output_path(out, "--out")
+    check_output_path(residuals, "--residuals")
     _refuse_inputs_as_outputs(
         {"OBSERVATIONS": observations, "--camera": camera, "--grid": grid}, {"--out": out, "--residuals": residuals}
     )

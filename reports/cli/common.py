@@ -54,3 +54,20 @@ def check_int_range(value: int | None, name: str, low: int, high: int) -> None:
     """
     if value is not None and not low <= int(value) <= high:
         raise ValueError(f"{name}: expected an integer {low}..{high}, got {value}")
+
+
+def check_output_path(path: Path | None, name: str) -> None:
+    """An output file ``path`` whose nearest existing ancestor is a directory, and that is no directory itself.
+
+    Checked before any work, so a run that could not write its result does not start.
+    """
+    if path is None:
+        return
+    p = Path(path)
+    if p.is_dir():
+        raise ValueError(f"{name}: {p} is a directory; expected a file name")
+    for q in p.parents:
+        if q.exists():
+            if not q.is_dir():
+                raise ValueError(f"{name}: {q} is a file, so {p} cannot be written under it")
+            return

@@ -71,6 +71,11 @@ def demo_cmd(
     if calibration_terms is not None:
         kw["scene"] = {"calibration_terms": calibration_terms}
     config = effective_demo_config(spec, quick=quick, given=kw)
+    from reports.cli.common import check_int_range
+
+    check_int_range(config.acquisitions, "--acquisitions", 1, 1000)  # each a full simulated cloud
+    check_int_range(config.pixel_stride, "--pixel-stride", 1, 100_000)
+    check_int_range(config.workers, "--workers", 1, 1024)
     if write_spec is not None:
         refuse_write_spec_over_spec(write_spec, spec)
         typer.echo(f"wrote {config.to_toml(write_spec, overwrite=overwrite)}")

@@ -7,6 +7,8 @@ from pathlib import Path
 
 import typer
 
+from reports.cli.common import check_int_range
+
 
 def _grid(path: Path):
     from targets import CircleGridSpec
@@ -16,6 +18,15 @@ def _grid(path: Path):
 
 def _skipped(source: str, stage: str, error: str) -> None:
     typer.echo(f"skipped {source}: {stage}: {error}", err=True)
+
+
+def _check_depth_scale(depth_scale: float | None) -> None:
+    """--depth-scale of integer depth maps (v = offset + scale * raw) must be > 0; checked before any work.
+
+    Any finite --depth-offset is meaningful (NaN and inf are refused for every option).
+    """
+    if depth_scale is not None and not depth_scale > 0:
+        raise ValueError(f"--depth-scale: expected a number > 0, got {depth_scale:g}")
 
 
 def detect_cmd(
@@ -42,6 +53,10 @@ def detect_cmd(
     from plenoptic import ProjectionModel
     from reports.workflows import detect_images
 
+    _check_depth_scale(depth_scale)
+    for d in depth or []:
+        if not Path(d).is_file():
+            raise ValueError(f"--depth: {d} is not a file")
     spec = _grid(grid)
     if grid.resolve() == out.resolve():
         raise ValueError(f"--out: {out} is the --grid input; refusing to write over an input")
@@ -87,6 +102,8 @@ def project_cmd(
     from plenoptic import ProjectionModel
     from reports.workflows import project_maps
 
+    _check_depth_scale(depth_scale)
+    check_int_range(pixel_stride, "--pixel-stride", 1, 100_000)
     if any(Path(m).resolve() == camera.resolve() for m in maps):
         raise ValueError(f"MAP: {camera} is the --camera file")
     model = ProjectionModel.from_toml(camera)
@@ -123,7 +140,7 @@ def demo_files_cmd(
 ) -> None:
     """The demo on a camera's files: simulated images and depth maps -> detect -> calibrate -> project -> assess."""
     from reports.cli.camera import MAX_OBSERVATION_POSES
-    from reports.cli.common import check_int_range, parse_float_list
+    from reports.cli.common import parse_float_list
     from reports.workflows import run_file_demo
 
     check_int_range(acquisitions, "--acquisitions", 1, 1000)

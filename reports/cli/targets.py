@@ -314,6 +314,7 @@ def target_cmd(
         "min_dot_px": min_dot_px,
         "fill_fraction": fill_fraction,
     }
+    _check_proposal_numbers(focal_length_mm, pixel_size_mm, effective_resolution, min_dot_px, fill_fraction)
     specs = _target_specs(spec, overrides, camera if propose else None, sized)
     for _tag, grid in specs:
         if grid.rows * grid.cols > MAX_TARGET_DOTS:
@@ -345,6 +346,20 @@ def target_cmd(
 
 
 _SOLID_SPLIT_SUFFIXES = (".step", ".stp", ".stl")
+
+
+def _check_proposal_numbers(focal_length_mm, pixel_size_mm, effective_resolution, min_dot_px, fill_fraction) -> None:
+    """The --propose camera numbers, checked whether or not --propose is given (a bad one is a typo either way)."""
+    for flag, value in (
+        ("--focal-length-mm", focal_length_mm),
+        ("--pixel-size-mm", pixel_size_mm),
+        ("--effective-resolution", effective_resolution),
+        ("--min-dot-px", min_dot_px),
+    ):
+        if value is not None and not value > 0:
+            raise ValueError(f"{flag}: expected a number > 0, got {value:g}")
+    if not 0 < fill_fraction <= 1:
+        raise ValueError(f"--fill-fraction: expected a fraction in (0, 1], got {fill_fraction:g}")
 
 
 def _target_specs(spec: Path | None, overrides: dict, propose: dict | None, sized: list[str]) -> list[tuple[str, Any]]:

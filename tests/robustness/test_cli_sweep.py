@@ -34,8 +34,27 @@ CASE_ALARM_S = 4
 _NUM = ("nan", "inf", "-inf", "-1", "0", "1e308")
 _INT = ("nan", "-1", "0", "1000000000000")
 
+_SEED = {"0": "a seed", "1000000000000": "a seed"}
+_NONE = {"0": "none of it: a noise-free or ideal case"}
+_SIGNED = {"-1": "either direction", "0": "none"}
 #: (command, option) -> {value: why it is meaningful there}. Never run by the sweep.
-MEANINGFUL: dict[tuple[str, str], dict[str, str]] = {}
+MEANINGFUL: dict[tuple[str, str], dict[str, str]] = {
+    **{(c, "--seed"): _SEED for c in ("simulate", "simulate-observations", "demo", "demo-files", "compare")},
+    **{("simulate", o): _NONE for o in ("--sigma-px", "--noise-floor-mm", "--correlated-noise-mm", "--dropout")},
+    **{("simulate", o): _NONE for o in ("--calibration-sigma-px", "--pose-jitter-mm", "--pose-jitter-deg")},
+    ("simulate", "--tilt-x-deg"): _SIGNED,
+    ("simulate", "--tilt-y-deg"): _SIGNED,
+    ("simulate-observations", "--sigma-px"): _NONE,
+    ("simulate-observations", "--sigma-v"): _NONE,
+    ("simulate-observations", "--max-tilt-deg"): {"0": "fronto-parallel poses only"},
+    ("compare", "--noise-floor-mm"): _NONE,
+    ("compare", "--sigma-px"): _NONE,
+    ("detect", "--depth-offset"): {"-1": "an offset", "0": "no offset"},
+    ("project", "--depth-offset"): {"-1": "an offset", "0": "no offset"},
+    ("refocus", "--principal-plane-separation-mm"): {"-1": "planes in either order", "0": "a thin lens"},
+    ("refocus", "--focus-distance-mm"): {"inf": "focus at infinity (the help says 'inf' allowed)"},
+    ("assess", "--workers"): {"1000000000000": "clamped to the number of inputs"},
+}
 
 
 def _commands() -> dict:
@@ -200,8 +219,10 @@ def _run(argv: list[str]) -> tuple[int | str, str]:
     return code, err.getvalue()
 
 
-def _names_the_option(p, message: str, value: str) -> bool:
+def _names_the_option(p, message: str, value: str, inputs: tuple[str, ...]) -> bool:
     names = [*p.opts, *getattr(p, "secondary_opts", [])] if p.param_type_name == "option" else [p.name]
+    if value in inputs:  # an output given as an input's path: naming either side of the clash will do
+        names.append(value)
     if p.param_type_name == "argument":
         names += [p.name.upper(), p.name.replace("_", "-").upper()]
         if value:
@@ -235,7 +256,7 @@ def test_every_option_refuses_hostile_values(command, files, tmp_path, monkeypat
                 problems.append(f"exit {code}")
             if "Traceback" in err:
                 problems.append("traceback")
-            if code == 2 and not _names_the_option(p, err, value):
+            if code == 2 and not _names_the_option(p, err, value, tuple(str(a) for a in base)):
                 problems.append(f"message does not name {_name(p)}: {err.strip()[:160]!r}")
             if o.exists():
                 problems.append("output left behind")

@@ -142,7 +142,7 @@ def test_target_end_to_end(run_cli, tmp_path):
     r = run_cli("target", "--spec", tmp_path / "g.toml", "--dot-mm", "3", "--out", tmp_path / "h.svg")
     assert r.code == 0 and "dots 3 mm" in r.out
     r = run_cli("target", "--spec", tmp_path / "g.toml", "--dot-mm", "12", "--out", tmp_path / "x.svg")
-    assert r.code == 2 and "dot_diameter_mm" in r.err and not (tmp_path / "x.svg").exists()
+    assert r.code == 2 and "--dot-mm" in r.err and not (tmp_path / "x.svg").exists()
 
 
 def test_target_propose(run_cli, tmp_path):
