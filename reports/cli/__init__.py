@@ -146,7 +146,7 @@ def main(argv: list[str] | None = None) -> int:
     previous = _sigterm_as_interrupt()
     try:
         _refuse_empty_and_nan(args)
-        code = app(args=args, prog_name="plenometry", standalone_mode=False)
+        code = _group().main(args=args, prog_name="plenometry", standalone_mode=False)
         if code == _INTERRUPTED:  # typer turns a KeyboardInterrupt into this return value
             typer.echo("interrupted", err=True)
             return _INTERRUPTED
@@ -172,11 +172,24 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
+_GROUPS: dict[int, tuple[typer.Typer, object]] = {}
+
+
+def _group() -> object:
+    """The click group of the current :data:`app`, built once (building it costs ~40 ms a call)."""
+    current = app
+    cached = _GROUPS.get(id(current))
+    if cached is None or cached[0] is not current:
+        cached = _GROUPS[id(current)] = (current, typer.main.get_command(current))
+    return cached[1]
+
+
 def _options(args: list[str]) -> tuple[object | None, dict[str, object]]:
     """The invoked command and its option strings -> parameters (None, {} for no known command)."""
     if not args or args[0].startswith("-"):
         return None, {}
-    command = typer.main.get_command(app).commands.get(args[0])
+    commands = getattr(_group(), "commands", {})
+    command = commands.get(args[0])
     if command is None:
         return None, {}
     table = {}

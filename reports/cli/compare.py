@@ -87,7 +87,7 @@ def compare_cmd(
         raise ValueError("--paired and --independent exclude each other; give at most one")
     if not 1 <= n_resamples <= MAX_RESAMPLES:  # the bootstrap holds resamples x faces in memory
         raise ValueError(f"--n-resamples: expected 1..{MAX_RESAMPLES}, got {n_resamples}")
-    _check_out_and_numbers(out, runs, overwrite, micro_lens_diameter_px, mpe_mm)
+    _check_out_and_numbers(out, runs, micro_lens_diameter_px, mpe_mm)
     label_list = _labels(labels, len(runs))
     split_by: str | list[str] | None
     split_by = "auto" if split == "auto" else (None if split == "none" else [s.strip() for s in split.split(",")])
@@ -120,16 +120,19 @@ def compare_cmd(
     typer.echo(str(html))
 
 
-def _check_out_and_numbers(out: Path, runs: list[Path], overwrite: bool, micro_lens_px, mpe_mm) -> None:
+def _check_out_and_numbers(out: Path, runs: list[Path], micro_lens_px, mpe_mm) -> None:
     """Before any run is read: --out is no input and can be written; the predictor's numbers are > 0."""
-    from reports.workflows.outputs import check_output_dir
-
     target = Path(out).resolve()
     for run in runs:
         src = Path(run).resolve()
-        if target == src or src in target.parents or (src.is_file() and target == src.parent):
-            raise ValueError(f"--out: {out} is (inside) the input {run}; choose another --out")
-    check_output_dir(out, "compare", overwrite=overwrite, names=("comparison.html", "comparison.csv"))
+        # a run's folder may take the comparison beside its tables; a run's file may not be replaced
+        if src.is_file() and (target == src or src in target.parents):
+            raise ValueError(f"--out: {out} is the input file {run}; choose another --out")
+    for q in (target, *target.parents):  # the rest of --out is the workflow's to check
+        if q.exists():
+            if not q.is_dir():
+                raise ValueError(f"--out: {q} is a file, not a folder to write the comparison into")
+            break
     if micro_lens_px is not None and not micro_lens_px > 0:
         raise ValueError(f"--micro-lens-diameter-px: expected a number > 0, got {micro_lens_px:g}")
     if mpe_mm is not None and not mpe_mm > 0:

@@ -24,6 +24,9 @@ def depth_cmd(
     from plenoptic import DepthSettings
     from reports.workflows import depth_from_raw
 
+    for raw in raws:  # before the output folder is made
+        if not Path(raw).is_file():
+            raise ValueError(f"RAWS: {raw} is not a file")
     settings = DepthSettings(cost=cost, window_radius_px=window_px, virtual_depth_range=(v_min, v_max))
     for r in depth_from_raw(list(raws), calibration, out, camera=camera, settings=settings, overwrite=overwrite):
         c = r.counts

@@ -126,6 +126,9 @@ def simulate_cmd(
     from reports.cli.common import check_int_range
 
     check_int_range(settings.count, "--count", 1, 10_000)  # each is a full cloud on disk
+    cal_sigma = settings.calibration_sigma_px
+    if cal_sigma is not None and not cal_sigma >= 0:  # the library names it sigma_px, which is another option
+        raise ValueError(f"--calibration-sigma-px: expected a number >= 0, got {cal_sigma:g}")
     count = settings.count
     with Progress(disable=quiet, transient=True) as bar:
         label = "?" if settings.distance_mm is None else f"{settings.distance_mm:g}"
