@@ -57,6 +57,11 @@ MEANINGFUL: dict[tuple[str, str], dict[str, str]] = {
 }
 
 
+#: Commands whose --out may be an input *folder*: they write beside its tables and never replace
+#: them (tests/reports/test_cli_compare.py checks the run's faces.csv is untouched).
+BESIDE_INPUT_FOLDERS = {"compare"}
+
+
 def _commands() -> dict:
     return typer.main.get_command(app).commands
 
@@ -245,6 +250,8 @@ def test_every_option_refuses_hostile_values(command, files, tmp_path, monkeypat
         o = tmp_path / f"o_{p.name}"
         base = _base(command, files, o)
         first_input = next((Path(a) for a in base if Path(a).exists() and Path(a).is_relative_to(files)), None)
+        if command in BESIDE_INPUT_FOLDERS and first_input is not None and first_input.is_dir():
+            first_input = None
         for value in _values(kind, files, first_input):
             if value in MEANINGFUL.get((command, _name(p)), {}):
                 continue
