@@ -61,8 +61,9 @@ MAX_SOLID_BLOCKS = 1_600
 #: Above this many blocks a board's STL is written from its exact CAD-truth mesh (every face is
 #: planar, so the mesh *is* the surface and needs no tolerance) rather than by CadQuery.
 MESH_STL_BLOCKS = 400
-#: Seconds per block of the exact mesh (fitted: 79 s for 300 x 300 blocks here), for the estimate.
-_MESH_S_PER_BLOCK = 9e-4
+#: Seconds per block of the exact mesh, for the estimate (fitted: 2.4 s for 300 x 300 blocks on an
+#: idle core; 79 s when the 2 cores were shared by ~8 processes).
+_MESH_S_PER_BLOCK = 3e-5
 #: Fitted constants of the CAD fuse time t = a (blocks / 400)^b, for the estimate.
 _FUSE_S_AT_400, _FUSE_EXPONENT = 8.8, 2.4
 
