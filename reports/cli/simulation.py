@@ -132,6 +132,12 @@ def simulate_cmd(
         return
     if out is None:
         raise ValueError("--out: expected an output directory (required unless --write-spec)")
+    from reports.cli.common import check_int_range
+
+    check_int_range(settings.count, "--count", 1, 10_000)  # each is a full cloud on disk
+    cal_sigma = settings.calibration_sigma_px
+    if cal_sigma is not None and not cal_sigma >= 0:  # the library names it sigma_px, which is another option
+        raise ValueError(f"--calibration-sigma-px: expected a number >= 0, got {cal_sigma:g}")
     count = settings.count
     with Progress(disable=quiet, transient=True) as bar:
         label = "?" if settings.distance_mm is None else f"{settings.distance_mm:g}"
