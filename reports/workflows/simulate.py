@@ -140,6 +140,11 @@ def _check(settings: SimulateSettings) -> float:
             raise ValueError(f"{flag}: expected {want}, got {value!r}")
     if settings.pixel_stride < 1:
         raise ValueError(f"--pixel-stride: expected an integer >= 1, got {settings.pixel_stride}")
+    # checked at either fidelity: a value that would be refused at raw is a mistake at analytic too
+    if not 1 <= settings.rays_per_pixel <= MAX_RAYS_PER_PIXEL:
+        raise ValueError(
+            f"--rays-per-pixel: expected an integer in [1, {MAX_RAYS_PER_PIXEL}], got {settings.rays_per_pixel}"
+        )
     if settings.fidelity not in FIDELITIES:
         raise ValueError(f"--fidelity: expected one of {', '.join(FIDELITIES)}, got {settings.fidelity!r}")
     if settings.fidelity == "raw":
@@ -152,6 +157,8 @@ def _check(settings: SimulateSettings) -> float:
 
 #: ``--fidelity``: analytic (exact virtual depth + the theory's noise), raw (rendered micro images)
 FIDELITIES = ("analytic", "raw")
+#: the tracer's cost is linear in rays per pixel; beyond this a render takes hours at R12 size
+MAX_RAYS_PER_PIXEL = 4096
 
 
 def _check_raw(settings: SimulateSettings) -> None:
@@ -166,8 +173,6 @@ def _check_raw(settings: SimulateSettings) -> None:
             raise ValueError(f"{flag}: an analytic-fidelity setting; at --fidelity raw the noise comes from the images")
     if settings.pose_jitter_mm or settings.pose_jitter_deg:
         raise ValueError("--pose-jitter-mm/--pose-jitter-deg: not supported at --fidelity raw (one render per pose)")
-    if settings.rays_per_pixel < 1:
-        raise ValueError(f"--rays-per-pixel: expected an integer >= 1, got {settings.rays_per_pixel}")
 
 
 def simulate(
