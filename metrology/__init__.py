@@ -41,7 +41,7 @@ from .compare import (
 from .faces import face_grid, sample_board_surface, segment_faces
 from .io import Cloud, CloudReadError, CloudWriteError, UnitsWarning, read_cloud, read_e57_clouds, write_cloud
 from .minzone import MinimumZone, MinimumZoneError, minimum_zone
-from .pick import pick_plate_points
+from .pick import PlatePick, pick_plate_points
 from .pipeline import ASSESS_METHODS, Assessment, AssessmentError, PoseWarning, assess, possible_methods
 from .planes import Plane, PlaneFitError, fit_plane, flatness
 from .plausibility import PlausibilityLimits, plausibility
@@ -104,6 +104,7 @@ __all__ = [
     "measured_board_truth",
     "mixed_model_table",
     "pick_plate_points",
+    "PlatePick",
     "read_measured_truth",
     "shared_acquisition_groups",
     "UnitsWarning",

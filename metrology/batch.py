@@ -31,6 +31,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from .pick import PlatePick
 from .pipeline import ASSESS_METHODS
 from .truth import BoardTruth
 
@@ -77,12 +78,16 @@ class BatchResult:
     poses : dict of (acquisition, method) -> ndarray (4, 4)
         The estimated ``board_from_camera`` of every row of ``acquisitions`` as an array (read
         poses here, or with :meth:`board_from_camera`, rather than decoding the text).
+    plate_picks : dict of run key -> PlatePick
+        The one three-point pick of each run that method ``three_point`` used for all of the run's
+        acquisitions (key ``"<folder>|<run>"``; empty without ``three_point``).
     """
 
     faces: pd.DataFrame
     acquisitions: pd.DataFrame
     failures: pd.DataFrame
     poses: dict[tuple[str, str], np.ndarray] = field(default_factory=dict)
+    plate_picks: dict[str, PlatePick] = field(default_factory=dict)
 
     def board_from_camera(self, acquisition: str, method: str) -> np.ndarray:
         """The estimated (4, 4) pose of one acquisition assessed by one method.
@@ -249,6 +254,8 @@ def _assess_one(
 
     options = dict(options)
     units = options.pop("units", None)  # the file's unit, for the reader (not an assess option)
+    # the run's one pick goes to three_point only; without a pick the run's pick failed (error kept)
+    run_pick, pick_error = options.pop("plate_pick", None), options.pop("_plate_pick_error", None)
     out: dict[str, Any] = {"path": path, "acquisition": label, "ok": False, "results": []}
     try:
         cloud = read_cloud(path, units=units)
@@ -260,8 +267,12 @@ def _assess_one(
     errors = []
     for method in methods:
         t0 = time.perf_counter()
+        extra = {"plate_pick": run_pick} if method == "three_point" and run_pick is not None else {}
+        if method == "three_point" and pick_error is not None:
+            errors.append((method, "AssessmentError", pick_error))
+            continue
         try:
-            a = assess(points, truth, method=method, reference_face=reference_face, **options)
+            a = assess(points, truth, method=method, reference_face=reference_face, **options, **extra)
         except Exception as exc:  # noqa: BLE001 - one failing method does not lose the others
             errors.append((method, type(exc).__name__, str(exc)))
             continue
@@ -281,6 +292,41 @@ def _assess_one(
     if errors:
         out["method_errors"] = errors
     return out
+
+
+def _run_key(f: Path, info: dict[Path, dict]) -> str:
+    """A run: the files of one folder with the same manifest ``run`` (no manifest: the folder)."""
+    return f"{f.parent}|{(info.get(f) or {}).get('run') or ''}"
+
+
+def _run_picks(
+    files: Sequence[Path], labels: Sequence[str], info: dict[Path, dict], truth: BoardTruth, options: dict
+) -> tuple[dict[str, PlatePick], dict[str, str]]:
+    """One three-point pick per run, on the run's first acquisition that allows one (seed 001 §3.4).
+
+    Returns ``(picks, errors)`` keyed by :func:`_run_key`; a run whose every acquisition refuses the
+    pick is in ``errors`` with the first acquisition's reason.
+    """
+    from metrology.io import read_cloud
+    from metrology.pipeline import assess
+
+    opts = {k: v for k, v in options.items() if k not in ("units", "plate_pick", "minimum_zone")}
+    picks: dict[str, PlatePick] = {}
+    errors: dict[str, str] = {}
+    for f, label in zip(files, labels):
+        key = _run_key(f, info)
+        if key in picks:
+            continue
+        try:
+            points = np.asarray(read_cloud(f, units=options.get("units")).points_mm, dtype=np.float64)
+            a = assess(points, truth, method="three_point", minimum_zone=False, **opts)
+            picks[key] = PlatePick(
+                np.asarray(a.diagnostics["plane_points_camera_mm"]), int(opts.get("pick_seed", 0)), label
+            )
+            errors.pop(key, None)
+        except Exception as exc:  # noqa: BLE001 - the next acquisition of the run may allow the pick
+            errors.setdefault(key, f"the run's three-point pick failed on {label}: {exc}")
+    return picks, {k: v for k, v in errors.items() if k not in picks}
 
 
 def _run_local(tasks: list[tuple], workers: int, progress: ProgressFn | None) -> list[dict]:
@@ -404,6 +450,10 @@ def assess_files(
     assess_options : dict, optional
         Extra keyword arguments for :func:`metrology.pipeline.assess`; its key ``units`` (the
         coordinates' unit in the files: ``"mm"``, ``"m"``, ...) goes to :func:`metrology.read_cloud`.
+        Method ``three_point`` picks its three plate points once per run (the run's first
+        acquisition that allows it; a run is a folder × manifest ``run``) and uses that pick for
+        every acquisition of the run, as the thesis did; ``assess_options["plate_pick"]`` (a
+        stored :class:`metrology.PlatePick`) is reused instead for every run.
 
     Returns
     -------
@@ -434,7 +484,25 @@ def assess_files(
     labels = _labels(files)
     info = _manifest_info(files)
     opts = dict(assess_options or {})
-    tasks = [(str(f), lab, truth, meths, reference_face, opts) for f, lab in zip(files, labels)]
+    picks: dict[str, PlatePick] = {}
+    pick_errors: dict[str, str] = {}
+    if "three_point" in meths:
+        given = opts.get("plate_pick")
+        if given is not None and not isinstance(given, PlatePick):
+            raise BatchError(f"assess_options['plate_pick']: expected a metrology.PlatePick, got {type(given).__name__}")
+        if given is not None:  # a stored pick, reused for every run
+            picks = {_run_key(f, info): given for f in files}
+        else:
+            picks, pick_errors = _run_picks(files, labels, info, truth, opts)
+    opts.pop("plate_pick", None)
+
+    def task_options(f: Path) -> dict:
+        key = _run_key(f, info)
+        if key in picks:
+            return {**opts, "plate_pick": picks[key]}
+        return {**opts, "_plate_pick_error": pick_errors[key]} if key in pick_errors else opts
+
+    tasks = [(str(f), lab, truth, meths, reference_face, task_options(f)) for f, lab in zip(files, labels)]
     if scheduler is not None:
         results = _run_dask(tasks, scheduler, progress)
     else:
@@ -505,4 +573,5 @@ def assess_files(
         acquisitions=pd.DataFrame(acq_rows),
         failures=pd.DataFrame(failures, columns=fail_cols),
         poses=poses,
+        plate_picks=picks,
     )

@@ -15,16 +15,28 @@ a stated rule and a seed:
    point, not a mean.
 
 The same seed gives the same aim points in the board frame for every acquisition — as the same
-person picking the same spots would — so results are reproducible. (The thesis picked the points
-once on the first acquisition and applied that plane to every acquisition; here the points are
-picked anew on each acquisition at the same aim points, which keeps the acquisitions independent.)
+person picking the same spots would — so results are reproducible.
+
+Once per run, as the thesis did it: the thesis read its three points off the *first* acquisition
+only and applied the one plane (and so the one rotation) to every acquisition of the run (§3.4:
+"we consider only the first acquisition as reference for the identification of the three
+points ... the rotations transformations are performed on all the acquired data"). A
+:class:`PlatePick` is that stored pick: the three picked points in the camera frame, the seed and
+the acquisition they came from. :func:`metrology.assess` given ``plate_pick=`` uses its plane for
+the tilt instead of picking again, and :func:`metrology.assess_files` makes one pick per run (on the
+run's first acquisition) for method ``three_point``; ``three_point_each`` picks anew in every
+acquisition (same aim points, fresh points), the per-acquisition variant. The pick's noise is then
+one fixed tilt error per run — part of the run's systematic error — instead of a tilt that changes
+from shot to shot and widens the range of the face means.
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
-__all__ = ["PICK_INSET", "PICK_JITTER", "PlatePickError", "pick_plate_points"]
+__all__ = ["PICK_INSET", "PICK_JITTER", "PlatePick", "PlatePickError", "pick_plate_points"]
 
 #: Corner inset of the aim points, as a share of the visible plate box (a person stays off the edge).
 PICK_INSET = 0.10
@@ -34,6 +46,58 @@ PICK_JITTER = 0.04
 
 class PlatePickError(ValueError):
     """Too few plate points, or a degenerate plate region, to pick three separated points."""
+
+
+@dataclass(frozen=True)
+class PlatePick:
+    """Three picked plate points, stored to be reused for every acquisition of a run.
+
+    Attributes
+    ----------
+    points_camera_mm : ndarray, shape (3, 3)
+        The three single measured points, camera frame, mm (rows A, B, C of seed 001 eq. 3.2).
+    seed : int
+        The pick's seed (:func:`pick_plate_points`).
+    source : str
+        The acquisition the points were read from (the run's first).
+    """
+
+    points_camera_mm: np.ndarray
+    seed: int = 0
+    source: str = ""
+
+    def __post_init__(self) -> None:
+        p = np.asarray(self.points_camera_mm, dtype=np.float64)
+        if p.shape != (3, 3) or not np.isfinite(p).all():
+            raise PlatePickError(f"points_camera_mm: expected 3 finite points of shape (3, 3), got {p.shape}")
+        c = p - p.mean(axis=0)
+        n = np.cross(c[1] - c[0], c[2] - c[0])
+        if float(np.linalg.norm(n)) <= 1e-9 * max(float(np.abs(c).max()), 1e-300) ** 2:
+            raise PlatePickError("points_camera_mm: the three picked points are collinear; no plane")
+        object.__setattr__(self, "points_camera_mm", p)
+
+    @property
+    def normal_camera(self) -> np.ndarray:
+        """Unit normal of the plane through the three points (eq. 3.2), camera frame, pointing at the camera."""
+        p = self.points_camera_mm
+        n = np.cross(p[1] - p[0], p[2] - p[0])
+        n = n / np.linalg.norm(n)
+        # the board faces the camera (origin): orient the normal towards it, as "+z" of the board frame is
+        return -n if float(n @ p.mean(axis=0)) > 0 else n
+
+    def to_dict(self) -> dict:
+        """JSON-ready form (``points_camera_mm`` as nested lists)."""
+        return {"points_camera_mm": self.points_camera_mm.tolist(), "seed": int(self.seed), "source": str(self.source)}
+
+    @classmethod
+    def from_dict(cls, data: dict) -> PlatePick:
+        """Inverse of :meth:`to_dict`."""
+        try:
+            return cls(np.asarray(data["points_camera_mm"], dtype=np.float64), int(data.get("seed", 0)), str(data.get("source", "")))
+        except (KeyError, TypeError, ValueError) as exc:
+            if isinstance(exc, PlatePickError):
+                raise
+            raise PlatePickError(f"plate pick: expected points_camera_mm (3 x 3), seed, source; {exc}") from None
 
 
 def pick_plate_points(xy_mm, *, seed: int = 0, inset: float = PICK_INSET, jitter: float = PICK_JITTER) -> np.ndarray:

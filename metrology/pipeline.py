@@ -18,6 +18,14 @@ Methods of :func:`assess` (how the board plane — and so the rotation — is fo
     :func:`metrology.pick.pick_plate_points` (three inset corners of the visible plate, seeded
     click jitter, ``pick_seed``). Each picked point carries its full measurement noise, which is
     what makes algorithm 1 worse than algorithm 2 in the thesis.
+    Over a run the thesis picked once, on the first acquisition, and applied that plane to every
+    acquisition: given ``plate_pick`` (a stored :class:`metrology.pick.PlatePick`), the tilt comes
+    from the stored points' plane and nothing is picked; :func:`metrology.assess_files` does that
+    per run.
+``"three_point_each"``
+    The per-acquisition variant of ``three_point``: three points picked anew in every acquisition
+    (same seeded aim points). Its tilt error changes from shot to shot, which widens the range of
+    the face means across a run; on a single acquisition it equals ``three_point``.
 ``"three_face_means"``
     Algorithm 1 with face means instead of single points: the plane through the means of the three
     faces of equal CAD height that span the largest triangle (eq. (3.2)). Not the thesis' method:
@@ -78,7 +86,7 @@ from .faces import (
     point_spacing_mm,
     segment_faces,
 )
-from .pick import PlatePickError, pick_plate_points
+from .pick import PlatePick, PlatePickError, pick_plate_points
 from .planes import PlaneFitError, fit_plane
 from .stats import face_statistics
 from .truth import BoardTruth
@@ -94,7 +102,7 @@ __all__ = [
     "label_cloud",
 ]
 
-ASSESS_METHODS = ("cad", "tls", "three_point", "height_lsq", "three_face_means")
+ASSESS_METHODS = ("cad", "tls", "three_point", "height_lsq", "three_face_means", "three_point_each")
 
 
 class AssessmentError(ValueError):
@@ -373,6 +381,7 @@ def possible_methods(counts: np.ndarray, truth: BoardTruth, *, min_points: int =
     noncollinear = tri_area > 0.05 * block * block
     out["three_face_means"] = "" if noncollinear else "needs 3 faces of equal height whose centres are not collinear"
     out["three_point"] = "" if n_ok >= 1 else "needs the plate and at least one face in view"
+    out["three_point_each"] = out["three_point"]
     big = max((g.size for g in groups.values()), default=0)
     out["height_lsq"] = (
         ""
@@ -382,7 +391,9 @@ def possible_methods(counts: np.ndarray, truth: BoardTruth, *, min_points: int =
     return out
 
 
-def _method_normal(method: str, b: np.ndarray, labels: np.ndarray, truth: BoardTruth, diag: dict) -> np.ndarray:
+def _method_normal(
+    method: str, b: np.ndarray, labels: np.ndarray, truth: BoardTruth, diag: dict, board_from_camera: np.ndarray
+) -> np.ndarray:
     nf = len(truth.faces)
     if method == "tls":
         sel = (labels >= 0) | (labels == PLATE)
@@ -399,8 +410,8 @@ def _method_normal(method: str, b: np.ndarray, labels: np.ndarray, truth: BoardT
         diag["plane_rms_mm"] = pl.rms_mm
         diag["plane_condition_number"] = pl.condition_number
         return pl.normal
-    if method == "three_point":
-        return _three_plate_points_normal(b, labels, diag)
+    if method in ("three_point", "three_point_each"):
+        return _three_plate_points_normal(b, labels, truth, diag, board_from_camera)
     means, cnt, ok = _face_means(b, labels, nf)
     groups = _height_groups(truth, ok)
     xy = np.column_stack([truth.faces["centroid_x_mm"], truth.faces["centroid_y_mm"]])
@@ -442,9 +453,30 @@ def _method_normal(method: str, b: np.ndarray, labels: np.ndarray, truth: BoardT
     return pl.normal
 
 
-def _three_plate_points_normal(b: np.ndarray, labels: np.ndarray, diag: dict) -> np.ndarray:
-    """Algorithm 1 (seed 001 eq. 3.2): the plane through three single plate points picked by rule."""
+#: Edge margin of the plate points the three-point pick chooses from when the segmentation's own
+#: margin leaves fewer than three (the floor of :func:`metrology.faces.default_margin_mm`), mm.
+PICK_MARGIN_MM = 0.5
+
+
+def _three_plate_points_normal(
+    b: np.ndarray, labels: np.ndarray, truth: BoardTruth, diag: dict, board_from_camera: np.ndarray
+) -> np.ndarray:
+    """Algorithm 1 (seed 001 eq. 3.2): the plane through three single plate points picked by rule,
+    or through the run's stored pick (``diag["_plate_pick"]``, a :class:`PlatePick`) when given."""
+    r = board_from_camera[:3, :3]
+    stored = diag.get("_plate_pick")
+    if stored is not None:
+        n_board = r @ stored.normal_camera
+        diag["plane_pick"] = f"run (from {stored.source or 'a stored pick'})"
+        diag["plane_points_camera_mm"] = stored.points_camera_mm.tolist()
+        return -n_board if n_board[2] < 0 else n_board
     plate = np.flatnonzero(labels == PLATE)
+    if plate.size < 3:
+        # at a coarse point spacing the edge margin (3 spacings) can cover the plate's narrow border and
+        # gaps entirely; a person still sees the plate there and clicks on it: retry at the margin floor
+        labels = segment_faces(b, truth, margin_mm=PICK_MARGIN_MM).labels
+        plate = np.flatnonzero(labels == PLATE)
+        diag["plane_pick_margin_mm"] = PICK_MARGIN_MM
     if plate.size < 3:
         raise AssessmentError(
             f"method 'three_point': needs >= 3 points on the base plate in view, got {plate.size} (at a coarse "
@@ -457,6 +489,9 @@ def _three_plate_points_normal(b: np.ndarray, labels: np.ndarray, diag: dict) ->
     except (PlatePickError, PlaneFitError) as exc:
         raise AssessmentError(f"method 'three_point': {exc}") from None
     diag["plane_points_board_mm"] = b[idx].tolist()
+    # camera frame = the inverse rigid motion of the board frame the points were picked in
+    diag["plane_points_camera_mm"] = ((b[idx] - board_from_camera[:3, 3]) @ r).tolist()
+    diag["plane_pick"] = "acquisition"
     diag["plane_condition_number"] = pl.condition_number
     return pl.normal
 
@@ -487,7 +522,7 @@ def _plane_method_pose(
     for _ in range(2):
         b = apply_transform(t, s)
         seg = segment_faces(b, truth, margin_mm=margin_mm, height_gate_mm=height_gate_mm, grid=grid)
-        n_board = _method_normal(method, b, seg.labels, truth, diag)
+        n_board = _method_normal(method, b, seg.labels, truth, diag, t)
         r_fix = rotation_to_z(n_board)
         t = from_c @ rigid_transform(r_fix, [0, 0, 0]) @ to_c @ t
         t, info = refine_in_plane(s, truth, t, spacing_mm=spacing_mm)
@@ -525,6 +560,7 @@ def assess(
     init: np.ndarray | None = None,
     rng=0,
     pick_seed: int = 0,
+    plate_pick: PlatePick | None = None,
 ) -> Assessment:
     """Assess one acquisition of the board against its CAD truth.
 
@@ -555,6 +591,11 @@ def assess(
         Subsampling seed.
     pick_seed : int, default 0
         Seed of the three-point pick of ``"three_point"`` (:func:`metrology.pick.pick_plate_points`).
+    plate_pick : PlatePick, optional
+        The run's stored pick (:class:`metrology.pick.PlatePick`): ``"three_point"`` takes its tilt
+        from the plane through these three points instead of picking on this acquisition (the
+        thesis' one pick per run, seed 001 §3.4); :func:`metrology.assess_files` passes it. Ignored
+        by the other methods (``"three_point_each"`` always picks anew).
 
     Returns
     -------
@@ -571,6 +612,10 @@ def assess(
     gen = rng if isinstance(rng, np.random.Generator) else np.random.default_rng(rng)
     s = p[subsample(n, int(max_fit_points), gen)].astype(np.float64)
     diag: dict = {"n_nonfinite_dropped": n_bad, "n_fit_points": int(s.shape[0]), "pick_seed": int(pick_seed)}
+    if plate_pick is not None and method == "three_point":
+        if not isinstance(plate_pick, PlatePick):
+            raise AssessmentError(f"plate_pick: expected a metrology.PlatePick, got {type(plate_pick).__name__}")
+        diag["_plate_pick"] = plate_pick
     try:
         if init is None:
             # the automatic initial pose needs enough points whatever the fitting subsample is
@@ -652,6 +697,7 @@ def assess(
         )
         diag["pose_warning"] = msg
         warnings.warn(msg, PoseWarning, stacklevel=2)
+    diag.pop("_plate_pick", None)  # the object itself stays with the caller; its points are in plane_points_camera_mm
     diag["t_total_s"] = time.perf_counter() - t_start
     return Assessment(
         faces=faces,

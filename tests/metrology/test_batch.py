@@ -116,7 +116,7 @@ def test_local_processes_and_dask_give_the_serial_answer(exports, truth):
 
 
 def test_methods_and_inputs_are_validated(exports, truth, tmp_path):
-    assert resolve_methods("all") == ("cad", "tls", "three_point", "height_lsq", "three_face_means")
+    assert resolve_methods("all") == ("cad", "tls", "three_point", "height_lsq", "three_face_means", "three_point_each")
     assert resolve_methods("height_lsq, cad") == ("height_lsq", "cad")
     with pytest.raises(BatchError, match="methods"):
         resolve_methods("magic")
@@ -148,3 +148,26 @@ def test_noisy_export_std_matches_the_configured_theory_through_the_pipeline(tru
     ratios = np.array(ratios)
     assert np.all(np.abs(ratios - 1.0) < 0.2), ratios  # the brief's bar, every face
     assert abs(np.median(ratios) - 1.0) < 0.08  # and centred (a few hundred points per face)
+
+
+def test_three_point_picks_once_per_run_and_reuses_the_pick(exports, truth):
+    from metrology import PlatePick
+
+    res = assess_files([exports], truth, methods="three_point,three_point_each", workers=1, assess_options=FAST)
+    assert len(res.plate_picks) == 1  # one folder, one manifest run: one pick
+    (pick,) = res.plate_picks.values()
+    assert pick.source == "d450mm_001"  # the run's first acquisition, as the thesis did
+    acq = res.acquisitions.set_index(["acquisition", "method"])
+    for label in ("d450mm_001", "d450mm_002", "d450mm_003"):
+        assert acq.loc[(label, "three_point"), "diag_plane_pick"] == "run (from d450mm_001)"
+        assert acq.loc[(label, "three_point_each"), "diag_plane_pick"] == "acquisition"
+    # a stored pick is reused as given (here a deliberately different plane: the tilt follows it)
+    p = pick.points_camera_mm.copy()
+    p[0, 2] += 5.0  # a 5 mm error on one picked point tilts the plane by ~ 5 / 150 rad
+    stored = PlatePick(p, 0, "stored")
+    res2 = assess_files([exports], truth, methods="three_point", workers=1, assess_options={**FAST, "plate_pick": stored})
+    assert set(res2.acquisitions["diag_plane_pick"]) == {"run (from stored)"}
+    z_axis = res2.board_from_camera("d450mm_002", "three_point")[2, :3]
+    assert abs(abs(float(z_axis @ stored.normal_camera)) - 1.0) < 1e-12
+    with pytest.raises(BatchError, match="plate_pick"):
+        assess_files([exports], truth, methods="three_point", workers=1, assess_options={"plate_pick": "pick.json"})

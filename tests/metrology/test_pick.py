@@ -58,3 +58,68 @@ def test_no_jitter_picks_the_points_nearest_the_inset_corners():
 def test_degenerate_plates_are_refused(xy, match):
     with pytest.raises(PlatePickError, match=match):
         pick_plate_points(xy)
+
+
+# --- once per run (the thesis' pick on the first acquisition, seed 001 §3.4) -----------------------
+
+
+def _pick_truth_and_clouds(n_acq=4, sigma=1.0):
+    from tests.metrology.test_pipeline import TRUTH, _ray_noise, capture
+
+    cloud, cfb = capture(TRUTH, n=120_000, rng=20)
+    return TRUTH, cfb, [_ray_noise(cloud, sigma, 300 + k) for k in range(n_acq)]
+
+
+def _tilt_rad(a, cfb):
+    err = a.board_from_camera @ cfb
+    return float(np.hypot(err[0, 2], err[1, 2]))
+
+
+def test_a_stored_pick_fixes_the_tilt_of_every_acquisition_whatever_its_noise():
+    from metrology import PlatePick, assess
+
+    truth, cfb, clouds = _pick_truth_and_clouds()
+    first = assess(clouds[0], truth, "three_point", minimum_zone=False)
+    assert first.diagnostics["plane_pick"] == "acquisition"
+    pick = PlatePick(np.asarray(first.diagnostics["plane_points_camera_mm"]), 0, "first")
+    # independent re-derivation of the stored plane: the normal of the three camera-frame points
+    p = pick.points_camera_mm
+    n = np.cross(p[1] - p[0], p[2] - p[0])
+    n /= np.linalg.norm(n)
+    run = [assess(c, truth, "three_point", minimum_zone=False, plate_pick=pick) for c in clouds[1:]]
+    each = [assess(c, truth, "three_point_each", minimum_zone=False) for c in clouds[1:]]
+    for a in run:
+        # the board's z axis in the camera frame is the stored plane's normal (up to sign), to rounding
+        assert abs(abs(float(a.board_from_camera[2, :3] @ n)) - 1.0) < 1e-12
+        assert a.diagnostics["plane_pick"] == "run (from first)"
+    t_run = [_tilt_rad(a, cfb) for a in run]
+    t_each = [_tilt_rad(a, cfb) for a in each]
+    assert np.ptp(t_run) < 1e-9  # one tilt per run: the new acquisitions' noise does not enter it
+    # picking anew: three single points with 1 mm noise ~140 mm apart move the tilt by ~1e-2 rad
+    assert np.ptp(t_each) > 1e-3
+
+
+def test_plate_pick_round_trip_and_refusals():
+    from metrology import PlatePick
+    from metrology.pick import PlatePickError
+
+    pts = np.array([[0.0, 0.0, 450.0], [150.0, 0.0, 452.0], [0.0, 150.0, 449.0]])
+    pick = PlatePick(pts, seed=7, source="d450mm_001")
+    back = PlatePick.from_dict(pick.to_dict())
+    assert np.array_equal(back.points_camera_mm, pts) and (back.seed, back.source) == (7, "d450mm_001")
+    assert float(pick.normal_camera @ pts.mean(axis=0)) < 0  # points towards the camera at the origin
+    with pytest.raises(PlatePickError, match="collinear"):
+        PlatePick(np.array([[0.0, 0, 450], [1.0, 0, 450], [2.0, 0, 450]]))
+    with pytest.raises(PlatePickError, match=r"shape \(3, 3\)"):
+        PlatePick(np.zeros((2, 3)))
+    with pytest.raises(PlatePickError, match="points_camera_mm"):
+        PlatePick.from_dict({"seed": 1})
+
+
+def test_assess_refuses_a_plate_pick_that_is_not_one():
+    from metrology import assess
+    from metrology.pipeline import AssessmentError
+
+    truth, _, clouds = _pick_truth_and_clouds(n_acq=1)
+    with pytest.raises(AssessmentError, match="plate_pick"):
+        assess(clouds[0], truth, "three_point", plate_pick=[[0, 0, 0]] * 3)
