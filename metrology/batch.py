@@ -489,7 +489,9 @@ def assess_files(
     if "three_point" in meths:
         given = opts.get("plate_pick")
         if given is not None and not isinstance(given, PlatePick):
-            raise BatchError(f"assess_options['plate_pick']: expected a metrology.PlatePick, got {type(given).__name__}")
+            raise BatchError(
+                f"assess_options['plate_pick']: expected a metrology.PlatePick, got {type(given).__name__}"
+            )
         if given is not None:  # a stored pick, reused for every run
             picks = {_run_key(f, info): given for f in files}
         else:

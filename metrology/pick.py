@@ -93,7 +93,11 @@ class PlatePick:
     def from_dict(cls, data: dict) -> PlatePick:
         """Inverse of :meth:`to_dict`."""
         try:
-            return cls(np.asarray(data["points_camera_mm"], dtype=np.float64), int(data.get("seed", 0)), str(data.get("source", "")))
+            return cls(
+                np.asarray(data["points_camera_mm"], dtype=np.float64),
+                int(data.get("seed", 0)),
+                str(data.get("source", "")),
+            )
         except (KeyError, TypeError, ValueError) as exc:
             if isinstance(exc, PlatePickError):
                 raise

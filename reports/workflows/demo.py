@@ -274,6 +274,7 @@ def _write_demo_report(
     parameters: dict,
     benchmark_dir: Any,
     unc: Any = None,
+    recal: dict | None = None,
 ) -> Path:
     """The report of the run (HTML and PDF): σ curve, refocus and calibration tables, deviation map,
     the comparison's tables."""
@@ -287,6 +288,8 @@ def _write_demo_report(
     }
     notes = [_camera_note(camera)]
     tables = _comparison_tables(batch.faces, camera, notes)
+    tables.update((recal or {}).get("tables", {}))
+    notes.extend((recal or {}).get("notes", []))
     faces = batch.faces
     sections = []
     if unc is not None and len(unc.run):
@@ -395,6 +398,10 @@ def _run_demo(
     timings["uncertainty_s"] = time.perf_counter() - t0
 
     t0 = time.perf_counter()
+    recal = _recalibrated_tables(config, sc, prog)  # [validity] ISO 5725 runs; none in --quick
+    timings["recalibrated_runs_s"] = time.perf_counter() - t0
+
+    t0 = time.perf_counter()
     prog("report", 0, 1)
     parameters = {
         "config": {k: (list(v) if isinstance(v, tuple) else v) for k, v in asdict(config).items()},
@@ -404,7 +411,7 @@ def _run_demo(
     }
     if benchmark_dir is None:
         benchmark_dir = _default_benchmark_dir()
-    report = _write_demo_report(out, batch, sim, camera, truth, parameters, benchmark_dir, unc)
+    report = _write_demo_report(out, batch, sim, camera, truth, parameters, benchmark_dir, unc, recal)
     timings["report_s"] = time.perf_counter() - t0
     timings["total_s"] = time.perf_counter() - t_start
     prog("report", 1, 1)
@@ -531,3 +538,15 @@ def _comparison_tables(faces: pd.DataFrame, camera: Any, notes: list[str]) -> di
         "validity_mixed_model": result.mixed_model,
         "validity_friedman": result.friedman,
     }
+
+
+def _recalibrated_tables(config: DemoConfig, sc: dict, prog: ProgressFn) -> dict:
+    """ISO 5725 across re-calibrated runs at the first distance (``config.recalibrated_runs``)."""
+    from reports.workflows.validity_runs import recalibrated_table
+
+    if not config.recalibrated_runs:
+        return {}
+    prog("recalibrated runs", 0, 1)
+    out = recalibrated_table(sc, float(config.distances_mm[0]), int(config.recalibrated_runs), seed=int(config.seed))
+    prog("recalibrated runs", 1, 1)
+    return out

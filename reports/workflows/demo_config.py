@@ -62,21 +62,26 @@ class DemoConfig:
     scene : dict
         Overrides of :data:`plenoptic.THESIS_SCENE` (``sigma_px``, ``noise_floor_mm``,
         ``dropout``, ``lighting_flicker``, ``tilt_x_rad``, ``tilt_y_rad``, ...).
+    recalibrated_runs : int
+        Extra runs at the first distance, each re-calibrated from new captures with its own
+        recorded conditions, for ISO 5725 reproducibility (5 acquisitions each, ``height_lsq``;
+        :func:`reports.workflows.validity_runs.recalibrated_runs`); 0 = none (``--quick``), else >= 2.
     """
 
     distances_mm: tuple[float, ...] = (450.0, 750.0)
     acquisitions: int = 30
-    methods: tuple[str, ...] = ("three_point", "three_face_means", "height_lsq", "cad")
+    methods: tuple[str, ...] = ("three_point", "three_point_each", "three_face_means", "height_lsq", "cad")
     seed: int = 2021
     pixel_stride: int = 1
     workers: int | None = None
     calibration: str = "calibrated"
     scene: dict = field(default_factory=dict)
+    recalibrated_runs: int = 3
 
     @classmethod
     def quick(cls, **changes: Any) -> DemoConfig:
         """The ``--quick`` variant: 3 acquisitions per distance, one ray every 3 pixels (1/9 of the rays)."""
-        base = {"acquisitions": 3, "pixel_stride": 3}
+        base = {"acquisitions": 3, "pixel_stride": 3, "recalibrated_runs": 0}
         base.update(changes)
         return cls(**base)
 
@@ -117,6 +122,9 @@ class DemoConfig:
         if self.calibration not in CALIBRATION_MODES:
             raise ValueError(f"calibration: expected one of {CALIBRATION_MODES}, got {self.calibration!r}")
         resolve_methods(self.methods)  # raises naming an unknown method
+        r = self.recalibrated_runs
+        if not isinstance(r, (int, np.integer)) or isinstance(r, bool) or r < 0 or r == 1:
+            raise ValueError(f"recalibrated_runs: expected 0 or an integer >= 2, got {r!r}")
 
 
 _DEMO_HEADER = """\
@@ -129,9 +137,9 @@ _DEMO_DOCS: dict[str, tuple[str, Any]] = {
     "distances_mm": ("working distances, main lens to board, mm (thesis: 450 and 750)", [450.0, 750.0]),
     "acquisitions": ("acquisitions per distance (thesis: 30; --quick: 3)", 30),
     "methods": (
-        "assessment methods: three_point, height_lsq (thesis algorithms 1, 2), three_face_means "
-        "(algorithm 1 through face means), cad (CAD registration)",
-        ["three_point", "three_face_means", "height_lsq", "cad"],
+        "assessment methods: three_point, height_lsq (thesis algorithms 1, 2), three_point_each (algorithm 1 "
+        "picked anew per acquisition), three_face_means (algorithm 1 through face means), cad (CAD registration)",
+        ["three_point", "three_point_each", "three_face_means", "height_lsq", "cad"],
     ),
     "seed": ("root seed; every random stream of the run derives from it", 2021),
     "pixel_stride": ("simulation resolution: one ray every N pixels (1 = every pixel; --quick: 3)", 1),
@@ -139,6 +147,10 @@ _DEMO_DOCS: dict[str, tuple[str, Any]] = {
     "calibration": (
         "how the camera gets its model: calibrated (circle-grid calibration per distance), true or perturbed",
         "calibrated",
+    ),
+    "recalibrated_runs": (
+        "extra re-calibrated runs at the first distance for ISO 5725 reproducibility (0 = none; --quick: 0)",
+        3,
     ),
 }
 
@@ -227,6 +239,8 @@ def _demo_kwargs(path: str | os.PathLike[str]) -> dict[str, Any]:
         kw["seed"] = as_int(f"{w} seed", table["seed"], 0)
     if "pixel_stride" in table:
         kw["pixel_stride"] = as_int(f"{w} pixel_stride", table["pixel_stride"], 1)
+    if "recalibrated_runs" in table:
+        kw["recalibrated_runs"] = as_int(f"{w} recalibrated_runs", table["recalibrated_runs"], 0)
     if "workers" in table:
         kw["workers"] = as_int(f"{w} workers", table["workers"], 1)
     if "calibration" in table:

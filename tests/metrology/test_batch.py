@@ -165,7 +165,9 @@ def test_three_point_picks_once_per_run_and_reuses_the_pick(exports, truth):
     p = pick.points_camera_mm.copy()
     p[0, 2] += 5.0  # a 5 mm error on one picked point tilts the plane by ~ 5 / 150 rad
     stored = PlatePick(p, 0, "stored")
-    res2 = assess_files([exports], truth, methods="three_point", workers=1, assess_options={**FAST, "plate_pick": stored})
+    res2 = assess_files(
+        [exports], truth, methods="three_point", workers=1, assess_options={**FAST, "plate_pick": stored}
+    )
     assert set(res2.acquisitions["diag_plane_pick"]) == {"run (from stored)"}
     z_axis = res2.board_from_camera("d450mm_002", "three_point")[2, :3]
     assert abs(abs(float(z_axis @ stored.normal_camera)) - 1.0) < 1e-12
