@@ -4,7 +4,7 @@ Both give the same adjusted p-values (tests/metrology/test_repeated.py checks it
 statsmodels' ``"holm"`` branch ends with ``gc.collect()``, a full collection of the process heap on
 every call, and one comparison corrects one family per pair × design (90 on a demo-sized table).
 This times ``metrology.compare_runs`` on a demo-sized faces table (2 distances × 5 methods × 10
-acquisitions × 49 faces, synthetic; the demo's own table gave 90 families) with each implementation in the same run, and one
+acquisitions × 49 faces, synthetic) — or on a demo's ``faces.csv`` given as the argument with each implementation in the same run, and one
 ``gc.collect()`` alone. Prints the ratio statsmodels / suite; writes ``benchmarks/results/holm.csv``.
 """
 
@@ -82,8 +82,9 @@ def timed_compare(faces: pd.DataFrame, holm) -> tuple[float, int]:
             mod.holm_adjust = saved
 
 
-def main() -> int:
-    faces = faces_table()
+def main(argv: list[str]) -> int:
+    # a demo's faces.csv when given (its real set of pairs and designs), else the synthetic table
+    faces = pd.read_csv(argv[0]) if argv else faces_table()
     # alternate the two, best of two each: the first call also pays imports and caches
     sm, suite = [], []
     for _ in range(2):
@@ -108,4 +109,4 @@ def main() -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(main(sys.argv[1:]))
