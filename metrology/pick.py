@@ -32,11 +32,20 @@ from shot to shot and widens the range of the face means.
 
 from __future__ import annotations
 
+import json
 from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["PICK_INSET", "PICK_JITTER", "PlatePick", "PlatePickError", "pick_plate_points"]
+__all__ = [
+    "PICK_INSET",
+    "PICK_JITTER",
+    "PlatePick",
+    "PlatePickError",
+    "pick_plate_points",
+    "picks_from_json",
+    "picks_to_json",
+]
 
 #: Corner inset of the aim points, as a share of the visible plate box (a person stays off the edge).
 PICK_INSET = 0.10
@@ -153,3 +162,40 @@ def pick_plate_points(xy_mm, *, seed: int = 0, inset: float = PICK_INSET, jitter
             d2[picked] = np.inf
         picked.append(int(np.argmin(d2)))
     return np.asarray(picked, dtype=np.int64)
+
+
+def picks_to_json(picks: dict[str, PlatePick]) -> str:
+    """The picks of a batch (run key -> :class:`PlatePick`) as the text of ``plate_picks.json``.
+
+    Parameters
+    ----------
+    picks : dict of str -> PlatePick
+        :attr:`metrology.BatchResult.plate_picks`.
+    """
+    return json.dumps({"picks": [{"run": k, **p.to_dict()} for k, p in picks.items()]}, indent=2) + "\n"
+
+
+def picks_from_json(text: str, *, where: str = "plate pick file") -> PlatePick:
+    """The one pick of a ``plate_picks.json`` text (or of a bare :meth:`PlatePick.to_dict` object).
+
+    Parameters
+    ----------
+    text : str
+        The file's text.
+    where : str
+        The file's name, for messages.
+
+    Raises
+    ------
+    PlatePickError
+        Not JSON, no pick, or picks of several runs (which one to reuse is then ambiguous).
+    """
+    try:
+        data = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise PlatePickError(f"{where}: not JSON ({exc})") from None
+    entries = data.get("picks") if isinstance(data, dict) and "picks" in data else [data]
+    if not isinstance(entries, list) or len(entries) != 1 or not isinstance(entries[0], dict):
+        n = len(entries) if isinstance(entries, list) else 0
+        raise PlatePickError(f"{where}: expected exactly one pick, got {n}; keep the run's entry only")
+    return PlatePick.from_dict(entries[0])

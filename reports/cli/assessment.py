@@ -59,6 +59,12 @@ def assess_cmd(
         "--truth",
         help="Measured truth CSV (columns face, height_mm, u_mm; e.g. from a CMM) used instead of the CAD heights.",
     ),
+    plate_pick: Path | None = typer.Option(
+        None,
+        "--plate-pick",
+        help="A stored three-point pick (plate_picks.json of an earlier assess, one run): three_point reuses it "
+        "instead of picking on each run's first acquisition.",
+    ),
     no_report: bool = typer.Option(False, "--no-report", help="Write the tables only, no report.html."),
     quiet: bool = typer.Option(False, "--quiet", help="No progress bar."),
     overwrite: bool = typer.Option(
@@ -118,6 +124,7 @@ def assess_cmd(
             pixel_stride=pixel_stride,
             truth_file=truth,
             uncertainty=uncertainty,
+            plate_pick=plate_pick,
         )
     if no_report:
         typer.echo(f"assessed {result.n_ok} acquisition(s), {result.n_skipped} skipped")

@@ -12,11 +12,16 @@ from typing import Any
 __all__ = ["build"]
 
 
+#: The methods of the algorithm-1 table: as the thesis did it (one pick per run), picked anew per
+#: acquisition, through face means, and algorithm 2.
+_ALGORITHM_ONE = ("three_point", "three_point_each", "three_face_means", "height_lsq")
+
+
 def _algorithm_one(summary: Any):
     """The thesis' algorithm 1 (three single plate points) beside its face-mean variant and algorithm 2."""
     if summary is None or "method" not in summary:
         return None
-    keep = summary[summary["method"].isin(["three_point", "three_face_means", "height_lsq"])]
+    keep = summary[summary["method"].isin(list(_ALGORITHM_ONE))]
     if keep["method"].nunique() < 2:
         return None
     cols = [
@@ -32,12 +37,22 @@ def _gap_sentence(t: Any) -> str:
     col = "mean_abs_relative_error_mm"
     if col not in t:
         return ""
-    parts = []
+    parts, ranges = [], []
     for d, g in t.groupby("distance_mm"):
         v = dict(zip(g["method"], g[col]))
         if "three_point" in v and "height_lsq" in v:
             parts.append(f"{v['three_point'] - v['height_lsq']:+.2f} mm at {d:g} mm")
-    return ("Algorithm 1 minus algorithm 2 (mean |relative error|): " + ", ".join(parts) + ".") if parts else ""
+        r = dict(zip(g["method"], g["range_mm"])) if "range_mm" in g else {}
+        if "three_point" in r and "three_point_each" in r:
+            ranges.append(f"{r['three_point']:.2f} vs {r['three_point_each']:.2f} mm at {d:g} mm")
+    text = ("Algorithm 1 minus algorithm 2 (mean |relative error|): " + ", ".join(parts) + ".") if parts else ""
+    if ranges:
+        text += (
+            " Range of the face means with one pick per run (the thesis' way) vs a pick per acquisition: "
+            + ", ".join(ranges)
+            + " (thesis: ≈ 0.5 mm)."
+        )
+    return text.strip()
 
 
 def build(run: Any) -> list:
@@ -109,9 +124,18 @@ def build(run: Any) -> list:
                 title="The thesis' algorithm 1: three single points vs face means",
                 order=61,
                 finding=_gap_sentence(alg),
-                tables=[ReportTable(alg, title="Algorithm 1 (three_point), its face-mean variant, algorithm 2")],
+                tables=[
+                    ReportTable(
+                        alg,
+                        title="Algorithm 1 (three_point: one pick per run; three_point_each: a pick per acquisition), "
+                        "its face-mean variant, algorithm 2",
+                    )
+                ],
             )
         )
+    recal = _recalibrated(run)
+    if recal is not None:
+        out.append(recal)
     mixed = run.table("validity_mixed_model")
     if mixed is not None and len(mixed):
         out.append(
@@ -138,3 +162,43 @@ def build(run: Any) -> list:
             )
         )
     return out
+
+
+def _recalibrated(run: Any):
+    """ISO 5725 across the demo's re-calibrated runs at one distance, or None without them."""
+    from reports.content import ReportContent, ReportTable
+
+    runs = run.table("validity_recalibrated_runs")
+    rep = run.table("validity_reproducibility")
+    if runs is None or not len(runs):
+        return None
+    tables = [
+        ReportTable(
+            runs, title="Re-calibrated runs and their recorded conditions", csv="tables/validity_recalibrated_runs.csv"
+        )
+    ]
+    finding = ""
+    if rep is not None and len(rep):
+        tables.append(
+            ReportTable(
+                rep,
+                title="ISO 5725-2 components per face across the re-calibrated runs",
+                csv="tables/validity_reproducibility.csv",
+            )
+        )
+        finding = (
+            f"Median over faces: repeatability s_r {rep['repeatability_sd_mm'].median():.3f} mm, between runs s_L "
+            f"{rep['between_run_sd_mm'].median():.3f} mm, reproducibility s_R {rep['reproducibility_sd_mm'].median():.3f} mm."
+        )
+    return ReportContent(
+        slot="comparisons",
+        title="Reproducibility across re-calibrated runs (ISO 5725)",
+        order=61,
+        text=(
+            f"{len(runs)} runs at one distance, each a new set-up, a new calibration from new captures and another "
+            "day (recorded per run); the main runs differ only in method and distance, fixed effects for which "
+            "reproducibility is refused."
+        ),
+        finding=finding,
+        tables=tables,
+    )

@@ -117,6 +117,7 @@ def assess_batch(
     pixel_stride: int = 1,
     truth_file: str | Path | None = None,
     uncertainty: str = "gum",
+    plate_pick: str | Path | None = None,
 ) -> AssessmentOutput:
     """Assess ``clouds`` against the board's CAD truth and write the results into ``out``.
 
@@ -166,6 +167,10 @@ def assess_batch(
         ``gum`` is the default: first order costs about a fifth of ``assess`` and answers
         "± what?" for every face; ``mc`` adds 1000 Monte Carlo draws (≈ 3 s per acquisition)
         and the GUM-S1 check that first order suffices. The truth file's ``u_mm`` is U_ref of E_n.
+    plate_pick : path, optional
+        A stored three-point pick (the ``plate_picks.json`` of an earlier ``assess``, one run):
+        method ``three_point`` reuses it for every acquisition instead of picking on each run's
+        first acquisition. The picks used are written to ``out/plate_picks.json``.
 
     Returns
     -------
@@ -201,6 +206,7 @@ def assess_batch(
             pixel_stride=pixel_stride,
             truth_file=truth_file,
             uncertainty=uncertainty,
+            plate_pick=plate_pick,
         )
 
 
@@ -263,6 +269,7 @@ def _assess_batch(
     pixel_stride: int,
     truth_file: str | Path | None,
     uncertainty: str,
+    plate_pick: str | Path | None = None,
 ) -> AssessmentOutput:
     from metrology import assess_files, measured_board_truth, resolve_methods
     from reports.report import write_report
@@ -271,6 +278,9 @@ def _assess_batch(
 
     methods = resolve_methods(method)
     unc_inputs = _uncertainty_inputs(uncertainty, camera, truth_file)  # checked before any work
+    options: dict = {"minimum_zone": minimum_zone, "units": units}
+    if plate_pick is not None:
+        options["plate_pick"] = _read_plate_pick(plate_pick)
     clouds = _project_depth_maps(clouds, out, camera, pixel_stride, on_skipped)
     spec = BoardSpec.from_toml(board) if board is not None else BoardSpec()
     truth = board_truth(spec)
@@ -284,8 +294,13 @@ def _assess_batch(
         workers=workers,
         scheduler=scheduler,
         progress=progress,
-        assess_options={"minimum_zone": minimum_zone, "units": units},
+        assess_options=options,
     )
+    if result.plate_picks:  # the pick(s) three_point used: stored, to be reused with --plate-pick
+        from _plenometry import atomic_write_bytes
+        from metrology.pick import picks_to_json
+
+        atomic_write_bytes(out / "plate_picks.json", picks_to_json(result.plate_picks).encode())
     if truth_file is not None and len(result.faces):
         u = dict(zip(truth.faces["face"].astype(str), truth.faces["u_mm"]))
         result.faces["truth_u_mm"] = result.faces["face"].astype(str).map(u).astype(float)
@@ -405,3 +420,13 @@ def _uncertainty_report_parts(unc: Any, out: Path, inputs: list[str]) -> tuple[l
     for ext in ("png", "svg"):
         write_output(out / "figures" / f"{fig.name}.{ext}", getattr(fig, ext), protected=[Path(p) for p in inputs])
     return [], tables, list(unc.notes)
+
+
+def _read_plate_pick(path: str | Path) -> Any:
+    """The one pick of a ``plate_picks.json`` (ValueError naming ``--plate-pick``)."""
+    from metrology.pick import picks_from_json
+
+    p = Path(path)
+    if not p.is_file():
+        raise ValueError(f"--plate-pick: no such file {str(p)!r}")
+    return picks_from_json(p.read_text(), where=f"--plate-pick {p}")

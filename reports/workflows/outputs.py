@@ -34,7 +34,7 @@ _REPORT_FILES = (
 )
 #: Command -> the top-level names it writes into its ``--out`` folder.
 OUTPUT_NAMES: dict[str, tuple[str, ...]] = {
-    "assess": (*_REPORT_FILES, "clouds"),
+    "assess": (*_REPORT_FILES, "clouds", "plate_picks.json"),
     "demo": (*_REPORT_FILES, "acquisitions"),
     "simulate": ("manifest.json",),
     "compare": ("comparison.html",),

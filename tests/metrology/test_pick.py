@@ -123,3 +123,20 @@ def test_assess_refuses_a_plate_pick_that_is_not_one():
     truth, _, clouds = _pick_truth_and_clouds(n_acq=1)
     with pytest.raises(AssessmentError, match="plate_pick"):
         assess(clouds[0], truth, "three_point", plate_pick=[[0, 0, 0]] * 3)
+
+
+def test_the_pick_file_round_trips_and_refuses_ambiguity():
+    import json
+
+    from metrology import PlatePick
+    from metrology.pick import PlatePickError, picks_from_json, picks_to_json
+
+    a = PlatePick(np.array([[0.0, 0, 450], [150.0, 0, 452], [0.0, 150, 449]]), 3, "d450mm_001")
+    b = PlatePick(a.points_camera_mm + 1.0, 3, "d750mm_001")
+    back = picks_from_json(picks_to_json({"acq|": a}))
+    assert np.array_equal(back.points_camera_mm, a.points_camera_mm) and back.source == "d450mm_001"
+    assert picks_from_json(json.dumps(a.to_dict())).seed == 3  # a bare pick object is accepted too
+    with pytest.raises(PlatePickError, match="exactly one pick, got 2"):
+        picks_from_json(picks_to_json({"r1": a, "r2": b}), where="p.json")
+    with pytest.raises(PlatePickError, match="p.json: not JSON"):
+        picks_from_json("{", where="p.json")

@@ -105,3 +105,24 @@ def test_simulate_refuses_a_distance_that_is_not_positive(tmp_path, run_cli, dis
     r = run_cli("simulate", "--out", tmp_path / "o", "--distance-mm", distance, "--quiet")
     assert r.code == 2 and r.err.startswith("error: --distance-mm") and "Traceback" not in r.err
     assert not (tmp_path / "o").exists()
+
+
+def test_assess_writes_the_run_pick_and_reuses_a_stored_one(exports, tmp_path, run_cli):
+    from metrology.pick import picks_from_json
+
+    first = tmp_path / "first"
+    args = ["--method", "three_point", "--workers", "1", "--no-minimum-zone", "--no-report", "--quiet"]
+    r = run_cli("assess", str(exports / "acq_*.pcd"), *args, "--uncertainty", "none", "--out", first)
+    assert r.code == 0, r.err
+    stored = first / "plate_picks.json"
+    pick = picks_from_json(stored.read_text())  # one folder, one run: one pick, from its first acquisition
+    assert pick.source == "acq_001"
+    again = tmp_path / "again"
+    r = run_cli(
+        "assess", str(exports / "acq_*.pcd"), *args, "--uncertainty", "none", "--plate-pick", stored, "--out", again
+    )
+    assert r.code == 0, r.err
+    assert picks_from_json((again / "plate_picks.json").read_text()).source == "acq_001"  # reused as stored
+    stored.write_text("{not json")
+    r = run_cli("assess", str(exports / "acq_*.pcd"), *args, "--plate-pick", stored, "--out", tmp_path / "bad")
+    assert r.code == 2 and "--plate-pick" in r.err and "not JSON" in r.err and "Traceback" not in r.err
