@@ -41,7 +41,7 @@ from .compare import (
 from .faces import face_grid, sample_board_surface, segment_faces
 from .io import Cloud, CloudReadError, CloudWriteError, UnitsWarning, read_cloud, read_e57_clouds, write_cloud
 from .minzone import MinimumZone, MinimumZoneError, minimum_zone
-from .pick import PlatePick, pick_plate_points
+from .pick import PlatePick, pick_plate_points, picks_from_json, picks_to_json
 from .pipeline import ASSESS_METHODS, Assessment, AssessmentError, PoseWarning, assess, possible_methods
 from .planes import Plane, PlaneFitError, fit_plane, flatness
 from .plausibility import PlausibilityLimits, plausibility
@@ -105,6 +105,8 @@ __all__ = [
     "mixed_model_table",
     "pick_plate_points",
     "PlatePick",
+    "picks_from_json",
+    "picks_to_json",
     "read_measured_truth",
     "shared_acquisition_groups",
     "UnitsWarning",

@@ -298,7 +298,7 @@ def _assess_batch(
     )
     if result.plate_picks:  # the pick(s) three_point used: stored, to be reused with --plate-pick
         from _plenometry import atomic_write_bytes
-        from metrology.pick import picks_to_json
+        from metrology import picks_to_json
 
         atomic_write_bytes(out / "plate_picks.json", picks_to_json(result.plate_picks).encode())
     if truth_file is not None and len(result.faces):
@@ -424,7 +424,7 @@ def _uncertainty_report_parts(unc: Any, out: Path, inputs: list[str]) -> tuple[l
 
 def _read_plate_pick(path: str | Path) -> Any:
     """The one pick of a ``plate_picks.json`` (ValueError naming ``--plate-pick``)."""
-    from metrology.pick import picks_from_json
+    from metrology import picks_from_json
 
     p = Path(path)
     if not p.is_file():

@@ -24,7 +24,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from reports.workflows.demo_config import DemoConfig
+from reports.workflows.demo_config import DemoConfig, calibration_sigma_px
 
 __all__ = [
     "DemoConfig",
@@ -58,20 +58,6 @@ class _Simulated:
     files: list[Path]
     calibrations: dict[float, Any]
     seeds: dict[str, Any]
-
-
-def calibration_sigma_px(distance_mm: float, table: dict | None = None) -> float:
-    """Dot-detection noise of the calibration at a distance: linear in distance through the
-    scene's table (thesis: the calibration was worse at 75 cm than at 45 cm, seed 001 §4.3)."""
-    from plenoptic import THESIS_SCENE
-
-    tab = dict(table or THESIS_SCENE["calibration_sigma_px"])
-    xs = np.array(sorted(tab), dtype=float)
-    ys = np.array([tab[k] for k in sorted(tab)], dtype=float)
-    if len(xs) == 1:
-        return float(ys[0])
-    slope = (ys[-1] - ys[0]) / (xs[-1] - xs[0])
-    return float(max(0.02, ys[0] + slope * (float(distance_mm) - xs[0])))
 
 
 def sigma_theory_table(camera: Any, distances_mm: np.ndarray | None = None) -> pd.DataFrame:

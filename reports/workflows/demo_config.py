@@ -311,3 +311,17 @@ def effective_demo_config(
     config = DemoConfig(**kw)
     config.validate()
     return config
+
+
+def calibration_sigma_px(distance_mm: float, table: dict | None = None) -> float:
+    """Dot-detection noise of the calibration at a distance: linear in distance through the
+    scene's table (thesis: the calibration was worse at 75 cm than at 45 cm, seed 001 §4.3)."""
+    from plenoptic import THESIS_SCENE
+
+    tab = dict(table or THESIS_SCENE["calibration_sigma_px"])
+    xs = np.array(sorted(tab), dtype=float)
+    ys = np.array([tab[k] for k in sorted(tab)], dtype=float)
+    if len(xs) == 1:
+        return float(ys[0])
+    slope = (ys[-1] - ys[0]) / (xs[-1] - xs[0])
+    return float(max(0.02, ys[0] + slope * (float(distance_mm) - xs[0])))

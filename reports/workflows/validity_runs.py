@@ -87,7 +87,7 @@ def simulate_run(
     """
     from metrology import PlatePick, assess
     from plenoptic import board_pose, camera_calibration, capture, thesis_camera
-    from reports.workflows.demo import calibration_sigma_px
+    from reports.workflows.demo_config import calibration_sigma_px
     from targets import board_truth
 
     truth = board_truth() if truth is None else truth
