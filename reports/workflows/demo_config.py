@@ -295,14 +295,14 @@ def effective_demo_config(
     spec : path, optional
         A ``[demo]`` run configuration.
     quick : bool
-        The ``--quick`` flag: 3 acquisitions and one ray every 3 pixels, over the spec's values
+        The ``--quick`` flag: 3 acquisitions, one ray every 3 pixels and no re-calibrated runs, over the spec's values
         (``--quick`` is an explicit flag; ``--acquisitions`` / ``--pixel-stride`` still win).
     given : dict, optional
         DemoConfig fields set by explicit flags; ``scene`` entries are merged into the spec's scene.
     """
     kw = _demo_kwargs(spec) if spec is not None else {}
     if quick:
-        kw.update({"acquisitions": 3, "pixel_stride": 3})
+        kw.update({"acquisitions": 3, "pixel_stride": 3, "recalibrated_runs": 0})
     given = dict(given or {})
     scene = given.pop("scene", None)
     kw.update(given)

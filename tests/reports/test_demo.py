@@ -45,9 +45,14 @@ def test_demo_summary_covers_distances_and_methods(demo_run):
     _, _, out = demo_run
     s = pd.read_csv(out / "summary.csv")
     assert set(zip(s["distance_mm"], s["method"])) <= {
-        (d, m) for d in (450.0, 750.0) for m in ("three_point", "three_face_means", "height_lsq", "cad")
+        (d, m)
+        for d in (450.0, 750.0)
+        for m in ("three_point", "three_point_each", "three_face_means", "height_lsq", "cad")
     }
     assert set(s["distance_mm"]) == {450.0, 750.0} and "cad" in set(s["method"])
+    # algorithm 1 at both distances even at the quick demo's coarse spacing (the pick falls back to the
+    # 0.5 mm margin where the segmentation's 3-spacing margin covers the plate's narrow gaps)
+    assert {(450.0, "three_point"), (750.0, "three_point")} <= set(zip(s["distance_mm"], s["method"]))
     faces = pd.read_csv(out / "faces.csv", keep_default_na=False, na_values=[""])
     # every row is one acquisition x face x method with the distance from the export manifest
     assert faces.groupby(["acquisition", "method"]).size().eq(49).all()
@@ -82,6 +87,7 @@ def test_demo_report_reads_at_1280_by_900_and_its_pdf_holds_the_headline(demo_ru
         ({"workers": 0}, "workers"),
         ({"pixel_stride": 0}, "pixel_stride"),
         ({"methods": ("cad", "bogus")}, "methods"),
+        ({"recalibrated_runs": 1}, "recalibrated_runs"),
     ],
 )
 def test_demo_bad_config_is_refused_before_anything_is_written(tmp_path, change, name):

@@ -123,7 +123,10 @@ def test_demo_cli_write_spec_then_spec_is_honoured(tmp_path, run_cli):
     r = run_cli("demo", "--spec", str(a), "--calibration-terms", "auto", "--write-spec", str(b))
     assert r.code == 0, r
     got = DemoConfig.from_toml(b)
-    assert got == DemoConfig(acquisitions=2, pixel_stride=3, seed=11, scene={"calibration_terms": "auto"})
+    # the quick spec wrote recalibrated_runs = 0 (the re-calibrated runs are part of the full demo only)
+    assert got == DemoConfig(
+        acquisitions=2, pixel_stride=3, seed=11, recalibrated_runs=0, scene={"calibration_terms": "auto"}
+    )
     # an explicit flag wins over the file, a default-valued flag does not
     r = run_cli("demo", "--spec", str(a), "--seed", "2021", "--write-spec", str(b), "--overwrite")
     assert r.code == 0, r
