@@ -134,6 +134,18 @@ def _figures(faces: pd.DataFrame) -> dict[tuple[float, str], tuple[float, float]
     }
 
 
+def _smooth(down: float, base: float, up: float) -> bool:
+    """Whether the figure responds smoothly: its curvature over the step is small next to its slope.
+
+    A discrete event of the assessment (a face lost by the segmentation at a coarse spacing, which
+    changes the face group of the plane; another reference face; a pick snapping to another point)
+    shows as a base value far off the line through ``down`` and ``up``; the central difference is
+    then not a derivative.
+    """
+    curvature = abs(up - 2.0 * base + down)
+    return bool(curvature <= max(0.5 * abs(up - down), 0.02 * abs(base)))
+
+
 def simulated_sensitivity(
     scene: Mapping[str, Any] | None = None,
     *,
@@ -165,7 +177,10 @@ def simulated_sensitivity(
     -------
     DataFrame
         ``constant, distance_mm, method, figure`` (``mean_abs_relative_error_mm`` or
-        ``range_mm``), ``base, down, up`` (the figure at c, c(1-h), c(1+h)), ``elasticity``.
+        ``range_mm``), ``base, down, up`` (the figure at c, c(1-h), c(1+h)), ``elasticity``,
+        ``smooth`` (False where a discrete event of the assessment, not the constant's slope, moves
+        the figure: the curvature over the step exceeds half the change across it; read only the
+        smooth rows as sensitivities).
     """
     from plenoptic import THESIS_SCENE
 
@@ -199,6 +214,7 @@ def simulated_sensitivity(
                         "down": v,
                         "up": u,
                         "elasticity": (u - v) / (2 * h * b) if b > 0 else float("nan"),
+                        "smooth": _smooth(v, b, u),
                     }
                 )
     return pd.DataFrame(rows)
