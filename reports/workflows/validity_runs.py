@@ -23,7 +23,14 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-__all__ = ["SENSITIVITY_CONSTANTS", "recalibrated_runs", "recalibrated_table", "simulate_run", "simulated_sensitivity"]
+__all__ = [
+    "SENSITIVITY_CONSTANTS",
+    "pick_spread",
+    "recalibrated_runs",
+    "recalibrated_table",
+    "simulate_run",
+    "simulated_sensitivity",
+]
 
 #: The fitted scene constants whose effect on the simulation-only figures is measured.
 SENSITIVITY_CONSTANTS = (
@@ -85,7 +92,12 @@ def simulate_run(
         One row per acquisition × method × face (``assess`` columns + ``acquisition, method,
         distance_mm, run`` and the conditions).
     """
-    from metrology import PlatePick, assess
+    truth, acqs = _capture(scene, distance_mm, acquisitions, pixel_stride, seed, truth)
+    return _assess_run(acqs, truth, methods, float(distance_mm), run, conditions)
+
+
+def _capture(scene: Mapping[str, Any], distance_mm: float, acquisitions: int, pixel_stride: int, seed: int, truth: Any):
+    """The run's calibration (its own captures) and board captures, from two streams of ``seed``."""
     from plenoptic import board_pose, camera_calibration, capture, thesis_camera
     from reports.workflows.demo_config import calibration_sigma_px
     from targets import board_truth
@@ -107,12 +119,36 @@ def simulate_run(
     )
     pose = board_pose(truth, d, tilt_x_rad=float(sc["tilt_x_rad"]), tilt_y_rad=float(sc["tilt_y_rad"]))
     acqs = capture(camera, truth, pose, count=int(acquisitions), calibration=cal, rng=np.random.default_rng(cap_stream))
+    return truth, acqs
+
+
+def _assess_run(
+    acqs,
+    truth: Any,
+    methods: Sequence[str],
+    d: float,
+    run: str,
+    conditions: Mapping[str, str] | None,
+    pick_seed: int = 0,
+) -> pd.DataFrame:
+    """Every acquisition with every method; ``three_point`` with one pick, on the first acquisition."""
+    from metrology import PlatePick, assess
+
     frames, pick = [], None
     for i, acq in enumerate(acqs):
         for m in methods:
-            a = assess(acq.points_mm, truth, m, minimum_zone=False, plate_pick=pick if m == "three_point" else None)
+            a = assess(
+                acq.points_mm,
+                truth,
+                m,
+                minimum_zone=False,
+                pick_seed=int(pick_seed),
+                plate_pick=pick if m == "three_point" else None,
+            )
             if m == "three_point" and pick is None:  # the run's one pick, on its first acquisition
-                pick = PlatePick(np.asarray(a.diagnostics["plane_points_camera_mm"]), 0, f"{run}{i + 1:03d}")
+                pick = PlatePick(
+                    np.asarray(a.diagnostics["plane_points_camera_mm"]), int(pick_seed), f"{run}{i + 1:03d}"
+                )
             f = a.faces.copy()
             f.insert(0, "acquisition", f"{run or 'run'}_{d:g}mm_{i + 1:03d}")
             f.insert(1, "method", m)
@@ -351,3 +387,59 @@ def recalibrated_table(
         "tables": {"validity_recalibrated_runs": pd.DataFrame(rows), "validity_reproducibility": rep},
         "notes": notes,
     }
+
+
+def pick_spread(
+    scene: Mapping[str, Any] | None = None,
+    *,
+    pick_seeds: Sequence[int] = tuple(range(10)),
+    distances_mm: Sequence[float] = (450.0, 750.0),
+    acquisitions: int = 4,
+    pixel_stride: int = 3,
+    seed: int = 2021,
+) -> pd.DataFrame:
+    """Algorithm 1's headline figures over the operator's free choice: which three points are picked.
+
+    One run per distance (the same captures for every pick); for each pick seed the run's one pick is
+    made on its first acquisition and used for all (``three_point``), and the run is also assessed
+    with a pick per acquisition (``three_point_each``) and with algorithm 2 (``height_lsq``, which has
+    no pick: one row).
+
+    Parameters
+    ----------
+    scene : mapping, optional
+        Overrides of :data:`plenoptic.THESIS_SCENE`.
+    pick_seeds : sequence of int, default 0..9
+        Seeds of :func:`metrology.pick_plate_points` (another person, another click).
+    distances_mm : sequence of float, default (450, 750)
+        Working distances, mm.
+    acquisitions, pixel_stride, seed
+        Of the run at each distance (:func:`simulate_run`).
+
+    Returns
+    -------
+    DataFrame
+        ``distance_mm, method, pick_seed`` (-1 for ``height_lsq``), ``mean_abs_relative_error_mm,
+        range_mm``.
+    """
+    from plenoptic import THESIS_SCENE
+    from reports.report import summarize
+
+    sc = dict(THESIS_SCENE)
+    sc.update(scene or {})
+    rows = []
+    for d in distances_mm:
+        truth, acqs = _capture(sc, d, acquisitions, pixel_stride, seed, None)
+        plans = [("height_lsq", -1)] + [(m, int(k)) for k in pick_seeds for m in ("three_point", "three_point_each")]
+        for m, k in plans:
+            s = summarize(_assess_run(acqs, truth, (m,), float(d), "", None, pick_seed=max(k, 0)), with_thesis=False)
+            rows.append(
+                {
+                    "distance_mm": float(d),
+                    "method": m,
+                    "pick_seed": k,
+                    "mean_abs_relative_error_mm": float(s["mean_abs_relative_error_mm"].iloc[0]),
+                    "range_mm": float(s["range_mm"].iloc[0]),
+                }
+            )
+    return pd.DataFrame(rows)
