@@ -60,9 +60,13 @@ def test_the_distortion_drives_the_mean_error_and_the_floor_does_not():
 def test_one_pick_per_run_narrows_the_range_a_pick_per_acquisition_widens():
     from reports.workflows.validity_runs import pick_spread
 
-    t = pick_spread(pick_seeds=(0, 1), distances_mm=(450.0,), **FAST)
+    # stride 5: at 8 the coarse segmentation loses faces now and then, which moves every method's range
+    t = pick_spread(pick_seeds=(0, 1), distances_mm=(450.0,), acquisitions=2, pixel_stride=5)
     assert (t["method"] == "height_lsq").sum() == 1 and (t["method"] == "three_point").sum() == 2
     r = t.groupby("method")["range_mm"].mean()
     # a pick per acquisition: three single points with ~1 mm noise ~150 mm apart tilt each acquisition by
     # its own ~1e-2 rad, i.e. ~1 mm over the board; one pick per run makes that tilt common to the run
     assert r["three_point"] < 0.5 * r["three_point_each"]
+    # ... so what is left is the face means' own scatter, the range algorithm 2 has (its plane through
+    # face means barely moves): equal within 30 %
+    assert abs(r["three_point"] - r["height_lsq"]) < 0.3 * r["height_lsq"]
