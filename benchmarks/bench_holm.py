@@ -22,8 +22,7 @@ import pandas as pd
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-import metrology.compare.across_runs as across_runs  # noqa: E402
-import metrology.compare.repeated as repeated  # noqa: E402
+import metrology.compare as compare_pkg  # noqa: E402
 import metrology.compare.stat_tests as stat_tests  # noqa: E402
 from metrology import compare_runs  # noqa: E402
 
@@ -71,14 +70,18 @@ def timed_compare(faces: pd.DataFrame, holm) -> tuple[float, int]:
         return holm(p)
 
     saved = stat_tests.holm_adjust
-    for mod in (stat_tests, repeated, across_runs):
+    # every module of metrology.compare that imported the name (the pairwise tests, the repeated
+    # designs, the tables across runs)
+    mods = [m for name, m in sorted(sys.modules.items()) if name.startswith(compare_pkg.__name__ + ".")]
+    mods = [m for m in mods if getattr(m, "holm_adjust", None) is saved]
+    for mod in mods:
         mod.holm_adjust = counted
     try:
         t0 = time.perf_counter()
         compare_runs([faces], labels=["demo"], split_by="auto", n_resamples=199)
         return time.perf_counter() - t0, calls[0]
     finally:
-        for mod in (stat_tests, repeated, across_runs):
+        for mod in mods:
             mod.holm_adjust = saved
 
 
