@@ -12,7 +12,8 @@ analytic figure to each constant (% change of the figure per % change of the con
 constant that moves both distances' std alike cannot be separated from another that does the
 same by these figures. The mean errors and the range of face means come only from a simulation
 (the depth distortion left by the calibration, the correlated field); their sensitivities need
-simulated runs and are not computed here.
+simulated runs and the assessment, so they are measured where both meet:
+``reports.workflows.validity_runs.simulated_sensitivity``.
 """
 
 from __future__ import annotations

@@ -123,6 +123,12 @@ def build(run: Any) -> list:
                 slot="distance",
                 title="The thesis' algorithm 1: three single points vs face means",
                 order=61,
+                text=(
+                    "three_point picks its three plate points once, on the run's first acquisition, and takes every "
+                    "acquisition's tilt from them, as the thesis did (§3.4); three_point_each picks anew in each. With "
+                    "one pick per run the run's algorithm-1 error is a single draw of the pick: "
+                    "reports.workflows.validity_runs.pick_spread measures its spread over pick seeds (see the README)."
+                ),
                 finding=_gap_sentence(alg),
                 tables=[
                     ReportTable(
