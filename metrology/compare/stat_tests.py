@@ -36,10 +36,10 @@ def holm_adjust(p_values: Sequence[float] | np.ndarray) -> np.ndarray:
     tests/metrology/test_repeated.py checks the equality on random p-values), computed here with
     the same arithmetic, ``p_adj(i) = max_{j <= i} min(1, (m - j + 1) p_(j))`` over ascending
     p-values, because statsmodels' Holm branch (0.15) ends every call with ``gc.collect()``, a full
-    collection of the process heap. Measured (``benchmarks/bench_holm.py``; the quick demo's faces
-    table, 90 Holm families in one ``compare_runs``): 5.7 s with this formula, 26–36 s with
-    ``multipletests``, each collection 0.16–0.7 s on this shared machine; the demo's report would
-    spend most of its comparison collecting garbage.
+    collection of the process heap. Measured (``benchmarks/bench_holm.py`` on the full demo's faces
+    table, 30 acquisitions × 5 methods × 2 distances: 186 Holm families in one ``compare_runs``):
+    6.2 s with this formula, 44.3 s with ``multipletests`` (× 7.1), one collection 0.17 s on this
+    shared machine — the comparison would spend six sevenths of its time collecting garbage.
 
     Parameters
     ----------
