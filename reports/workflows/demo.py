@@ -24,7 +24,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from reports.workflows.demo_config import F_NUMBER_SOURCE, DemoConfig
+from reports.workflows.demo_config import F_NUMBER_SOURCE, DemoConfig, calibration_sigma_px
 
 __all__ = [
     "DemoConfig",
@@ -59,20 +59,6 @@ class _Simulated:
     files: list[Path]
     calibrations: dict[float, Any]
     seeds: dict[str, Any]
-
-
-def calibration_sigma_px(distance_mm: float, table: dict | None = None) -> float:
-    """Dot-detection noise of the calibration at a distance: linear in distance through the
-    scene's table (thesis: the calibration was worse at 75 cm than at 45 cm, seed 001 §4.3)."""
-    from plenoptic import THESIS_SCENE
-
-    tab = dict(table or THESIS_SCENE["calibration_sigma_px"])
-    xs = np.array(sorted(tab), dtype=float)
-    ys = np.array([tab[k] for k in sorted(tab)], dtype=float)
-    if len(xs) == 1:
-        return float(ys[0])
-    slope = (ys[-1] - ys[0]) / (xs[-1] - xs[0])
-    return float(max(0.02, ys[0] + slope * (float(distance_mm) - xs[0])))
 
 
 def sigma_theory_table(camera: Any, distances_mm: np.ndarray | None = None) -> pd.DataFrame:
@@ -299,6 +285,7 @@ def _write_demo_report(
     benchmark_dir: Any,
     unc: Any = None,
     raw_sections: Any = (),
+    recal: dict | None = None,
 ) -> Path:
     """The report of the run (HTML and PDF): σ curve, refocus and calibration tables, deviation map,
     the comparison's tables."""
@@ -322,6 +309,8 @@ def _write_demo_report(
     if fidelity == "raw":  # raw clouds leave faces empty (holes, refused registrations): compare the measured ones
         compared = compared[np.isfinite(compared["error_mm"])]
     tables = _comparison_tables(compared, camera, notes)
+    tables.update((recal or {}).get("tables", {}))
+    notes.extend((recal or {}).get("notes", []))
     faces = batch.faces
     sections = list(raw_sections)
     if unc is not None and len(unc.run):
@@ -452,6 +441,10 @@ def _run_demo(
     timings["uncertainty_s"] = time.perf_counter() - t0
 
     t0 = time.perf_counter()
+    recal = _recalibrated_tables(config, sc, prog)  # [validity] ISO 5725 runs; none in --quick
+    timings["recalibrated_runs_s"] = time.perf_counter() - t0
+
+    t0 = time.perf_counter()
     prog("report", 0, 1)
     parameters = {
         "config": {k: (list(v) if isinstance(v, tuple) else v) for k, v in asdict(config).items()},
@@ -462,7 +455,7 @@ def _run_demo(
     }
     if benchmark_dir is None:
         benchmark_dir = _default_benchmark_dir()
-    report = _write_demo_report(out, batch, sim, camera, truth, parameters, benchmark_dir, unc, raw_sections)
+    report = _write_demo_report(out, batch, sim, camera, truth, parameters, benchmark_dir, unc, raw_sections, recal)
     timings["report_s"] = time.perf_counter() - t0
     timings["total_s"] = time.perf_counter() - t_start
     prog("report", 1, 1)
@@ -590,3 +583,15 @@ def _comparison_tables(faces: pd.DataFrame, camera: Any, notes: list[str]) -> di
         "validity_mixed_model": result.mixed_model,
         "validity_friedman": result.friedman,
     }
+
+
+def _recalibrated_tables(config: DemoConfig, sc: dict, prog: ProgressFn) -> dict:
+    """ISO 5725 across re-calibrated runs at the first distance (``config.recalibrated_runs``)."""
+    from reports.workflows.validity_runs import recalibrated_table
+
+    if not config.recalibrated_runs:
+        return {}
+    prog("recalibrated runs", 0, 1)
+    out = recalibrated_table(sc, float(config.distances_mm[0]), int(config.recalibrated_runs), seed=int(config.seed))
+    prog("recalibrated runs", 1, 1)
+    return out

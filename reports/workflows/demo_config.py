@@ -94,11 +94,15 @@ class DemoConfig:
     fidelity : {"analytic", "raw"}
         ``raw``: render the raw micro images and estimate virtual depth from them
         (:mod:`reports.workflows.demo_raw`); the scene's noise settings do not apply.
+    recalibrated_runs : int
+        Extra runs at the first distance, each re-calibrated from new captures with its own
+        recorded conditions, for ISO 5725 reproducibility (5 acquisitions each, ``height_lsq``;
+        :func:`reports.workflows.validity_runs.recalibrated_runs`); 0 = none (``--quick``), else >= 2.
     """
 
     distances_mm: tuple[float, ...] = (450.0, 750.0)
     acquisitions: int = 30
-    methods: tuple[str, ...] = ("three_point", "three_face_means", "height_lsq", "cad")
+    methods: tuple[str, ...] = ("three_point", "three_point_each", "three_face_means", "height_lsq", "cad")
     seed: int = 2021
     pixel_stride: int = 1
     workers: int | None = None
@@ -106,11 +110,12 @@ class DemoConfig:
     scene: dict = field(default_factory=dict)
     mpe_mm: dict | float | None = field(default_factory=lambda: dict(DEMO_MPE_MM))
     fidelity: str = "analytic"
+    recalibrated_runs: int = 3
 
     @classmethod
     def quick(cls, **changes: Any) -> DemoConfig:
         """The ``--quick`` variant: 3 acquisitions per distance, one ray every 3 pixels (1/9 of the rays)."""
-        base = {"acquisitions": 3, "pixel_stride": 3}
+        base = {"acquisitions": 3, "pixel_stride": 3, "recalibrated_runs": 0}
         base.update(changes)
         return cls(**base)
 
@@ -151,6 +156,9 @@ class DemoConfig:
         if self.calibration not in CALIBRATION_MODES:
             raise ValueError(f"calibration: expected one of {CALIBRATION_MODES}, got {self.calibration!r}")
         resolve_methods(self.methods)  # raises naming an unknown method
+        r = self.recalibrated_runs
+        if not isinstance(r, (int, np.integer)) or isinstance(r, bool) or r < 0 or r == 1:
+            raise ValueError(f"recalibrated_runs: expected 0 or an integer >= 2, got {r!r}")
         if self.fidelity not in ("analytic", "raw"):
             raise ValueError(f"fidelity: expected analytic or raw, got {self.fidelity!r}")
         _check_mpe(self.mpe_mm)
@@ -180,9 +188,9 @@ _DEMO_DOCS: dict[str, tuple[str, Any]] = {
     "distances_mm": ("working distances, main lens to board, mm (thesis: 450 and 750)", [450.0, 750.0]),
     "acquisitions": ("acquisitions per distance (thesis: 30; --quick: 3)", 30),
     "methods": (
-        "assessment methods: three_point, height_lsq (thesis algorithms 1, 2), three_face_means "
-        "(algorithm 1 through face means), cad (CAD registration)",
-        ["three_point", "three_face_means", "height_lsq", "cad"],
+        "assessment methods: three_point, height_lsq (thesis algorithms 1, 2), three_point_each (algorithm 1 "
+        "picked anew per acquisition), three_face_means (algorithm 1 through face means), cad (CAD registration)",
+        ["three_point", "three_point_each", "three_face_means", "height_lsq", "cad"],
     ),
     "seed": ("root seed; every random stream of the run derives from it", 2021),
     "pixel_stride": ("simulation resolution: one ray every N pixels (1 = every pixel; --quick: 3)", 1),
@@ -199,6 +207,10 @@ _DEMO_DOCS: dict[str, tuple[str, Any]] = {
     "fidelity": (
         "analytic (exact virtual depth + the theory's noise) or raw (rendered micro images; slow)",
         "analytic",
+    ),
+    "recalibrated_runs": (
+        "extra re-calibrated runs at the first distance for ISO 5725 reproducibility (0 = none; --quick: 0)",
+        3,
     ),
 }
 
@@ -289,6 +301,8 @@ def _demo_kwargs(path: str | os.PathLike[str]) -> dict[str, Any]:
         kw["seed"] = as_int(f"{w} seed", table["seed"], 0)
     if "pixel_stride" in table:
         kw["pixel_stride"] = as_int(f"{w} pixel_stride", table["pixel_stride"], 1)
+    if "recalibrated_runs" in table:
+        kw["recalibrated_runs"] = as_int(f"{w} recalibrated_runs", table["recalibrated_runs"], 0)
     if "workers" in table:
         kw["workers"] = as_int(f"{w} workers", table["workers"], 1)
     if "calibration" in table:
@@ -355,14 +369,14 @@ def effective_demo_config(
     spec : path, optional
         A ``[demo]`` run configuration.
     quick : bool
-        The ``--quick`` flag: 3 acquisitions and one ray every 3 pixels, over the spec's values
+        The ``--quick`` flag: 3 acquisitions, one ray every 3 pixels and no re-calibrated runs, over the spec's values
         (``--quick`` is an explicit flag; ``--acquisitions`` / ``--pixel-stride`` still win).
     given : dict, optional
         DemoConfig fields set by explicit flags; ``scene`` entries are merged into the spec's scene.
     """
     kw = _demo_kwargs(spec) if spec is not None else {}
     if quick:
-        kw.update({"acquisitions": 3, "pixel_stride": 3})
+        kw.update({"acquisitions": 3, "pixel_stride": 3, "recalibrated_runs": 0})
     given = dict(given or {})
     scene = given.pop("scene", None)
     kw.update(given)
@@ -371,3 +385,17 @@ def effective_demo_config(
     config = DemoConfig(**kw)
     config.validate()
     return config
+
+
+def calibration_sigma_px(distance_mm: float, table: dict | None = None) -> float:
+    """Dot-detection noise of the calibration at a distance: linear in distance through the
+    scene's table (thesis: the calibration was worse at 75 cm than at 45 cm, seed 001 §4.3)."""
+    from plenoptic import THESIS_SCENE
+
+    tab = dict(table or THESIS_SCENE["calibration_sigma_px"])
+    xs = np.array(sorted(tab), dtype=float)
+    ys = np.array([tab[k] for k in sorted(tab)], dtype=float)
+    if len(xs) == 1:
+        return float(ys[0])
+    slope = (ys[-1] - ys[0]) / (xs[-1] - xs[0])
+    return float(max(0.02, ys[0] + slope * (float(distance_mm) - xs[0])))
