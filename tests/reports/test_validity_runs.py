@@ -42,10 +42,18 @@ def test_recalibrated_runs_refuse_a_single_run():
 
 
 def test_the_distortion_drives_the_mean_error_and_the_floor_does_not():
+    # stride 6 rather than FAST's 8: at stride 8 a +20 % floor moved the pose's subsample enough to
+    # lose a face (a discrete event, flagged non-smooth), which is not the slope this test is about
     t = simulated_sensitivity(
-        constants=("depth_distortion_d1", "noise_floor_mm"), distances_mm=(450.0,), methods=("height_lsq",), **FAST
+        constants=("depth_distortion_d1", "noise_floor_mm"),
+        distances_mm=(450.0,),
+        methods=("height_lsq",),
+        acquisitions=3,
+        pixel_stride=6,
     )
-    e = t[t["figure"] == "mean_abs_relative_error_mm"].set_index("constant")["elasticity"]
+    mean_rows = t[t["figure"] == "mean_abs_relative_error_mm"].set_index("constant")
+    assert mean_rows["smooth"].all()  # slopes, not discrete events of the assessment
+    e = mean_rows["elasticity"]
     # the systematic height error comes from the depth distortion the calibration leaves (d1): its
     # elasticity is of order one; the per-point floor averages out of a face mean (~1000 points)
     assert e["depth_distortion_d1"] > 0.3
