@@ -11,7 +11,7 @@ May import: numpy, ``_plenometry`` and ``plenoptic.projection`` (public names on
 """
 
 from plenoptic.images.analytic import AnalyticCapture, PlanarDotGrid, pixel_points_on_plane, render_dot_grid_capture
-from plenoptic.images.cloud import STATUS_NAMES, CloudStatus, DepthCloud, cloud_from_depth_map
+from plenoptic.images.cloud import STATUS_NAMES, CloudStatus, DepthCloud, cloud_from_depth_map, depth_map_from_points
 from plenoptic.images.depth_maps import (
     DEPTH_MAP_SUFFIXES,
     DepthEncoding,
@@ -52,6 +52,7 @@ __all__ = [
     "check_depth_map",
     "cloud_from_depth_map",
     "depth_map_from_array",
+    "depth_map_from_points",
     "luminance",
     "read_depth_map",
     "read_depth_sidecar",

@@ -19,7 +19,7 @@ The grid is given as plain numbers (:class:`PlanarDotGrid`), in the target frame
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -30,7 +30,6 @@ from plenoptic.projection import ProjectionModel
 __all__ = ["PlanarDotGrid", "AnalyticCapture", "pixel_points_on_plane", "render_dot_grid_capture"]
 
 _TOL_V = 1e-12
-_CHUNK = 1 << 17
 _MAX_ITER = 30
 
 
@@ -39,7 +38,10 @@ class PlanarDotGrid:
     """A circle-grid target as plain numbers (lengths in mm).
 
     ``mark_diameter_mm = 0`` means the mark is a missing dot. ``plate_size_mm`` is the plate's
-    (width, height), centred on the grid.
+    (width, height), centred on the grid. ``offsets_mm`` (optional, ``(rows·cols, 2)``, row-major)
+    moves each drawn dot off its lattice position in the target plane: what a detector then
+    finds differs from the nominal grid by it (the demo uses it for the total-focus image's
+    per-dot displacement, see :func:`render_dot_grid_capture`).
     """
 
     rows: int
@@ -50,6 +52,23 @@ class PlanarDotGrid:
     mark_col: int
     mark_diameter_mm: float
     plate_size_mm: tuple[float, float]
+    offsets_mm: Any = field(default=None, compare=False)
+
+    def __post_init__(self) -> None:
+        if self.offsets_mm is not None:
+            off = np.asarray(self.offsets_mm, dtype=np.float64)
+            if off.shape != (self.rows * self.cols, 2) or not np.isfinite(off).all():
+                raise ValueError(
+                    f"offsets_mm: expected finite ({self.rows * self.cols}, 2) offsets (one per dot), got shape {off.shape}"
+                )
+            object.__setattr__(self, "offsets_mm", off)
+
+    def nearest_dot(self, u: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """Row-major index ``row * cols + col`` of the lattice cell nearest target point ``(u, v)``."""
+        p = self.pitch_mm
+        col = np.clip(np.rint(np.asarray(u) / p + (self.cols - 1) / 2), 0, self.cols - 1).astype(np.int64)
+        row = np.clip(np.rint(np.asarray(v) / p + (self.rows - 1) / 2), 0, self.rows - 1).astype(np.int64)
+        return row * self.cols + col
 
     def centres_mm(self) -> np.ndarray:
         """Dot centres (rows·cols, 3), row-major, z = 0 (the missing mark included)."""
@@ -65,12 +84,21 @@ class PlanarDotGrid:
         row = np.clip(np.rint(v / p + (self.rows - 1) / 2), 0, self.rows - 1)
         du = u - (col - (self.cols - 1) / 2) * p
         dv = v - (row - (self.rows - 1) / 2) * p
+        off = self.offsets_mm
+        if off is not None:
+            k = (row * self.cols + col).astype(np.int64)
+            du, dv = du - off[k, 0], dv - off[k, 1]
         is_mark = (row == self.mark_row) & (col == self.mark_col)
         radius = np.where(is_mark, self.mark_diameter_mm / 2, self.dot_diameter_mm / 2)
         dist = np.where(is_mark & (self.mark_diameter_mm <= 0), np.inf, np.hypot(du, dv) - radius)
         if self.mark_diameter_mm > 0:  # a large mark reaches beyond its own lattice cell
             mu = u - (self.mark_col - (self.cols - 1) / 2) * p
             mv = v - (self.mark_row - (self.rows - 1) / 2) * p
+            if off is not None:
+                mu, mv = (
+                    mu - off[self.mark_row * self.cols + self.mark_col, 0],
+                    mv - off[self.mark_row * self.cols + self.mark_col, 1],
+                )
             dist = np.minimum(dist, np.hypot(mu, mv) - self.mark_diameter_mm / 2)
         return dist
 
@@ -114,55 +142,22 @@ def pixel_points_on_plane(
         Its virtual depth (may lie below ``min_virtual_depth``).
     converged : ndarray of bool (N,)
     """
+    from plenoptic.images._kernels import model_params, plane_hits  # numba: compiled when first used
+
     t = _check_pose(camera_from_target)
-    n = t[:3, 2]
+    n = np.ascontiguousarray(t[:3, 2])
     d = float(n @ t[:3, 3])
-    x = np.asarray(x_px, dtype=np.float64)
-    y = np.asarray(y_px, dtype=np.float64)
-
-    vmin = model.min_virtual_depth
-
-    def metric(xs, ys, vs):
-        out = np.empty((xs.size, 3))
-        for i in range(0, xs.size, _CHUNK):  # chunks keep the temporaries in cache
-            out[i : i + _CHUNK] = model.to_metric_checked(xs[i : i + _CHUNK], ys[i : i + _CHUNK], vs[i : i + _CHUNK])[0]
-        return out
-
-    def f(xi, yi, v):
-        # below v_min the model flags the point; extend the pixel's line of sight linearly there
-        # so the secant can cross it (the result is then flagged by the caller, not used)
-        p = metric(xi, yi, np.maximum(v, vmin))
-        lo = v < vmin
-        if lo.any():
-            p2 = metric(xi[lo], yi[lo], np.full(int(lo.sum()), vmin + 1.0))
-            p[lo] = p[lo] + (v[lo] - vmin)[:, None] * (p2 - p[lo])
-        return p @ n - d, p
-
-    # secant on compact arrays of the pixels still iterating; finished ones are written out
-    idx = np.arange(x.size)
-    xa, ya = x.copy(), y.copy()
-    va = np.full(x.shape, float(v0))
-    vb = va + 1.0
-    fa, _ = f(xa, ya, va)
-    fb, pb_a = f(xa, ya, vb)
-    v_out = vb.copy()
-    pb = pb_a.copy()
-    conv = np.zeros(x.shape, dtype=bool)
-    for _ in range(_MAX_ITER):
-        with np.errstate(divide="ignore", invalid="ignore"):
-            vc = vb - fb * (vb - va) / (fb - fa)
-        vc = np.where(np.isfinite(vc), vc, vb)
-        fc, pc = f(xa, ya, vc)
-        done = np.abs(vc - vb) <= _TOL_V * (1.0 + np.abs(vc))
-        v_out[idx] = vc
-        pb[idx] = pc
-        conv[idx[done]] = True
-        keep = ~done
-        if not keep.any():
-            break
-        idx, xa, ya = idx[keep], xa[keep], ya[keep]
-        va, fa, vb, fb = vb[keep], fb[keep], vc[keep], fc[keep]
-    vb = v_out
+    x = np.ascontiguousarray(x_px, dtype=np.float64).ravel()
+    y = np.ascontiguousarray(y_px, dtype=np.float64).ravel()
+    if x.shape != y.shape:
+        raise ValueError(f"x_px, y_px: expected arrays of one length, got {x.size} and {y.size}")
+    prm, rot = model_params(model, 0.0)
+    pb = np.empty((x.size, 3))
+    vb = np.empty(x.size)
+    conv = np.empty(x.size, dtype=np.bool_)
+    # per pixel the secant of the docstring, in one compiled pass (numpy's version spent 1.5 s of a
+    # 4.5 s capture re-indexing the pixels still iterating)
+    plane_hits(x, y, prm, rot, n, d, float(model.min_virtual_depth), float(v0), _TOL_V, _MAX_ITER, pb, vb, conv)
     q = (pb - t[:3, 3]) @ t[:3, :3]  # target_from_camera applied: R^T (p - t)
     ok = conv & np.isfinite(q).all(axis=1)
     return q[:, :2], vb, ok
@@ -180,6 +175,7 @@ def render_dot_grid_capture(
     blur_sigma_px: float = 0.0,
     noise_sigma: float = 0.0,
     sigma_v: float = 0.0,
+    dot_depth_offsets: Any = None,
     rng: np.random.Generator | int | None = None,
 ) -> AnalyticCapture:
     """Total-focus image and virtual-depth map of a circle grid seen by ``model``.
@@ -198,6 +194,9 @@ def render_dot_grid_capture(
         Gaussian blur and additive Gaussian noise of the total-focus image.
     sigma_v : float, default 0
         Virtual-depth noise at v = 2, scaled by ``(v/2)^2`` (seed 001 eq. 2.8).
+    dot_depth_offsets : array_like (rows·cols,), optional
+        A virtual-depth error shared by all pixels nearest each dot (at v = 2, scaled by
+        ``(v/2)^2``): the depth a camera estimates for one feature errs as a whole.
     rng : Generator or int, optional
 
     Returns
@@ -237,6 +236,14 @@ def render_dot_grid_capture(
         img = img + gen.normal(0.0, noise_sigma, img.shape)
     depth = np.full((h, w), np.nan)
     depth[y0:y1, x0:x1] = np.where(on_plate & (v >= model.min_virtual_depth), v, np.nan).reshape(hh, ww)
+    if dot_depth_offsets is not None:
+        off = np.asarray(dot_depth_offsets, dtype=np.float64)
+        if off.shape != (grid.rows * grid.cols,) or not np.isfinite(off).all():
+            raise ValueError(
+                f"dot_depth_offsets: expected {grid.rows * grid.cols} finite values, got shape {off.shape}"
+            )
+        win = depth[y0:y1, x0:x1]
+        win += (off[grid.nearest_dot(uv[:, 0], uv[:, 1])].reshape(hh, ww)) * (win / 2.0) ** 2
     if sigma_v > 0:
         depth = depth + gen.normal(0.0, 1.0, depth.shape) * sigma_v * (depth / 2.0) ** 2
     return AnalyticCapture(total_focus=np.clip(img, 0.0, 1.0), virtual_depth=depth, n_not_converged=int((~ok).sum()))

@@ -1,8 +1,10 @@
 """Virtual-depth map → metric point cloud through a ``ProjectionModel`` (seed 001 §2.4).
 
 Pure functions on arrays: the map, a pixel stride and the camera model in, the organised cloud
-and per-point status counts out. Every point goes through ``ProjectionModel.to_metric_checked``
-(the public API of :mod:`plenoptic.projection`), in chunks so the temporaries stay in cache.
+and per-point status counts out. Every point goes through the chain of
+``ProjectionModel.to_metric_checked`` (seed 001 eqs. 2.13-2.18 and its flags), fused into one numba
+pass over the grid (:mod:`plenoptic.images._kernels`): 12 MP in numpy took 2.1 s on the 2-core
+build machine, most of it in twenty full-size temporaries.
 """
 
 from __future__ import annotations
@@ -15,11 +17,11 @@ import numpy as np
 
 from plenoptic.projection import PointStatus, ProjectionModel
 
-__all__ = ["CloudStatus", "DepthCloud", "cloud_from_depth_map", "STATUS_NAMES"]
+__all__ = ["CloudStatus", "DepthCloud", "cloud_from_depth_map", "depth_map_from_points", "STATUS_NAMES"]
 
-# points per call of to_metric_checked: ~2 MB per float64 temporary (measured: 12 MP in 0.74 s
-# chunked vs 4.9 s in one call on the 2-core build machine)
-_CHUNK = 1 << 18
+# the allowance in v of ProjectionModel.to_metric_checked's minimum-virtual-depth flag (a point at
+# exactly v_min survives a round trip); test_cloud checks the two flag the same points
+_V_TOL = 1e-9
 
 
 class CloudStatus:
@@ -86,6 +88,23 @@ class DepthCloud:
         return self.points_mm[ok], self.y_px[yy] * self.map_shape[1] + self.x_px[xx]
 
 
+def _project_grid(
+    model: ProjectionModel, xs: np.ndarray, ys: np.ndarray, v: np.ndarray, pts: np.ndarray, status: np.ndarray, n: int
+) -> None:
+    """The fused kernel on the model's numbers (``metric_raw`` + the flags of ``to_metric_checked``)."""
+    import numba
+
+    from plenoptic.images._kernels import grid_metric, model_params  # numba: compiled (and cached) when first used
+
+    prm, rot = model_params(model, _V_TOL)
+    before = numba.get_num_threads()
+    numba.set_num_threads(max(1, min(n, numba.config.NUMBA_NUM_THREADS)))
+    try:
+        grid_metric(xs, ys, v, prm, rot, pts, status)
+    finally:
+        numba.set_num_threads(before)
+
+
 def _workers(workers: int | None, n_chunks: int) -> int:
     if workers is None:
         workers = min(4, os.cpu_count() or 1)
@@ -111,8 +130,8 @@ def cloud_from_depth_map(
     pixel_stride : int, default 1
         Use every ``pixel_stride``-th row and column (from 0).
     workers : int, optional
-        Threads projecting chunks of rows in parallel (default: the CPU count, at most 4; 1 =
-        serial). The result does not depend on it.
+        Threads projecting rows in parallel (default: the CPU count, at most 4; 1 = serial). The
+        result does not depend on it.
 
     Returns
     -------
@@ -131,26 +150,7 @@ def cloud_from_depth_map(
     pts = np.empty((h, w, 3), dtype=np.float64)
     status = np.empty((h, w), dtype=np.uint8)
     xrow = xs.astype(np.float64)
-    rows_per_chunk = max(1, _CHUNK // max(w, 1))
-
-    def run(r0: int) -> None:
-        r1 = min(r0 + rows_per_chunk, h)
-        xf = np.tile(xrow, r1 - r0)
-        yf = np.repeat(ys[r0:r1].astype(np.float64), w)
-        p, st = model.to_metric_checked(xf, yf, vs[r0:r1].ravel())
-        pts[r0:r1] = p.reshape(r1 - r0, w, 3)
-        status[r0:r1] = st.reshape(r1 - r0, w)
-
-    starts = range(0, h, rows_per_chunk)
-    n_workers = _workers(workers, len(starts))
-    if n_workers == 1:
-        for r0 in starts:
-            run(r0)
-    else:  # numpy releases the GIL in its loops: chunks run in parallel threads
-        from concurrent.futures import ThreadPoolExecutor
-
-        with ThreadPoolExecutor(n_workers) as pool:
-            list(pool.map(run, starts))
+    _project_grid(model, xrow, ys.astype(np.float64), vs, pts, status, _workers(workers, h))
     sw, sh = model.sensor_size_px
     if (xs.size and xs[-1] > sw - 1) or (ys.size and ys[-1] > sh - 1):  # map larger than the sensor
         outside = ~model.in_sensor(xrow[None, :], ys.astype(np.float64)[:, None])
@@ -167,3 +167,44 @@ def cloud_from_depth_map(
         pixel_stride=k,
         map_shape=(int(v.shape[0]), int(v.shape[1])),
     )
+
+
+def depth_map_from_points(
+    model: ProjectionModel, points_mm: Any, *, max_offset_px: float = 0.01
+) -> tuple[np.ndarray, int]:
+    """The virtual-depth map a camera with ``model`` records of points lying on its pixels' lines of sight.
+
+    The inverse of :func:`cloud_from_depth_map`: each point goes through ``model.to_virtual`` and
+    its ``v`` is written at its pixel (``map[y, x]``); pixels without a point are NaN.
+
+    Parameters
+    ----------
+    model : ProjectionModel
+    points_mm : array_like (N, 3)
+        Camera-frame points (mm), each on the line of sight of a pixel centre (a simulator's hits).
+    max_offset_px : float, default 0.01
+        A valid point farther than this from its pixel centre is an error: the map could only hold
+        it by moving it.
+
+    Returns
+    -------
+    virtual_depth : ndarray (H, W) float64
+        ``(W, H) = model.sensor_size_px``.
+    n_dropped : int
+        Points ``to_virtual`` flags (e.g. ``v < min_virtual_depth``) or outside the sensor.
+    """
+    pts = np.asarray(points_mm, dtype=np.float64).reshape(-1, 3)
+    xp, yp, v, status = model.to_virtual_checked(pts)
+    ok = status == 0
+    xi, yi = np.rint(xp[ok]).astype(np.int64), np.rint(yp[ok]).astype(np.int64)
+    off = np.hypot(xp[ok] - xi, yp[ok] - yi)
+    if off.size and float(off.max()) > max_offset_px:
+        raise ValueError(
+            f"points_mm: a point lies {float(off.max()):.3g} px from its pixel centre (max_offset_px = "
+            f"{max_offset_px:g}); a depth map holds points on pixel lines of sight only"
+        )
+    w, h = model.sensor_size_px
+    inside = (xi >= 0) & (xi < w) & (yi >= 0) & (yi < h)
+    vmap = np.full((h, w), np.nan)
+    vmap[yi[inside], xi[inside]] = v[ok][inside]
+    return vmap, int(pts.shape[0] - int(inside.sum()))

@@ -124,7 +124,7 @@ class TrueView:
     surface_xy_mm : ndarray (M, 2)
         Hits in the board frame (x, y): where the contrast field is evaluated.
     ray_dirs : ndarray (M, 3)
-        Unit viewing directions (for the metric noise floor).
+        Unit directions of the pixels' lines of sight (for the metric noise floor).
     n_rays : int
         Rays cast (pixels sampled).
     n_unmappable : int
@@ -189,31 +189,39 @@ def render_truth(camera: SimulatedCamera, truth: Any, board_from_camera: np.ndar
     scene.add_triangles(o3d.core.Tensor((verts_c - centre).astype(np.float32)), o3d.core.Tensor(tris.astype(np.uint32)))
     gx, gy = _pixel_grid(model, camera.pixel_stride)
     v_lo = float(getattr(model, "min_virtual_depth", 2.0))
-    # a mid-range virtual depth; any v inside the model's valid range gives the ray's direction
-    v_mid = np.full(gx.shape, v_lo + 4.0)
-    dirs = np.asarray(model.to_metric(gx, gy, v_mid), dtype=np.float64)
-    ok = np.all(np.isfinite(dirs), axis=1)
+    # each pixel's line of sight: the points model.to_metric(x, y, v) for all v. Space III is
+    # linear in v and the thin lens maps lines to lines, so it is a straight line (without lens
+    # tilt exactly; with tilt and distortion nearly), through the front focal point. Rays start
+    # on it near the lens (v_near, a few focal lengths out) and point to a mid-range v, so each
+    # hit lies on its pixel: to_virtual gives the pixel back and a depth map holds it exactly.
+    v_near = max(float(model.virtual_depth_from_object_distance(4.0 * model.focal_length_mm)), v_lo + 8.0)
+    near = np.asarray(model.to_metric(gx, gy, np.full(gx.shape, v_near)), dtype=np.float64)
+    far = np.asarray(model.to_metric(gx, gy, np.full(gx.shape, v_lo + 4.0)), dtype=np.float64)
+    dirs = far - near
+    ok = np.all(np.isfinite(dirs), axis=1) & np.all(np.isfinite(near), axis=1)
     norms = np.linalg.norm(dirs, axis=1)
     ok &= norms > 0
     dirs = dirs[ok] / norms[ok, None]
+    origins = near[ok]
     n_rays = int(gx.size)
     rays = np.empty((dirs.shape[0], 6), dtype=np.float32)
-    rays[:, :3] = (-centre).astype(np.float32)
+    rays[:, :3] = (origins - centre).astype(np.float32)
     rays[:, 3:] = dirs.astype(np.float32)
     ans = scene.cast_rays(o3d.core.Tensor(rays))
     t_hit = ans["t_hit"].numpy()
     hit = np.isfinite(t_hit)
     prim = ans["primitive_ids"].numpy()[hit].astype(np.int64)
     d = dirs[hit]
-    # float64 refinement on the hit triangle's plane: t = n·p0 / n·d (ray origin at the lens)
+    o = origins[hit]
+    # float64 refinement on the hit triangle's plane: t = (n·p0 - n·o) / n·d
     v0, v1, v2 = verts_c[tris[:, 0]], verts_c[tris[:, 1]], verts_c[tris[:, 2]]
     tri_n = np.cross(v1 - v0, v2 - v0)  # per triangle (T is small), then gathered per hit
     tri_c = np.einsum("ij,ij->i", tri_n, v0)
     n = tri_n[prim]
     denom = np.einsum("ij,ij->i", n, d)
     good = np.abs(denom) > 1e-12
-    t = np.where(good, tri_c[prim] / np.where(good, denom, 1.0), t_hit[hit])
-    pts = d * t[:, None]
+    t = np.where(good, (tri_c[prim] - np.einsum("ij,ij->i", n, o)) / np.where(good, denom, 1.0), t_hit[hit])
+    pts = o + d * t[:, None]
     # front-facing surfaces only (the camera sees a surface whose normal points back at it)
     front = denom < 0
     pts, d = pts[front], d[front]

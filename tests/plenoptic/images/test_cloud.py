@@ -126,3 +126,38 @@ def test_sample_depth_at_dots_median_and_missing():
     assert d.n_interior[0] == sum(2 * int(np.floor(np.sqrt(4.2**2 - k * k))) + 1 for k in range(-4, 5))
     assert not d.has_depth[1] and d.n_pixels[1] == 0 and d.n_without_depth == 1
     assert d.v[2] == 4.0 and d.n_pixels[2] == d.n_interior[2] - 1  # the NaN pixel is left out
+
+
+@pytest.mark.parametrize("terms", ["all", "none"])
+def test_fused_kernel_matches_to_metric_checked_point_by_point(terms):
+    """The numba pass gives the points and flags of the numpy chain (to_metric_checked) on every
+    pixel, including the flag boundaries: v just inside/outside v_min's allowance, NaN, inf, and
+    image distances at or inside the focal length (behind the lens)."""
+    cam = _camera(64, 48)
+    if terms == "none":  # B large enough that z_III = f_L at a positive v: the behind-lens flag is reachable
+        cam = default_camera().replace(sensor_size_px=(64, 48), mla_sensor_distance_mm=0.5, min_virtual_depth=0.1)
+    rng = np.random.default_rng(3)
+    vmap = rng.uniform(2.0, 14.0, (48, 64))
+    vmin = cam.min_virtual_depth
+    vmap[0, :8] = [vmin, vmin - 5e-10, vmin - 2e-9, np.nan, np.inf, -np.inf, 0.5 * vmin, vmin + 1e-12]
+    if terms == "none":  # without terms z_III = v B + b_L0 = f_L here: no real object there or below
+        v_at_f = (cam.focal_length_mm - cam.mla_lens_distance_mm) / cam.mla_sensor_distance_mm
+        vmap[24, 30:33] = [v_at_f, 0.5 * (v_at_f + vmin), v_at_f + 1e-3]
+    cloud = cloud_from_depth_map(cam, vmap, workers=2)
+    h, w = vmap.shape
+    yy, xx = np.mgrid[0:h, 0:w].astype(float)
+    ref, st = cam.to_metric_checked(xx.ravel(), yy.ravel(), vmap.ravel())
+    np.testing.assert_array_equal(cloud.status.ravel(), st)
+    assert set(st.tolist()) >= ({0, 1, 2, 3} if terms == "none" else {0, 1, 2})  # the boundaries are hit
+    np.testing.assert_array_equal(np.isnan(cloud.points_mm.reshape(-1, 3)), np.isnan(ref))
+    # same operations in the same order: equal to rounding (1e-12 mm on ~1e3 mm coordinates)
+    assert np.nanmax(np.abs(cloud.points_mm.reshape(-1, 3) - ref)) <= 1e-12
+
+
+def test_result_does_not_depend_on_the_number_of_threads():
+    cam = _camera()
+    vmap = _plane_map(cam, [0.1, 0, 1], 650.0)
+    one = cloud_from_depth_map(cam, vmap, workers=1)
+    two = cloud_from_depth_map(cam, vmap, workers=2)
+    np.testing.assert_array_equal(one.points_mm, two.points_mm)  # each pixel is computed alone
+    np.testing.assert_array_equal(one.status, two.status)
