@@ -25,6 +25,7 @@ __all__ = [
     "face_std_figure",
     "error_vs_distance_figure",
     "deviation_map_figure",
+    "depth_map_figure",
     "benchmark_figures",
     "svg_wrapping_png",
 ]
@@ -307,3 +308,30 @@ def benchmark_figures(results_dir: Any) -> list[Figure]:
             _finish(fig, f"bench_{csv.stem}", f"Speed vs accuracy: {csv.stem}", f"From {csv.name}: {ec} against {tc}.")
         )
     return out
+
+
+def depth_map_figure(virtual_depth: np.ndarray, *, name: str = "depth_map", title: str = "virtual depth") -> Figure:
+    """A virtual-depth map as an image (viridis; no depth in light grey).
+
+    Parameters
+    ----------
+    virtual_depth : ndarray (H, W)
+        NaN where the map has no depth.
+    name, title : str
+        File stem and title.
+    """
+    import matplotlib
+
+    plt = _plt()
+    v = np.asarray(virtual_depth, dtype=np.float64)
+    step = max(1, int(np.ceil(max(v.shape) / 800)))  # a screen's worth of pixels is enough to look at
+    cmap = matplotlib.colormaps["viridis"].copy()
+    cmap.set_bad("0.85")
+    fig, ax = plt.subplots(figsize=(7.0, 4.6))
+    im = ax.imshow(np.ma.masked_invalid(v[::step, ::step]), cmap=cmap, extent=(0, v.shape[1], v.shape[0], 0))
+    fig.colorbar(im, ax=ax, label="virtual depth v")
+    ax.set_xlabel("x [px]")
+    ax.set_ylabel("y [px]")
+    share = float(np.isfinite(v).mean()) if v.size else 0.0
+    ax.set_title(title)
+    return _finish(fig, name, title, f"Virtual depth per pixel; {share:.0%} of the pixels have depth (grey: none).")

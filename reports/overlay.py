@@ -66,5 +66,5 @@ def detection_overlay(
         draw.rectangle([0, 0, w, 14 * scale], fill=(0, 0, 0))
         draw.text((4, 2), caption, fill=(255, 255, 255))
     buf = io.BytesIO()
-    im.save(buf, format="PNG")
+    im.save(buf, format="PNG", compress_level=1)  # lossless; the default level took twice as long
     return atomic_write_bytes(path, buf.getvalue(), overwrite=overwrite, protected=protected)

@@ -123,8 +123,11 @@ def _on_plane(xp, yp, vv, prm, rot, n, d, vmin):  # pragma: no cover - compiled
 
 
 @njit(parallel=True, cache=True, error_model="numpy")
-def plane_hits(x, y, prm, rot, n, d, vmin, v0, tol, max_iter, pts, v_out, conv):  # pragma: no cover - compiled
-    """Secant on ``n . P(x, y, v) = d`` per pixel from ``v0, v0 + 1`` (see ``pixel_points_on_plane``)."""
+def plane_hits(x, y, prm, rot, pose, vmin, v0, tol, max_iter, uv, v_out, conv):  # pragma: no cover - compiled
+    """Secant on ``n . P(x, y, v) = d`` per pixel from ``v0, v0 + 1`` (see ``pixel_points_on_plane``);
+    ``pose`` is camera_from_target (the plane is its z = 0), ``uv`` the point in the target frame."""
+    n = np.ascontiguousarray(pose[:3, 2])
+    d = n[0] * pose[0, 3] + n[1] * pose[1, 3] + n[2] * pose[2, 3]
     for k in prange(x.size):
         va, vb = v0, v0 + 1.0
         fa, _, _, _ = _on_plane(x[k], y[k], va, prm, rot, n, d, vmin)
@@ -141,7 +144,7 @@ def plane_hits(x, y, prm, rot, n, d, vmin, v0, tol, max_iter, pts, v_out, conv):
                 break
             va, fa, vb, fb = vb, fb, vc, fc
         v_out[k] = vo
-        pts[k, 0] = ox
-        pts[k, 1] = oy
-        pts[k, 2] = oz
-        conv[k] = done
+        ox, oy, oz = ox - pose[0, 3], oy - pose[1, 3], oz - pose[2, 3]  # target_from_camera: R^T (p - t)
+        uv[k, 0] = pose[0, 0] * ox + pose[1, 0] * oy + pose[2, 0] * oz
+        uv[k, 1] = pose[0, 1] * ox + pose[1, 1] * oy + pose[2, 1] * oz
+        conv[k] = done and math.isfinite(uv[k, 0]) and math.isfinite(uv[k, 1])

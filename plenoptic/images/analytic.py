@@ -144,23 +144,19 @@ def pixel_points_on_plane(
     """
     from plenoptic.images._kernels import model_params, plane_hits  # numba: compiled when first used
 
-    t = _check_pose(camera_from_target)
-    n = np.ascontiguousarray(t[:3, 2])
-    d = float(n @ t[:3, 3])
+    t = np.ascontiguousarray(_check_pose(camera_from_target))
     x = np.ascontiguousarray(x_px, dtype=np.float64).ravel()
     y = np.ascontiguousarray(y_px, dtype=np.float64).ravel()
     if x.shape != y.shape:
         raise ValueError(f"x_px, y_px: expected arrays of one length, got {x.size} and {y.size}")
     prm, rot = model_params(model, 0.0)
-    pb = np.empty((x.size, 3))
+    uv = np.empty((x.size, 2))
     vb = np.empty(x.size)
-    conv = np.empty(x.size, dtype=np.bool_)
+    ok = np.empty(x.size, dtype=np.bool_)
     # per pixel the secant of the docstring, in one compiled pass (numpy's version spent 1.5 s of a
     # 4.5 s capture re-indexing the pixels still iterating)
-    plane_hits(x, y, prm, rot, n, d, float(model.min_virtual_depth), float(v0), _TOL_V, _MAX_ITER, pb, vb, conv)
-    q = (pb - t[:3, 3]) @ t[:3, :3]  # target_from_camera applied: R^T (p - t)
-    ok = conv & np.isfinite(q).all(axis=1)
-    return q[:, :2], vb, ok
+    plane_hits(x, y, prm, rot, t, float(model.min_virtual_depth), float(v0), _TOL_V, _MAX_ITER, uv, vb, ok)
+    return uv, vb, ok
 
 
 def render_dot_grid_capture(

@@ -249,6 +249,8 @@ def write_image(path: str | os.PathLike, array: np.ndarray, *, bit_depth: int = 
         from PIL import Image
 
         with atomic_output(p, overwrite=overwrite) as tmp:
-            Image.fromarray(a).save(tmp, format="PNG")
+            # zlib level 1: lossless all the same; Pillow's default (6) took twice as long on the
+            # demo's 2.3 MP images for files 2-20 % smaller
+            Image.fromarray(a).save(tmp, format="PNG", compress_level=1)
         return p
     raise ImageWriteError(f"{p}: unsupported suffix {p.suffix!r}; expected .png, .tif or .tiff")

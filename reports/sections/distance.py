@@ -137,4 +137,41 @@ def calibration(run: RunTables) -> list[ReportContent]:
             tables=[ReportTable(t, transpose=True, digits=digits, fold=False, csv="tables/calibration.csv")],
             order=0,
         )
+    ] + _camera_files(run)
+
+
+def _camera_files(run: RunTables) -> list[ReportContent]:
+    """The files the calibration and the clouds came from: one detection overlay, one depth map."""
+    figures = [
+        ReportFigure(p, title=title, caption=caption, name=name, width="half")
+        for name, title, caption in (
+            ("calibration_detection", "Detected dots of a calibration image",
+             "plenometry detect: each dot's centre, circle and row,col id; the orientation mark in orange."),
+            ("depth_map", "Virtual-depth map of an acquisition",
+             "What plenometry project turned into the first assessed cloud (grey: no depth)."),
+        )
+        if (p := run.figure_path(name)) is not None
+    ]  # fmt: skip
+    det = run.table("calibration_detection")
+    if not figures and det is None:
+        return []
+    tables = []
+    if det is not None and len(det):
+        cols = [c for c in ("distance_mm", "pose", "status", "dots", "with_depth", "centre_rms_px",
+                                  "centre_vs_grid_rms_px")
+                if c in det.columns]  # fmt: skip
+        tables.append(ReportTable(det, columns=cols, csv="tables/calibration_detection.csv"))
+    return [
+        ReportContent(
+            slot="calibration",
+            title="From the camera's files",
+            text="The calibration images were detected (plenometry detect) and calibrated (plenometry calibrate); "
+            "each acquisition's virtual-depth map was projected (plenometry project) with its distance's "
+            "calibration. centre rms: detected dot centres against the exact projections of the drawn dots (what "
+            "detection adds) and of the nominal grid (what the calibration sees: detection plus the scene's per-dot "
+            "displacement of the total-focus image).",
+            tables=tables,
+            figures=figures,
+            order=10,
+        )
     ]

@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -53,11 +53,14 @@ class DemoResult:
 
 @dataclass
 class _Simulated:
-    """The simulation stage's output: exports, their calibrations and the seeds used."""
+    """The simulation stage's output: exports, their calibrations and the seeds used; the file
+    path adds report figures (name -> PNG path or bytes) and tables."""
 
     files: list[Path]
     calibrations: dict[float, Any]
     seeds: dict[str, Any]
+    images: dict[str, Any] = field(default_factory=dict)
+    tables: dict[str, pd.DataFrame] = field(default_factory=dict)
 
 
 def calibration_sigma_px(distance_mm: float, table: dict | None = None) -> float:
@@ -127,6 +130,9 @@ def _prepare_out_dir(out_dir: str | Path) -> tuple[Path, Path]:
         stale = acq_dir / "manifest.json"
         if stale.exists():
             stale.unlink()
+    if (out / "maps").is_dir():  # the file path's depth maps and total-focus images
+        for old in (out / "maps").glob("d*mm_[0-9][0-9][0-9]*"):
+            old.unlink()
     return out, acq_dir
 
 
@@ -200,6 +206,38 @@ def _simulate(
         sim.files += [acq_dir / f"{prefix}_{i + 1:03d}.pcd" for i in range(config.acquisitions)]
     prog("calibrate", n_dist, n_dist)
     return sim
+
+
+def _simulate_files(
+    camera: Any, truth: Any, spec: Any, sc: dict, config: DemoConfig, acq_dir: Path, prog: ProgressFn
+) -> _Simulated:
+    """The camera's files and the user's commands on them (:func:`reports.workflows.file_demo.demo_files`):
+    circle-grid shots → ``detect`` → ``calibrate``; virtual-depth maps → ``project`` → the PCDs assessed."""
+    from reports.figures import depth_map_figure
+    from reports.workflows.file_demo import demo_files
+
+    res = demo_files(
+        camera, truth, spec, sc, acq_dir.parent, distances_mm=config.distances_mm, acquisitions=config.acquisitions,
+        seed=int(config.seed), calibration_sigma_px=lambda d: calibration_sigma_px(d, sc["calibration_sigma_px"]),
+        conditions=lambda d: _run_conditions(config, d), progress=prog,
+    )  # fmt: skip
+    sim = _Simulated(files=res.files, calibrations=res.calibrations, seeds=res.seeds)
+    sim.tables["calibration_detection"] = res.detection
+    first = next((paths[0] for paths in res.overlays.values() if paths), None)
+    if first is not None:
+        sim.images["calibration_detection"] = first
+    if res.depth_maps:
+        from plenoptic import read_depth_map
+
+        dm = read_depth_map(res.depth_maps[0])
+        sim.images["depth_map"] = depth_map_figure(dm.virtual_depth, title=f"{dm.path.name}: virtual depth v").png
+    return sim
+
+
+#: How the demo's camera gets to the clouds it assesses: ``files`` (the default, what a user does
+#: with a camera's files) or ``direct`` (the simulator's shortcut: calibration from exact dot
+#: observations plus noise, clouds written straight; kept for tests)
+_SIMULATORS = {"files": _simulate_files, "direct": _simulate}
 
 
 def _assess(files: list[Path], truth: Any, config: DemoConfig, prog: ProgressFn) -> Any:
@@ -284,6 +322,7 @@ def _write_demo_report(
         "refocus": refocus_table(),
         "calibration": _calibration_table(sim.calibrations, camera),
         **validity_tables(parameters.get("scene")),
+        **sim.tables,
     }
     notes = [_camera_note(camera)]
     tables = _comparison_tables(batch.faces, camera, notes)
@@ -325,6 +364,7 @@ def _write_demo_report(
         inputs=sim.files,
         benchmark_dir=benchmark_dir,
         sections=sections,
+        images=sim.images,
         notes=notes,
         pdf=True,
     )
@@ -337,6 +377,7 @@ def run_demo(
     progress: ProgressFn | None = None,
     benchmark_dir: str | Path | None = None,
     overwrite: bool = False,
+    via: str = "files",
 ) -> DemoResult:
     """Run the thesis experiment end to end and write the report into ``out_dir``.
 
@@ -353,6 +394,10 @@ def run_demo(
         Benchmark CSVs to chart (default: ``benchmarks/results`` of the source tree if present).
     overwrite : bool, default False
         Replace an earlier demo's outputs in ``out_dir`` (its stale figures are removed).
+    via : {"files", "direct"}, default "files"
+        ``files``: the camera's files (circle-grid images, virtual-depth maps) walk detect →
+        calibrate → project → assess, as a user's do; ``direct``: the simulator's shortcut (exact
+        dot observations plus noise, clouds written straight), for tests.
 
     Returns
     -------
@@ -360,14 +405,21 @@ def run_demo(
     """
     from reports.workflows.outputs import output_dir
 
+    if via not in _SIMULATORS:
+        raise ValueError(f"via: expected one of {sorted(_SIMULATORS)}, got {via!r}")
+
     config = config or DemoConfig()
     config.validate()
     with output_dir(out_dir, "demo", overwrite=overwrite):
-        return _run_demo(out_dir, config, progress, benchmark_dir)
+        return _run_demo(out_dir, config, progress, benchmark_dir, via)
 
 
 def _run_demo(
-    out_dir: str | Path, config: DemoConfig, progress: ProgressFn | None, benchmark_dir: str | Path | None
+    out_dir: str | Path,
+    config: DemoConfig,
+    progress: ProgressFn | None,
+    benchmark_dir: str | Path | None,
+    via: str = "files",
 ) -> DemoResult:
     from plenoptic import thesis_camera
     from reports.report import summarize
@@ -383,7 +435,7 @@ def _run_demo(
     camera = thesis_camera(sc, pixel_stride=int(config.pixel_stride))
 
     t0 = time.perf_counter()
-    sim = _simulate(camera, truth, spec, sc, config, acq_dir, prog)
+    sim = _SIMULATORS[via](camera, truth, spec, sc, config, acq_dir, prog)
     timings["simulate_s"] = time.perf_counter() - t0
 
     t0 = time.perf_counter()

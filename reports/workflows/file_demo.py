@@ -199,3 +199,318 @@ def run_file_demo(
         n_acquisitions=len(maps),
         calibration_mean_distance_mm=quality,
     )
+
+
+# ---------------------------------------------------------------------------- the main demo's files
+@dataclass
+class DemoFiles:
+    """What :func:`demo_files` wrote and ran, per distance.
+
+    Attributes
+    ----------
+    files : list of Path
+        The projected clouds (``acquisitions/dDmm_NNN.pcd``), in order, with their manifest.
+    calibrations : dict of float to plenoptic.CameraCalibration
+        The calibration made from each distance's detected images (``mode = "calibrated"``).
+    seeds : dict
+        Root seed and, per distance, the calibration and capture streams.
+    overlays : dict of float to list of Path
+        The detection overlays of each distance's calibration images.
+    depth_maps : list of Path
+        The acquisitions' virtual-depth maps (``maps/dDmm_NNN.tif``), aligned with ``files``.
+    detection : pandas.DataFrame
+        Per calibration image: ``distance_mm`` plus the columns of ``DetectionOutput.images``
+        and ``centre_rms_px`` (detected vs exact projected centres: what detection added).
+    """
+
+    files: list[Path]
+    calibrations: dict
+    seeds: dict
+    overlays: dict
+    depth_maps: list[Path]
+    detection: Any
+
+
+def _dot_errors(camera: Any, spec: Any, pose: np.ndarray, sigma_px: float, sigma_v: float, gen: np.random.Generator):
+    """Per-dot errors of one calibration shot: a lateral displacement (``sigma_px`` in the image,
+    turned into target mm by the local scale ``pixel_size (Z - f) / f`` of the zero-term chain)
+    and a virtual-depth error (``sigma_v`` at v = 2)."""
+    from plenoptic import PlanarDotGrid
+
+    grid = _grid_numbers(spec)
+    m = camera.model
+    z = (grid.centres_mm() @ pose[:3, :3].T + pose[:3, 3])[:, 2]
+    mm_per_px = m.pixel_size_mm * (z - m.focal_length_mm) / m.focal_length_mm
+    offsets = gen.normal(0.0, float(sigma_px), (z.size, 2)) * mm_per_px[:, None]
+    dv = gen.normal(0.0, float(sigma_v), z.size)
+    return PlanarDotGrid(**{**grid.__dict__, "offsets_mm": offsets}), dv
+
+
+def _calibration_shots(camera, spec, dist, poses, sigma_px, sigma_v, cdir, gen):
+    """Render, write and return (images, depth maps, exact projected centres) of one distance."""
+    from plenoptic import render_dot_grid_capture, write_depth_map, write_image
+
+    images, depths, exact = [], [], []
+    grid0 = _grid_numbers(spec)
+    for k, pose in enumerate(poses):
+        grid, dv = _dot_errors(camera, spec, pose, sigma_px, sigma_v, gen)
+        cap = render_dot_grid_capture(
+            camera.model, grid, pose, blur_sigma_px=_SHOT_BLUR_PX, noise_sigma=_SHOT_NOISE,
+            sigma_v=float(np.nan_to_num(camera.sigma_v(np.array([2.0]))[0])), dot_depth_offsets=dv,
+            rng=int(gen.integers(2**31)),
+        )  # fmt: skip
+        images.append(write_image(cdir / f"shot_{k:02d}.png", cap.total_focus * 65535, bit_depth=16, overwrite=True))
+        depths.append(write_depth_map(cdir / f"shot_{k:02d}_depth.tif", cap.virtual_depth, overwrite=True))
+        drawn = grid0.centres_mm() + np.column_stack([grid.offsets_mm, np.zeros(len(grid.offsets_mm))])
+        both = []
+        for c in (drawn, grid0.centres_mm()):  # the drawn dots, the nominal grid
+            xp, yp, _ = camera.model.to_virtual(c @ pose[:3, :3].T + pose[:3, 3])
+            both.append(np.column_stack([xp, yp]))
+        exact.append(both)
+    return images, depths, exact
+
+
+#: Blur (px) and noise (of full scale) of the rendered calibration shots: a sharp total-focus image
+#: of good contrast; the per-dot displacement carries the scene's calibration noise
+_SHOT_BLUR_PX = 0.8
+_SHOT_NOISE = 0.005
+
+
+def _nominal(model: Any) -> Any:
+    """The calibration's start: the lens's datasheet values a few per cent off and an ideal lens
+    (every optional term zero), as :func:`plenoptic.camera_calibration` starts."""
+    from plenoptic import ProjectionModel
+
+    return ProjectionModel(  # the optional terms keep their default: zero
+        focal_length_mm=model.focal_length_mm * 1.02,
+        focus_distance_mm=model.focus_distance_mm * 1.03,
+        mla_sensor_distance_mm=model.mla_sensor_distance_mm * 1.05,
+        pixel_size_mm=model.pixel_size_mm,
+        principal_point_px=model.principal_point_px,
+        sensor_size_px=model.sensor_size_px,
+        min_virtual_depth=model.min_virtual_depth,
+    )
+
+
+def _calibrate_from_images(camera, spec, scene, dist, sigma_px, cdir, gen, progress):
+    """``plenometry detect`` then ``plenometry calibrate`` on one distance's rendered shots."""
+    import pandas as pd
+
+    from plenoptic import CameraCalibration, ProjectionModel, calibrate, target_poses
+    from reports.workflows.detect import detect_images
+
+    n_poses = int(scene["calibration_poses"])
+    sigma_v = float(scene["calibration_sigma_v"])
+    poses = target_poses(n_poses, model=camera.model, distance_mm=float(dist), rng=int(gen.integers(2**31)))
+    images, depths, exact = _calibration_shots(camera, spec, dist, poses, sigma_px, sigma_v, cdir, gen)
+    nominal = _nominal(camera.model)
+    nominal_path = nominal.to_toml(cdir / "camera_nominal.toml", overwrite=True)
+    progress("detect", 0, len(images))
+    det = detect_images(
+        images, spec, depth_maps=depths, out=cdir / "observations.csv", camera=ProjectionModel.from_toml(nominal_path),
+        overwrite=True, progress=lambda done, n, name: progress("detect", done, n),
+    )  # fmt: skip
+    table = det.images.copy()
+    obs = det.observations
+    rms = {"centre_rms_px": [], "centre_vs_grid_rms_px": []}
+    for k, pair in enumerate(exact):
+        o = obs[obs["pose"] == k]
+        idx = (o["row"] * spec.cols + o["col"]).to_numpy()
+        for key, ex in zip(rms, pair):
+            err = np.hypot(o["x_px"].to_numpy() - ex[idx, 0], o["y_px"].to_numpy() - ex[idx, 1])
+            rms[key].append(float(np.sqrt(np.mean(err**2))) if err.size else float("nan"))
+    for key, values in rms.items():
+        table[key] = values
+    table.insert(0, "distance_mm", float(dist))
+    res = calibrate(det.path, nominal, terms=scene["calibration_terms"], sigma_px=max(sigma_px, 1e-3),
+                    sigma_v=max(sigma_v, 1e-5))  # fmt: skip
+    cov = res.parameter_covariance()
+    res.model.to_toml(
+        cdir / "camera.toml", overwrite=True, calibration_info=res.calibration_info(str(det.path)), covariance=cov
+    )
+    quality = {key: float(getattr(res, key)) for key in ("mean_distance_mm", "std_distance_mm", "max_distance_mm")}
+    cal = CameraCalibration(
+        model=res.model, mode="calibrated", quality=quality, covariance=cov,
+        parameters={
+            "distance_mm": float(dist), "n_poses": n_poses, "sigma_px": float(sigma_px), "sigma_v": sigma_v,
+            "source": "files", "n_observations": int(len(obs)), "camera_file": str(cdir / "camera.toml"),
+        },
+    )  # fmt: skip
+    overlays = [Path(p) for p in table.get("overlay", pd.Series(dtype=str)).dropna()]
+    return cal, overlays, table
+
+
+def _total_focus(camera: Any, view: Any, texture_seed: int) -> np.ndarray:
+    """The total-focus image (8-bit) of a board view: the print's contrast field at each ray's hit,
+    one sample per ``pixel_stride``² block (repeated to the sensor size), background elsewhere."""
+    k = int(camera.pixel_stride)
+    w, h = camera.model.sensor_size_px
+    small = np.full(((h + k - 1) // k, (w + k - 1) // k), 0.15)
+    c = view.contrast(camera.dropout_scale_mm, texture_seed)
+    small[np.rint(view.y_px / k).astype(int), np.rint(view.x_px / k).astype(int)] = np.clip(0.55 + 0.15 * c, 0, 1)
+    return np.rint(np.repeat(np.repeat(small, k, axis=0), k, axis=1)[:h, :w] * 255)
+
+
+def _acquisition_maps(camera, truth, pose, dist, count, gen, texture_seed, maps_dir, progress):
+    """Capture ``count`` acquisitions through the TRUE optics and write what the camera hands
+    over: per acquisition the virtual-depth map (``dDmm_NNN.tif``) and the total-focus image."""
+    from plenoptic import acquire, depth_map_from_points, iter_capture, render_truth, write_depth_map, write_image
+
+    prefix = f"d{float(dist):g}mm"
+    jitter = camera.pose_jitter_mm > 0 or camera.pose_jitter_rad > 0
+    view = render_truth(camera, truth, pose)
+    # the same draws as iter_capture (one nominal view when the board does not move)
+    acqs = (
+        iter_capture(camera, truth, pose, count=count, calibration=camera.model, rng=gen, texture_seed=texture_seed)
+        if jitter
+        else (acquire(camera, view, camera.model, gen, texture_seed=texture_seed) for _ in range(count))
+    )
+    tf = _total_focus(camera, view, texture_seed)
+    maps, entries = [], []
+    for i, acq in enumerate(acqs):
+        name = f"{prefix}_{i + 1:03d}"
+        vmap, n_dropped = depth_map_from_points(camera.model, acq.points_mm)
+        maps.append(write_depth_map(maps_dir / f"{name}.tif", vmap, overwrite=True))
+        write_image(maps_dir / f"{name}_total_focus.png", tf, bit_depth=8, overwrite=True)
+        entries.append(
+            {"board_from_camera": np.asarray(acq.board_from_camera).tolist(), "seed": acq.seed,
+             "counts": {**acq.counts, "n_not_on_map": n_dropped}}
+        )  # fmt: skip
+        progress(f"simulate {float(dist):g} mm", i + 1, count)
+    return maps, entries
+
+
+def _write_manifest(acq_dir: Path, entries: list[dict], runs: dict, board_spec: Any) -> Path:
+    """``acquisitions/manifest.json`` in the simulator's format (what ``assess`` reads per file)."""
+    import hashlib
+
+    from _plenometry import atomic_write_bytes, jsonable
+
+    for e in entries:
+        e["sha256"] = hashlib.sha256((acq_dir / e["file"]).read_bytes()).hexdigest()
+    manifest = {
+        "format": "plenometry-simulation/1",
+        "units": "mm",
+        "frame": "camera (origin main lens, +z to the scene)",
+        "board": jsonable(board_spec.to_dict()),
+        "runs": jsonable(runs),
+        "acquisitions": sorted(entries, key=lambda e: e["file"]),
+    }
+    path = acq_dir / "manifest.json"
+    atomic_write_bytes(path, (json.dumps(jsonable(manifest), indent=2) + "\n").encode(), overwrite=True)
+    return path
+
+
+def demo_files(
+    camera: Any,
+    truth: Any,
+    board_spec: Any,
+    scene: dict,
+    out_dir: str | Path,
+    *,
+    distances_mm: Sequence[float],
+    acquisitions: int,
+    seed: int,
+    calibration_sigma_px: Callable[[float], float],
+    conditions: Callable[[float], dict],
+    progress: Callable[[str, int, int], None] | None = None,
+    texture_seed: int = 12345,
+) -> DemoFiles:
+    """The demo's camera files and the commands a user runs on them, per distance.
+
+    1. ``calibration/dDmm/shot_NN.png`` + ``shot_NN_depth.tif``: circle-grid captures at
+       ``scene["calibration_poses"]`` poses through the true optics
+       (:func:`plenoptic.render_dot_grid_capture`); each dot is displaced by
+       ``calibration_sigma_px(D)`` px and its depth errs by ``calibration_sigma_v`` (the scene's
+       fitted calibration noise, as the direct path draws it, here put into the files);
+    2. ``plenometry detect`` (:func:`reports.workflows.detect.detect_images`) →
+       ``observations.csv`` + overlays; ``plenometry calibrate`` (:func:`plenoptic.calibrate`) from
+       ``camera_nominal.toml`` → ``camera.toml``;
+    3. ``maps/dDmm_NNN.tif`` (+ ``_total_focus.png``): the board's virtual-depth maps through the
+       true optics with the camera's noise (:func:`plenoptic.acquire`, then
+       :func:`plenoptic.depth_map_from_points`);
+    4. ``plenometry project`` (:func:`reports.workflows.project.project_maps`) with that
+       distance's ``camera.toml`` → ``acquisitions/dDmm_NNN.pcd``, and their manifest.
+
+    Parameters
+    ----------
+    camera : SimulatedCamera
+        The true camera (optics and noise).
+    truth : BoardTruth
+    board_spec : BoardSpec
+    scene : dict
+        The effective scene (:data:`plenoptic.THESIS_SCENE` keys).
+    out_dir : path
+        The demo's output directory (``calibration/``, ``maps/``, ``acquisitions/`` go in it).
+    distances_mm : sequence of float
+    acquisitions : int
+        Per distance.
+    seed : int
+        Root seed: two streams per distance (calibration, capture), as the direct path.
+    calibration_sigma_px : callable(distance_mm) -> float
+        The calibration's dot-detection noise at a distance (px).
+    conditions : callable(distance_mm) -> dict
+        The run's recorded conditions (ISO 5725).
+    progress : callable(stage, done, total), optional
+    texture_seed : int, default 12345
+
+    Returns
+    -------
+    DemoFiles
+    """
+    import pandas as pd
+
+    from plenoptic import ProjectionModel, board_pose
+    from reports.workflows.project import project_maps
+    from targets import CircleGridSpec
+
+    grid = CircleGridSpec()
+    out = Path(out_dir)
+    prog = progress or (lambda *_: None)
+    acq_dir, maps_dir = out / "acquisitions", out / "maps"
+    maps_dir.mkdir(parents=True, exist_ok=True)
+    streams = np.random.SeedSequence(int(seed)).spawn(2 * len(distances_mm))
+    result = DemoFiles(files=[], calibrations={}, seeds={"root": int(seed), "texture_seed": texture_seed},
+                       overlays={}, depth_maps=[], detection=None)  # fmt: skip
+    tilt = (float(scene["tilt_x_rad"]), float(scene["tilt_y_rad"]))
+    entries, runs, tables = [], {}, []
+    for k, dist in enumerate(float(d) for d in distances_mm):
+        prefix = f"d{dist:g}mm"
+        cdir = out / "calibration" / prefix
+        cdir.mkdir(parents=True, exist_ok=True)
+        prog("calibrate", k, len(distances_mm))
+        cal, overlays, table = _calibrate_from_images(
+            camera, grid, scene, dist, calibration_sigma_px(dist), cdir,
+            np.random.default_rng(streams[2 * k]), prog,
+        )  # fmt: skip
+        result.calibrations[dist], result.overlays[dist] = cal, overlays
+        tables.append(table)
+        cap = streams[2 * k + 1]
+        result.seeds[prefix] = {"capture_entropy": str(cap.entropy), "capture_spawn_key": list(cap.spawn_key)}
+        pose = board_pose(truth, dist, tilt_x_rad=tilt[0], tilt_y_rad=tilt[1])
+        maps, acq_entries = _acquisition_maps(
+            camera, truth, pose, dist, int(acquisitions), np.random.default_rng(cap), texture_seed, maps_dir, prog
+        )
+        prog("project", 0, len(maps))
+        proj = project_maps(maps, ProjectionModel.from_toml(cdir / "camera.toml"), acq_dir,
+                            pixel_stride=int(camera.pixel_stride), overwrite=True)  # fmt: skip
+        prog("project", len(maps), len(maps))
+        for m, e, row in zip(maps, acq_entries, proj.table.itertuples(index=False)):
+            if row.status != "ok":  # reported by project_maps; its cloud is not assessed
+                continue
+            name = Path(row.pcd).name
+            counts = {
+                c: int(getattr(row, c)) for c in ("ok", "no_depth", "below_v_min", "behind_lens", "outside_sensor")
+            }
+            e.update(file=name, distance_mm=dist, run=prefix, depth_map=str(m), conditions=conditions(dist))
+            e["counts"] = {**e["counts"], "projection": counts}
+            entries.append(e)
+            result.files.append(acq_dir / name)
+        result.depth_maps += maps
+        runs[prefix] = {"distance_mm": dist, "camera": camera.to_dict(), "calibration": cal.to_dict(),
+                        "seeds": result.seeds[prefix], "conditions": conditions(dist), "board_tilt_rad": list(tilt),
+                        "path": "files: detect -> calibrate -> project"}  # fmt: skip
+    prog("calibrate", len(distances_mm), len(distances_mm))
+    _write_manifest(acq_dir, entries, runs, board_spec)
+    result.detection = pd.concat(tables, ignore_index=True)
+    return result
