@@ -227,7 +227,11 @@ def render_dot_grid_capture(
     if blur_sigma_px > 0:
         from scipy.ndimage import gaussian_filter
 
-        img = gaussian_filter(img, blur_sigma_px, mode="nearest")
+        # off the window the image is the constant background, which the blur leaves as it is: blur
+        # the window grown by the kernel's reach (scipy truncates at 4 sigma) - the same values
+        r = int(np.ceil(4.0 * blur_sigma_px)) + 1
+        a0, a1, b0, b1 = max(0, y0 - 2 * r), min(h, y1 + 2 * r), max(0, x0 - 2 * r), min(w, x1 + 2 * r)
+        img[a0:a1, b0:b1] = gaussian_filter(img[a0:a1, b0:b1], blur_sigma_px, mode="nearest")
     if noise_sigma > 0:
         img = img + gen.normal(0.0, noise_sigma, img.shape)
     depth = np.full((h, w), np.nan)

@@ -377,18 +377,17 @@ def check_depth_map(
             depth_map.path,
         )
     v = depth_map.virtual_depth
-    valid = np.isfinite(v)
-    n_valid = int(valid.sum())
+    # no temporaries the size of the map beyond one mask: NaN compares false and fmin/fmax skip it
+    n_valid = int(np.count_nonzero(np.isfinite(v)))
     if n_valid == 0:
         raise DepthMapError(
             f"{name}: no pixel has a depth ({depth_map.n_nan} NaN, {depth_map.n_zero} zero of {v.size})",
             depth_map.path,
         )
     lo, hi = camera_virtual_depth_range(camera) if v_range is None else (float(v_range[0]), float(v_range[1]))
-    vv = v[valid]
-    below = int((vv < lo - 1e-9).sum())
-    above = int((vv > hi).sum())
-    vmin, vmax = float(vv.min()), float(vv.max())
+    below = int(np.count_nonzero(v < lo - 1e-9))
+    above = int(np.count_nonzero(v > hi))
+    vmin, vmax = float(np.fmin.reduce(v, axis=None)), float(np.fmax.reduce(v, axis=None))
     if below + above > max_outside_fraction * n_valid:
         raise DepthMapError(
             f"{name}: {below + above} of {n_valid} valid values ({(below + above) / n_valid:.0%}) lie outside the "

@@ -81,6 +81,9 @@ def project_cmd(
         None, "--depth-scale", help="Integer depth maps: v = raw * scale + offset."
     ),
     depth_offset: float | None = typer.Option(None, "--depth-offset", help="Integer depth maps: the offset."),
+    float64: bool = typer.Option(
+        False, "--float64", help="Store the points as float64 (exact round trips) instead of float32 (half the size)."
+    ),
     overwrite: bool = typer.Option(False, "--overwrite", help="Replace existing PCDs."),
 ) -> None:
     """Turn virtual-depth maps into metric point clouds through the calibrated projection model."""
@@ -97,6 +100,7 @@ def project_cmd(
         pixel_stride=pixel_stride,
         depth_scale=depth_scale,
         depth_offset=depth_offset,
+        pcd_dtype="f8" if float64 else "f4",
         overwrite=overwrite,
         on_skipped=_skipped,
     )

@@ -259,7 +259,8 @@ def _calibration_shots(camera, spec, dist, poses, sigma_px, sigma_v, cdir, gen):
             sigma_v=float(np.nan_to_num(camera.sigma_v(np.array([2.0]))[0])), dot_depth_offsets=dv,
             rng=int(gen.integers(2**31)),
         )  # fmt: skip
-        images.append(write_image(cdir / f"shot_{k:02d}.png", cap.total_focus * 65535, bit_depth=16, overwrite=True))
+        # 16-bit TIFF: uncompressed, written in a tenth of the time of a PNG
+        images.append(write_image(cdir / f"shot_{k:02d}.tif", cap.total_focus * 65535, bit_depth=16, overwrite=True))
         depths.append(write_depth_map(cdir / f"shot_{k:02d}_depth.tif", cap.virtual_depth, overwrite=True))
         drawn = grid0.centres_mm() + np.column_stack([grid.offsets_mm, np.zeros(len(grid.offsets_mm))])
         both = []

@@ -77,6 +77,7 @@ def project_maps(
     pixel_stride: int = 1,
     depth_scale: float | None = None,
     depth_offset: float | None = None,
+    pcd_dtype: str = "f4",
     overwrite: bool = False,
     on_skipped: Callable[[str, str, str], None] | None = None,
 ) -> ProjectionOutput:
@@ -91,6 +92,8 @@ def project_maps(
     pixel_stride : int, default 1
     depth_scale, depth_offset : float, optional
         Integer map decoding (else the sidecar).
+    pcd_dtype : {"f4", "f8"}, default "f4"
+        The PCD's coordinate type; ``f8`` keeps the points of ``to_metric`` bit for bit.
     overwrite : bool, default False
     on_skipped : callable(input, stage, message), optional
 
@@ -106,6 +109,8 @@ def project_maps(
     from _plenometry import atomic_write_bytes, pcd_bytes
     from plenoptic import ImageReadError, check_depth_map, cloud_from_depth_map, read_depth_map
 
+    if pcd_dtype not in ("f4", "f8"):
+        raise ValueError(f"pcd_dtype: expected 'f4' or 'f8', got {pcd_dtype!r}")
     paths = expand_map_inputs(maps)
     if not paths:
         raise ValueError("MAP: no depth-map files given")
@@ -133,7 +138,7 @@ def project_maps(
         cloud = cloud_from_depth_map(camera, dm.virtual_depth, pixel_stride=pixel_stride)
         h, w = cloud.status.shape
         target = out_dir / f"{path.stem}.pcd"
-        data = pcd_bytes(cloud.points_mm.reshape(-1, 3), dtype="f4", width=w, height=h)
+        data = pcd_bytes(cloud.points_mm.reshape(-1, 3), dtype=pcd_dtype, width=w, height=h)
         out_dir.mkdir(parents=True, exist_ok=True)
         atomic_write_bytes(target, data, overwrite=overwrite, protected=paths)
         row.update(pcd=str(target), width=w, height=h, **cloud.counts)

@@ -186,3 +186,49 @@ def test_demo_files_walks_detect_calibrate_project_assess(run_cli, tmp_path):
     # the thesis scene's depth distortion stays after a core-only calibration: ~1 mm at 450 mm
     # (seed 001 §4: 1.2 mm); far more would mean the file path broke something
     assert 0.2 < cad["mean_abs_relative_error_mm"] < 2.0
+
+
+def test_project_float64_reproduces_to_metric_to_1e9_mm(run_cli, shots, tmp_path):
+    """Issue 12 §5: a map made by to_virtual of a known surface comes back through `project` as
+    that surface (<= 1e-9 mm: float64 storage; float32 would round to ~3e-5 mm at 500 mm)."""
+    w, h = CAMERA.sensor_size_px
+    yy, xx = np.mgrid[0:h, 0:w].astype(float)
+    v_surface = 5.0 + 1.5 * np.sin(xx / 90.0) * np.cos(yy / 70.0)  # a wavy surface, 530-820 mm away
+    truth = CAMERA.to_metric(xx.ravel(), yy.ravel(), v_surface.ravel())
+    _, _, v_back = CAMERA.to_virtual(truth)
+    vmap = v_back.reshape(h, w)
+    vmap[100:140, 200:300] = np.nan  # a hole: no points there
+    m = write_depth_map(tmp_path / "wavy.npy", vmap)
+    r = run_cli("project", m, "--camera", shots / "camera.toml", "--out", tmp_path / "c", "--float64")
+    assert r.code == 0, r
+    from metrology.io import read_cloud
+
+    text = (tmp_path / "c" / "wavy.pcd").read_bytes()
+    assert b"SIZE 8 8 8" in text[:300] and b"WIDTH 960\nHEIGHT 600" in text[:300]  # organised, float64
+    head_end = text.index(b"DATA binary\n") + len(b"DATA binary\n")
+    pts = np.frombuffer(text[head_end:], dtype="<f8").reshape(-1, 3)
+    hole = np.zeros((h, w), bool)
+    hole[100:140, 200:300] = True
+    assert np.isnan(pts[hole.ravel()]).all()  # NaN holes give no points
+    assert np.abs(pts[~hole.ravel()] - truth[~hole.ravel()]).max() <= 1e-9
+    assert len(read_cloud(tmp_path / "c" / "wavy.pcd").points_mm) == (~hole).sum()  # readers drop the holes
+
+
+def test_detect_depth_map_of_another_size_is_reported_and_skipped(run_cli, shots, tmp_path):
+    """A depth map whose size differs from its image's: that image is skipped with a message
+    naming both; the others are processed."""
+    d = tmp_path / "imgs"
+    d.mkdir()
+    import shutil
+
+    for k in (0, 1):
+        shutil.copy(shots / f"shot{k}.png", d / f"shot{k}.png")
+    shutil.copy(shots / "shot0_depth.tif", d / "shot0_depth.tif")
+    write_depth_map(d / "shot1_depth.tif", np.full((300, 480), 5.0))
+    r = run_cli(
+        "detect", d / "shot0.png", d / "shot1.png", "--grid", shots / "grid.toml",
+        "--depth", d / "shot0_depth.tif", "--depth", d / "shot1_depth.tif", "--out", tmp_path / "obs.csv",
+    )  # fmt: skip
+    assert r.code == 0, r
+    assert "480 x 300 px but its image shot1.png is 960 x 600 px" in r.err
+    assert set(read_observations(tmp_path / "obs.csv")["pose"]) == {0}
