@@ -9,10 +9,12 @@ scale, 16-bit quantisation) — one factor varied at a time from a base pose (12
 3 seeds/poses per setting. Written to ``benchmarks/results/detection_accuracy.csv`` and
 ``detection_accuracy.png``.
 
-Speed: detection on a 12 MP (4000 x 3000) 8-bit image and ``cloud_from_depth_map`` of a
-12 MP virtual-depth map, as seconds (median of 3) and as ratios to baselines in the same run
-(one numpy pass over the image: ``img.astype(float32).sum()``; one scipy Gaussian filter,
-sigma 1, of the image; one numpy pass of the map's arithmetic ``x * 2 + y * 3 + v``).
+Speed: detection on a 12 MP (4000 x 3000) 8-bit image, ``cloud_from_depth_map`` of a 12 MP
+virtual-depth map, and the whole ``plenometry project`` workflow on it (read the float32 TIFF,
+check it, project, write the organised PCD), as seconds (median of 3) and as ratios to baselines
+in the same run (one numpy pass over the image: ``img.astype(float32).sum()``; one scipy Gaussian
+filter, sigma 1, of the image; one numpy pass of the map's arithmetic ``x * 2 + y * 3 + v``; the
+workflow's I/O alone: read the TIFF, write the PCD's bytes raw).
 Issue 12 targets: detection <= 0.5 s, projection <= 1 s. Written to
 ``benchmarks/results/detection_speed.csv``.
 """
@@ -151,9 +153,11 @@ def speed(spec):
     yy, xx = np.mgrid[0 : size[1], 0 : size[0]]
     vmap = 4.0 + 3.0 * np.sin(xx / 400.0) * np.cos(yy / 300.0)
     vmap[::7, ::5] = np.nan
+    cloud_from_depth_map(cam, vmap[:8, :8])  # compile (or load the cached kernel) outside the timing
     t_proj, cloud = timed(lambda: cloud_from_depth_map(cam, vmap))
     xf, yf = xx.astype(float).ravel(), yy.astype(float).ravel()
     t_arith, _ = timed(lambda: xf * 2 + yf * 3 + vmap.ravel())
+    t_flow, t_io = _project_workflow(cam, vmap)
     rows = [
         {
             "what": "detect 12 MP",
@@ -179,6 +183,22 @@ def speed(spec):
             "ratio": t_proj / t_arith,
             "target_s": 1.0,
         },
+        {
+            "what": "project workflow 12 MP (read TIFF, check, project, write PCD)",
+            "seconds": t_flow,
+            "baseline": "numpy pass",
+            "baseline_s": t_arith,
+            "ratio": t_flow / t_arith,
+            "target_s": 1.0,
+        },
+        {
+            "what": "project workflow 12 MP (read TIFF, check, project, write PCD)",
+            "seconds": t_flow,
+            "baseline": "read the TIFF + write the PCD's bytes raw",
+            "baseline_s": t_io,
+            "ratio": t_flow / t_io,
+            "target_s": 1.0,
+        },
     ]
     for r in rows:
         print(
@@ -186,6 +206,30 @@ def speed(spec):
         )
     print(f"  detected {len(det.dots)} dots; cloud counts {cloud.counts}")
     return rows
+
+
+def _project_workflow(cam, vmap):
+    """``plenometry project`` as a function on a 12 MP float32 TIFF: seconds, and the seconds of
+    its I/O alone (read the map, write as many bytes as the PCD holds) as a baseline."""
+    import tempfile
+
+    import tifffile
+
+    from plenoptic.images import write_depth_map
+    from reports.workflows.project import project_maps
+
+    with tempfile.TemporaryDirectory() as tmp:
+        tmp = Path(tmp)
+        m = write_depth_map(tmp / "map.tif", vmap)
+        t_flow, _ = timed(lambda: project_maps([m], cam, tmp / "out", overwrite=True))
+        payload = np.empty((vmap.size, 3), dtype=np.float32)
+
+        def io_only():
+            tifffile.imread(m)
+            payload.tofile(tmp / "raw.bin")
+
+        t_io, _ = timed(io_only)
+    return t_flow, t_io
 
 
 def write_csv(rows, path):
@@ -201,6 +245,8 @@ def main() -> int:
     spec = CircleGridSpec()
     sp = speed(spec)
     write_csv(sp, RESULTS / "detection_speed.csv")
+    if "--speed-only" in sys.argv:
+        return 0
     rows = accuracy(spec)
     write_csv(rows, RESULTS / "detection_accuracy.csv")
     plot(rows, RESULTS / "detection_accuracy.png")

@@ -156,8 +156,8 @@ def cloud_from_depth_map(
         outside = ~model.in_sensor(xrow[None, :], ys.astype(np.float64)[:, None])
         status[outside] = CloudStatus.OUTSIDE_SENSOR
         pts[outside] = np.nan
-    num = np.bincount(status.ravel(), minlength=max(STATUS_NAMES) + 1)
-    counts = {name: int(num[code]) for code, name in STATUS_NAMES.items()}
+    # one comparison per code: np.bincount casts the uint8 codes to int64 first (0.67 s of 12 MP)
+    counts = {name: int(np.count_nonzero(status == code)) for code, name in STATUS_NAMES.items()}
     return DepthCloud(
         points_mm=pts,
         x_px=xs,

@@ -38,6 +38,18 @@ def test_demo_quick_writes_the_report_and_prints_its_path_last(demo_run):
     # the report's provenance lists every export with its hash
     prov = json.loads((out / "manifest.json").read_text())
     assert len(prov["inputs"]) == 6 and all(len(i["sha256"]) == 64 for i in prov["inputs"])
+    # ... and the exports came from the camera's files, through detect -> calibrate -> project
+    for d in (450, 750):
+        cal = out / "calibration" / f"d{d}mm"
+        assert len(list(cal.glob("shot_*_depth.tif"))) == 8 and (cal / "camera.toml").is_file()
+        assert len(list((cal / "observations_overlays").glob("*_overlay.png"))) == 8
+        assert sorted(p.name for p in (out / "maps").glob(f"d{d}mm_*.tif")) == [
+            f"d{d}mm_{i:03d}.tif" for i in (1, 2, 3)
+        ]
+    assert all(e["depth_map"].endswith(".tif") for e in sim["acquisitions"])
+    for name in ("calibration_detection", "depth_map"):
+        assert (out / "figures" / f"{name}.png").is_file(), name
+    assert "From the camera" in (out / "report.html").read_text()
 
 
 @pytest.mark.slow
@@ -91,6 +103,14 @@ def test_demo_bad_config_is_refused_before_anything_is_written(tmp_path, change,
         DemoConfig(**change).validate()
     with pytest.raises(ValueError, match=name):
         run_demo(tmp_path / "out", DemoConfig.quick(**change))
+    assert not (tmp_path / "out").exists()
+
+
+def test_demo_unknown_path_is_refused(tmp_path):
+    from reports import DemoConfig, run_demo
+
+    with pytest.raises(ValueError, match="via: expected one of"):
+        run_demo(tmp_path / "out", DemoConfig.quick(), via="shortcut")
     assert not (tmp_path / "out").exists()
 
 
