@@ -45,7 +45,10 @@ def model_params(model, v_tol: float) -> tuple[np.ndarray, np.ndarray]:
 
 @njit(cache=True, inline="always", error_model="numpy")
 def _point(xp, yp, vv, prm, rot):  # pragma: no cover - compiled
-    """metric_raw of one point: (X, Y, Z, ok) with ok = in front of the lens and finite."""
+    """metric_raw of one point: (X, Y, Z, ok) with ok = in front of the lens and finite.
+
+    ``z_III`` is not returned; :func:`_on_plane` recomputes it from ``Z`` (``z_III = f Z / (Z - f)``).
+    """
     p, cx, cy, bb, bl0 = prm[0], prm[1], prm[2], prm[3], prm[4]
     x = (xp - cx) * p  # seed 001 eq. (2.13)
     y = (yp - cy) * p
@@ -110,16 +113,24 @@ def grid_metric(xs, ys, v, prm, rot, pts, status):  # pragma: no cover - compile
 
 @njit(cache=True, inline="always", error_model="numpy")
 def _on_plane(xp, yp, vv, prm, rot, n, d, vmin):  # pragma: no cover - compiled
-    """n . P(v) - d and P(v); below v_min the pixel's line of sight is extended linearly (so the
-    secant can cross it; such a point is flagged by the caller); NaN where P is flagged."""
+    """(n . P(v) - d) (z_III - f) / f and P(v).
+
+    The factor is positive in front of the lens, so the root is the same; it makes the function
+    ``n . (x_III, y_III, z_III) - d (z_III - f) / f``, linear in v whenever x_III, y_III do not
+    depend on v (no lens tilt): the secant then lands on the root in one step. Below v_min the
+    pixel's line of sight is extended linearly (so the secant can cross it; such a point is
+    flagged by the caller); NaN where P is flagged.
+    """
     px, py, pz, ok = _point(xp, yp, max(vv, vmin), prm, rot)
     if vv < vmin:
         qx, qy, qz, ok2 = _point(xp, yp, vmin + 1.0, prm, rot)
         ok = ok and ok2
         px, py, pz = px + (vv - vmin) * (qx - px), py + (vv - vmin) * (qy - py), pz + (vv - vmin) * (qz - pz)
-    if not ok:
+    if not ok or pz <= prm[12]:
         return np.nan, np.nan, np.nan, np.nan
-    return px * n[0] + py * n[1] + pz * n[2] - d, px, py, pz
+    f = prm[12]
+    weight = f / (pz - f)  # = (z_III - f) / f, from Z = f z_III / (z_III - f)
+    return (px * n[0] + py * n[1] + pz * n[2] - d) * weight, px, py, pz
 
 
 @njit(parallel=True, cache=True, error_model="numpy")
