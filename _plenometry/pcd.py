@@ -53,7 +53,7 @@ def pcd_bytes(
         raise ValueError(f"width, height: expected width * height == {n} points, got {width} * {height}")
     if not extra and data == "binary":  # x y z alone: the (N, 3) array's bytes are the records (4x faster)
         head = _header(n, width, int(height), [(c, np.dtype("<" + dtype)) for c in "xyz"], data)
-        return b"".join([head, memoryview(np.ascontiguousarray(pts, dtype="<" + dtype)).cast("B")])
+        return b"".join([head, np.ascontiguousarray(pts, dtype="<" + dtype).reshape(-1).view(np.uint8).data])
     columns: list[tuple[str, np.ndarray]] = [
         ("x", pts[:, 0].astype("<" + dtype)),
         ("y", pts[:, 1].astype("<" + dtype)),
