@@ -1,16 +1,22 @@
 """The main job: the thesis experiment (seed 001 §3–4), simulated, assessed and reported.
 
-:func:`run_demo` builds the default board, gives the simulated camera (:func:`plenoptic.thesis_camera`)
-its calibration at each distance (circle-grid calibration, so calibration error propagates),
-captures the acquisitions and writes them as PCD exports, assesses every export with the thesis'
-two algorithms (``three_point``, ``height_lsq``) and the CAD-registration method (``cad``) through
-:func:`metrology.assess_files`, aggregates, computes the optics predictions (σ(a_L) of the
-depth-accuracy theory, the refocusing-distance table of the paper presets) and writes the report.
+:func:`run_demo` builds the default board and the simulated camera (:func:`plenoptic.thesis_camera`)
+and, at each distance, writes what the camera hands over and runs on it what a user runs on a
+real camera's files (:func:`reports.workflows.file_demo.demo_files`): circle-grid images and
+their virtual-depth maps → ``detect`` → ``calibrate`` (so calibration error propagates), the
+board's virtual-depth maps → ``project`` with that calibration → PCDs. It assesses every cloud
+with the thesis' two algorithms (``three_point``, ``height_lsq``) and the CAD-registration method
+(``cad``) through :func:`metrology.assess_files`, aggregates, computes the optics predictions
+(σ(a_L) of the depth-accuracy theory, the refocusing-distance table of the paper presets) and
+writes the report. ``via="direct"`` keeps the simulator's shortcut (calibration from exact dot
+observations plus noise, clouds written straight) for tests.
 
 Output layout (``out_dir``)::
 
     report.html  faces.csv/.parquet  summary.csv/.parquet  manifest.json
-    tables/  figures/  acquisitions/ (the PCD exports + their manifest.json)
+    tables/  figures/  acquisitions/ (the PCDs + their manifest.json)
+    calibration/dDmm/ (shots, depth maps, observations.csv + overlays, camera.toml)
+    maps/ (per acquisition: dDmm_NNN.tif virtual depth, dDmm_NNN_total_focus.png)
 """
 
 from __future__ import annotations
@@ -389,7 +395,8 @@ def run_demo(
     config : DemoConfig, optional
         Default: ``DemoConfig()`` (the thesis experiment).
     progress : callable(stage, done, total), optional
-        Stages: ``"calibrate"``, ``"simulate <D> mm"``, ``"assess"``, ``"report"``.
+        Stages: ``"calibrate"``, ``"detect"``, ``"simulate <D> mm"``, ``"project"``, ``"assess"``,
+        ``"uncertainty"``, ``"report"``.
     benchmark_dir : path, optional
         Benchmark CSVs to chart (default: ``benchmarks/results`` of the source tree if present).
     overwrite : bool, default False
