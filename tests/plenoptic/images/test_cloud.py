@@ -161,3 +161,21 @@ def test_result_does_not_depend_on_the_number_of_threads():
     two = cloud_from_depth_map(cam, vmap, workers=2)
     np.testing.assert_array_equal(one.points_mm, two.points_mm)  # each pixel is computed alone
     np.testing.assert_array_equal(one.status, two.status)
+
+
+def test_depth_map_from_points_inverts_cloud_from_depth_map():
+    from plenoptic.images import depth_map_from_points
+
+    cam = _camera()
+    vmap = _plane_map(cam, [0.1, -0.05, 1.0], 640.0)
+    vmap[3:7, 5:9] = np.nan
+    pts, _ = cloud_from_depth_map(cam, vmap).valid_points()
+    back, n_dropped = depth_map_from_points(cam, pts)
+    assert n_dropped == 0
+    np.testing.assert_array_equal(np.isnan(back), np.isnan(vmap))
+    np.testing.assert_allclose(back, vmap, rtol=0, atol=1e-9)  # to_virtual's exact inverse, float64
+    off = cam.to_metric(10.3, 12.0, 5.0)  # a point 0.3 px off its pixel centre
+    with pytest.raises(ValueError, match="from its pixel centre"):
+        depth_map_from_points(cam, off)
+    far = cam.to_metric(10.0, 12.0, 5.0) * 10.0  # beyond v = 2 along the ray: flagged, counted
+    assert depth_map_from_points(cam, np.vstack([pts, far]))[1] == 1
