@@ -325,8 +325,7 @@ def depth_map_figure(virtual_depth: np.ndarray, *, name: str = "depth_map", titl
     plt = _plt()
     v = np.asarray(virtual_depth, dtype=np.float64)
     step = max(1, int(np.ceil(max(v.shape) / 800)))  # a screen's worth of pixels is enough to look at
-    cmap = matplotlib.colormaps["viridis"].copy()
-    cmap.set_bad("0.85")
+    cmap = matplotlib.colormaps["viridis"].with_extremes(bad="0.85")
     fig, ax = plt.subplots(figsize=(7.0, 4.6))
     im = ax.imshow(np.ma.masked_invalid(v[::step, ::step]), cmap=cmap, extent=(0, v.shape[1], v.shape[0], 0))
     fig.colorbar(im, ax=ax, label="virtual depth v")
