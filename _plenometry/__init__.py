@@ -12,7 +12,7 @@ between versions without notice.
 
 from _plenometry.files import EmptyOutputError, atomic_output, atomic_write_bytes, sha256_file
 from _plenometry.jsonable import jsonable
-from _plenometry.pcd import pcd_bytes
+from _plenometry.pcd import pcd_bytes, pcd_header
 from _plenometry.rng import as_generator
 from _plenometry.toml import read_toml_table, toml_table_string, toml_value
 from _plenometry.validate import check_number
@@ -25,6 +25,7 @@ __all__ = [
     "check_number",
     "jsonable",
     "pcd_bytes",
+    "pcd_header",
     "read_toml_table",
     "sha256_file",
     "toml_table_string",

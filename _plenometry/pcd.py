@@ -10,7 +10,7 @@ from collections.abc import Mapping
 
 import numpy as np
 
-__all__ = ["pcd_bytes"]
+__all__ = ["pcd_bytes", "pcd_header"]
 
 _PCD_TYPE = {"f": "F", "u": "U", "i": "I"}
 
@@ -72,6 +72,26 @@ def pcd_bytes(
         return head + rec.tobytes()
     rows = "\n".join(" ".join(repr(v.item()) for v in r) for r in rec)
     return head + (rows + "\n").encode("ascii")
+
+
+def pcd_header(n_points: int, *, dtype: str = "f4", width: int | None = None, height: int = 1) -> bytes:
+    """The header of a binary x y z PCD of ``n_points`` (what :func:`pcd_bytes` puts first), for
+    writers that stream the points after it in chunks.
+
+    Parameters
+    ----------
+    n_points : int
+    dtype : {"f4", "f8"}
+    width, height : int
+        As for :func:`pcd_bytes`.
+    """
+    if dtype not in ("f4", "f8"):
+        raise ValueError(f"dtype: expected 'f4' or 'f8', got {dtype!r}")
+    n = int(n_points)
+    width = n if width is None else int(width)
+    if width * int(height) != n:
+        raise ValueError(f"width, height: expected width * height == {n} points, got {width} * {height}")
+    return _header(n, width, int(height), [(c, np.dtype("<" + dtype)) for c in "xyz"], "binary")
 
 
 def _header(n: int, width: int, height: int, fields: list[tuple[str, np.dtype]], data: str) -> bytes:

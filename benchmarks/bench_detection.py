@@ -144,11 +144,8 @@ def speed(spec):
     from plenoptic.projection import default_camera
 
     size = (4000, 3000)
-    h = pose_homography(size, f_px=7000.0, distance_mm=350.0, tilt_rad=0.4, tilt_axis_rad=0.3, roll_rad=0.2)
-    img, _ = render_circle_grid(spec, h, size, supersample=2, blur_sigma_px=1.5, noise_sigma=0.01, bits=8)
-    t_det, det = timed(lambda: detect_circle_grid(img, spec))
-    t_pass, _ = timed(lambda: img.astype(np.float32).sum())
-    t_gauss, _ = timed(lambda: gaussian_filter(img, 1.0))
+    # the projection first: after the detection's threaded passes its threads measured 1.7x slower
+    # here (0.42 s -> 0.72 s) on the shared 2-core machine
     cam = default_camera().replace(sensor_size_px=size, principal_point_px=((size[0] - 1) / 2, (size[1] - 1) / 2))
     yy, xx = np.mgrid[0 : size[1], 0 : size[0]]
     vmap = 4.0 + 3.0 * np.sin(xx / 400.0) * np.cos(yy / 300.0)
@@ -158,6 +155,12 @@ def speed(spec):
     xf, yf = xx.astype(float).ravel(), yy.astype(float).ravel()
     t_arith, _ = timed(lambda: xf * 2 + yf * 3 + vmap.ravel())
     t_flow, t_io = _project_workflow(cam, vmap)
+    t_chain, _ = timed(lambda: _numpy_chain(cam, xf, yf, vmap.ravel()), repeats=1)
+    h = pose_homography(size, f_px=7000.0, distance_mm=350.0, tilt_rad=0.4, tilt_axis_rad=0.3, roll_rad=0.2)
+    img, _ = render_circle_grid(spec, h, size, supersample=2, blur_sigma_px=1.5, noise_sigma=0.01, bits=8)
+    t_det, det = timed(lambda: detect_circle_grid(img, spec))
+    t_pass, _ = timed(lambda: img.astype(np.float32).sum())
+    t_gauss, _ = timed(lambda: gaussian_filter(img, 1.0))
     rows = [
         {
             "what": "detect 12 MP",
@@ -184,6 +187,14 @@ def speed(spec):
             "target_s": 1.0,
         },
         {
+            "what": "project 12 MP",
+            "seconds": t_proj,
+            "baseline": "the same chain in numpy (to_metric_checked, 2^18-point chunks)",
+            "baseline_s": t_chain,
+            "ratio": t_proj / t_chain,
+            "target_s": 1.0,
+        },
+        {
             "what": "project workflow 12 MP (read TIFF, check, project, write PCD)",
             "seconds": t_flow,
             "baseline": "numpy pass",
@@ -206,6 +217,13 @@ def speed(spec):
         )
     print(f"  detected {len(det.dots)} dots; cloud counts {cloud.counts}")
     return rows
+
+
+def _numpy_chain(cam, xf, yf, v):
+    """The projection as the suite did it before the fused kernel: to_metric_checked in chunks."""
+    step = 1 << 18
+    for i in range(0, v.size, step):
+        cam.to_metric_checked(xf[i : i + step], yf[i : i + step], v[i : i + step])
 
 
 def _project_workflow(cam, vmap):

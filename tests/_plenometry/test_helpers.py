@@ -133,3 +133,17 @@ def test_pcd_bytes_refuses_bad_shapes():
         pcd_bytes(np.zeros((6, 3)), width=4, height=2)
     with pytest.raises(ValueError, match=r"extra\['rgb'\]"):
         pcd_bytes(np.zeros((2, 3)), extra={"rgb": np.zeros(3, dtype=np.uint32)})
+
+
+def test_pcd_header_is_the_head_of_pcd_bytes():
+    """A writer streaming points after pcd_header writes the file pcd_bytes makes."""
+    import numpy as np
+
+    from _plenometry import pcd_bytes, pcd_header
+
+    pts = np.arange(36, dtype=float).reshape(12, 3) / 7.0
+    for dtype in ("f4", "f8"):
+        whole = pcd_bytes(pts, dtype=dtype, width=4, height=3)
+        assert pcd_header(12, dtype=dtype, width=4, height=3) + pts.astype("<" + dtype).tobytes() == whole
+    with pytest.raises(ValueError, match="width, height"):
+        pcd_header(12, width=5, height=3)
