@@ -225,10 +225,11 @@ def _simulate_files(
     res = demo_files(
         camera, truth, spec, sc, acq_dir.parent, distances_mm=config.distances_mm, acquisitions=config.acquisitions,
         seed=int(config.seed), calibration_sigma_px=lambda d: calibration_sigma_px(d, sc["calibration_sigma_px"]),
-        conditions=lambda d: _run_conditions(config, d), progress=prog,
+        conditions=lambda d: _run_conditions(config, d), progress=prog, calibration_mode=config.calibration,
     )  # fmt: skip
     sim = _Simulated(files=res.files, calibrations=res.calibrations, seeds=res.seeds)
-    sim.tables["calibration_detection"] = res.detection
+    if len(res.detection):
+        sim.tables["calibration_detection"] = res.detection
     first = next((paths[0] for paths in res.overlays.values() if paths), None)
     if first is not None:
         sim.images["calibration_detection"] = first

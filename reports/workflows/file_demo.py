@@ -416,6 +416,7 @@ def demo_files(
     conditions: Callable[[float], dict],
     progress: Callable[[str, int, int], None] | None = None,
     texture_seed: int = 12345,
+    calibration_mode: str = "calibrated",
 ) -> DemoFiles:
     """The demo's camera files and the commands a user runs on them, per distance.
 
@@ -454,6 +455,9 @@ def demo_files(
         The run's recorded conditions (ISO 5725).
     progress : callable(stage, done, total), optional
     texture_seed : int, default 12345
+    calibration_mode : {"calibrated", "true", "perturbed"}, default "calibrated"
+        ``calibrated``: steps 1–2. Otherwise no shots: ``camera.toml`` holds the true (or
+        perturbed, :func:`plenoptic.camera_calibration`) model, and step 4 projects with it.
 
     Returns
     -------
@@ -480,12 +484,18 @@ def demo_files(
         cdir = out / "calibration" / prefix
         cdir.mkdir(parents=True, exist_ok=True)
         prog("calibrate", k, len(distances_mm))
-        cal, overlays, table = _calibrate_from_images(
-            camera, grid, scene, dist, calibration_sigma_px(dist), cdir,
-            np.random.default_rng(streams[2 * k]), prog,
-        )  # fmt: skip
+        if calibration_mode == "calibrated":
+            cal, overlays, table = _calibrate_from_images(
+                camera, grid, scene, dist, calibration_sigma_px(dist), cdir,
+                np.random.default_rng(streams[2 * k]), prog,
+            )  # fmt: skip
+            tables.append(table)
+        else:  # the camera file a user would be handed: the true (or a perturbed) model
+            from plenoptic import camera_calibration
+
+            cal, overlays = camera_calibration(camera, mode=calibration_mode), []
+            cal.model.to_toml(cdir / "camera.toml", overwrite=True)
         result.calibrations[dist], result.overlays[dist] = cal, overlays
-        tables.append(table)
         cap = streams[2 * k + 1]
         result.seeds[prefix] = {"capture_entropy": str(cap.entropy), "capture_spawn_key": list(cap.spawn_key)}
         pose = board_pose(truth, dist, tilt_x_rad=tilt[0], tilt_y_rad=tilt[1])
@@ -513,5 +523,5 @@ def demo_files(
                         "path": "files: detect -> calibrate -> project"}  # fmt: skip
     prog("calibrate", len(distances_mm), len(distances_mm))
     _write_manifest(acq_dir, entries, runs, board_spec)
-    result.detection = pd.concat(tables, ignore_index=True)
+    result.detection = pd.concat(tables, ignore_index=True) if tables else pd.DataFrame()
     return result

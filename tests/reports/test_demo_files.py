@@ -87,3 +87,19 @@ def test_the_clouds_are_the_maps_projected_with_the_calibration(run):
     true_pts = cloud_from_depth_map(camera.model, vmap, pixel_stride=camera.pixel_stride).valid_points()[0]
     z = true_pts[:, 2]
     assert 400 < np.median(z) < 460  # plate top at 450 mm, steps up to ~40 mm closer
+
+
+def test_a_true_calibration_skips_the_shots_and_projects_with_the_true_model(tmp_path):
+    from plenoptic import THESIS_SCENE, ProjectionModel, thesis_camera
+    from reports.workflows.file_demo import demo_files
+    from targets import BoardSpec, board_truth
+
+    camera = thesis_camera(pixel_stride=8)
+    spec = BoardSpec()
+    res = demo_files(
+        camera, board_truth(spec), spec, dict(THESIS_SCENE), tmp_path, distances_mm=(600.0,), acquisitions=1,
+        seed=1, calibration_sigma_px=lambda d: 0.2, conditions=lambda d: {}, calibration_mode="true",
+    )  # fmt: skip
+    assert not list((tmp_path / "calibration" / "d600mm").glob("shot_*")) and res.detection.empty
+    assert ProjectionModel.from_toml(tmp_path / "calibration" / "d600mm" / "camera.toml") == camera.model
+    assert res.calibrations[600.0].mode == "true" and len(res.files) == 1
