@@ -284,13 +284,18 @@ from plenoptic.raw import (  # noqa: E402
     RawError,
     RawImage,
     SensorNoise,
+    board_height_field,
     circle_grid,
+    has_mla_table,
+    mla_table,
     r12_like_camera,
+    raw_camera_from_toml,
     render,
     spc_camera,
     stepped_board,
     textured_plane,
     uniform_scene,
+    write_raw_camera,
 )
 
 __all__ += [
@@ -317,4 +322,14 @@ __all__ += [
     "textured_plane",
     "uniform_scene",
     "write_calib_xml",
+    "board_height_field",
+    "has_mla_table",
+    "mla_table",
+    "raw_camera_from_toml",
+    "write_raw_camera",
+    "RawAcquisition",
+    "RawFidelity",
+    "board_window_px",
+    "iter_raw_capture",
 ]
+from plenoptic.simulate import RawAcquisition, RawFidelity, board_window_px, iter_raw_capture  # noqa: E402

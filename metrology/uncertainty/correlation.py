@@ -38,6 +38,7 @@ __all__ = [
     "CORRELATION_MODELS",
     "CorrelationModel",
     "effective_number",
+    "effective_numbers",
     "empirical_variogram",
     "fit_variogram",
     "gaussian_random_field",
@@ -125,6 +126,7 @@ def empirical_variogram(
     k_neighbours: int = 8,
     n_random_pairs: int = 20_000,
     n_bins: int = 24,
+    max_groups: int | None = None,
     rng=0,
 ) -> pd.DataFrame:
     """Empirical semivariogram of residuals, pairs taken within each group only.
@@ -144,6 +146,9 @@ def empirical_variogram(
     n_bins : int
         Logarithmic lag bins between the 2nd percentile of the pair distances and half the
         largest group extent.
+    max_groups : int, optional
+        Use at most this many groups (drawn at random among those with >= 4 points): one
+        pooled model needs the pairs of a dozen faces, not of every face of a large board.
     rng : Generator or int
 
     Returns
@@ -161,10 +166,18 @@ def empirical_variogram(
         raise UncertaintyError(f"groups: expected shape {r.shape}, got {g.shape}")
     gen = as_generator(rng, error=UncertaintyError)
     d_all, sq_all, extent = [], [], 0.0
-    for key in np.unique(g):
-        idx = np.flatnonzero(g == key)
-        if idx.size < 4:
-            continue
+    if np.issubdtype(g.dtype, np.integer):  # labels: a shift and a count (np.unique hashes, slowly)
+        inverse = g - g.min(initial=0)
+        sizes = np.bincount(inverse)
+    else:
+        _, inverse, sizes = np.unique(g, return_inverse=True, return_counts=True)
+    order = np.argsort(inverse.ravel(), kind="stable")
+    bounds = np.concatenate([[0], np.cumsum(sizes)])
+    use = np.flatnonzero(sizes >= 4)
+    if max_groups is not None and use.size > int(max_groups):
+        use = np.sort(gen.choice(use, size=int(max_groups), replace=False))
+    for gi in use:
+        idx = order[bounds[gi] : bounds[gi + 1]]
         if idx.size > int(max_points):
             idx = gen.choice(idx, size=int(max_points), replace=False)
         i, j = _pairs(xy[idx], k_neighbours, n_random_pairs, gen)
@@ -248,6 +261,7 @@ def effective_number(
     *,
     max_pair_evaluations: int = 100_000,
     max_grid: int = 1024,
+    max_cells_per_point: float = 4.0,
     n_anchors: int = 2000,
     n_total: int | None = None,
     rng=0,
@@ -258,11 +272,14 @@ def effective_number(
     (its nugget included). ``Σ_{i≠j} ρ_ij`` is evaluated
 
     - exactly over all pairs when ``n² ≤ max_pair_evaluations`` (default 1e5);
-    - else on a count grid of cell ``ℓ / 4`` convolved (FFT) with ρ truncated at its cutoff
+    - else on a count grid of cell ``ℓ / 4`` convolved with ρ truncated at its cutoff (two
+      banded matrix products for the separable Gaussian on a face-sized grid, FFT otherwise)
       (ρ < 3e-4 beyond 4 ℓ / 8.1 ℓ): points move by at most ``ℓ / 8`` per axis, which changes
-      ρ by under 1 %; used while the grid has at most ``max_grid`` cells per axis;
-    - else (ℓ tiny against the extent) over ``n_anchors`` random anchors, each with every point
-      within the cutoff.
+      ρ by under 1 %; used while the grid has at most ``max_grid`` cells per axis and at
+      most ``max_cells_per_point`` cells per point (default 4: a sparser grid costs more than
+      the pairs it sums);
+    - else (ℓ small against the extent: a sparse grid) over ``n_anchors`` random anchors (all
+      points when there are no more), each with every point within the cutoff.
 
     With ``n_total`` the positions are a random subsample of ``n_total`` points: ``E[ρ]`` over
     the subsample's pairs estimates it over all pairs (without bias), and ``n_eff`` is that of
@@ -277,6 +294,8 @@ def effective_number(
         Exact double sum up to this many pairs (default 1e5).
     max_grid : int
         Largest count grid per axis (default 1024).
+    max_cells_per_point : float
+        Densest use of the grid path (default 4 cells per point).
     n_anchors : int
         Anchors of the cutoff path (default 2000).
     n_total : int, optional
@@ -306,7 +325,7 @@ def effective_number(
             d = np.hypot(*(xy[a : a + 512, None, :] - xy[None, :, :]).transpose(2, 0, 1))
             s += float(rho(d, ell).sum())
         off_diagonal = s - n  # ρ(0) = 1 on the diagonal
-    elif np.all(extent / cell + 1 <= int(max_grid)):
+    elif np.all(extent / cell + 1 <= int(max_grid)) and np.prod(extent / cell + 1) <= max_cells_per_point * n:
         off_diagonal = _grid_pair_sum(xy, rho, ell, cell, cutoff) - n
     else:
         from scipy.spatial import cKDTree
@@ -322,16 +341,97 @@ def effective_number(
     return float(min(max(n_eff, 1.0), big_n))
 
 
-def _grid_pair_sum(xy: np.ndarray, rho, ell: float, cell: float, cutoff: float) -> float:
-    """Σ_ij ρ(d_ij) (diagonal included) from a count grid convolved with ρ."""
-    from scipy.signal import fftconvolve
+def effective_numbers(xy_mm, groups, n_groups: int, correlation: CorrelationModel, *, n_totals, rng=0) -> np.ndarray:
+    """:func:`effective_number` of every group 0 … ``n_groups`` − 1 at once (NaN for a group without points).
 
+    Faces of one board share the correlation model and have similar extents, so the Gaussian
+    count-grid sums of all groups that take that path are one stacked pair of banded matrix
+    products; every other group goes through :func:`effective_number` (same result).
+
+    Parameters
+    ----------
+    xy_mm : array_like (n, 2)
+        Point positions, mm.
+    groups : array_like of int (n,)
+        Group per point (negative: ignored).
+    n_groups : int
+    correlation : CorrelationModel
+    n_totals : array_like of int (n_groups,)
+        Points each group's positions are a random subsample of (:func:`effective_number`'s
+        ``n_total``).
+    rng : Generator or int
+    """
+    xy = _check_xy(xy_mm, "xy_mm")
+    g = np.asarray(groups).ravel()
+    ng = int(n_groups)
+    totals = np.asarray(n_totals, dtype=np.int64).ravel()
+    if g.shape != (xy.shape[0],) or totals.shape != (ng,):
+        raise UncertaintyError(
+            f"groups, n_totals: expected shapes ({xy.shape[0]},), ({ng},), got {g.shape}, {totals.shape}"
+        )
+    gen = as_generator(rng, error=UncertaintyError)
+    out = np.full(ng, np.nan)
+    sel = (g >= 0) & (g < ng)
+    order = np.flatnonzero(sel)[np.argsort(g[sel], kind="stable")]
+    bounds = np.searchsorted(g[order], np.arange(ng + 1))
+    frac, ell = correlation.correlated_fraction, correlation.length_mm
+    batch = []
+    if correlation.model == "gaussian" and frac > 0:
+        cell = ell / 4.0
+        for f in range(ng):
+            idx = order[bounds[f] : bounds[f + 1]]
+            n = idx.size
+            if n < 2 or n * n <= 100_000 or totals[f] < n:  # the exact path, or an error: effective_number's
+                continue
+            shape = np.ptp(xy[idx], axis=0) / cell + 1
+            if shape.max() <= 400 and np.prod(shape) <= 4 * n:
+                batch.append(f)
+    if batch:
+        cell = ell / 4.0
+        parts = [order[bounds[f] : bounds[f + 1]] for f in batch]
+        which = np.repeat(np.arange(len(batch)), [p.size for p in parts])
+        pts = xy[np.concatenate(parts)]
+        lo = np.stack([xy[p].min(axis=0) for p in parts])
+        ij = np.floor((pts - lo[which]) / cell).astype(np.int64)
+        nx, ny = (int(v) for v in ij.max(axis=0) + 1)
+        cnt = np.bincount((which * ny + ij[:, 1]) * nx + ij[:, 0], minlength=len(batch) * ny * nx)
+        cnt = cnt.reshape(len(batch), ny, nx).astype(np.float64)
+        r = int(np.ceil(_CUTOFF["gaussian"] * ell / cell))
+
+        def band(m: int) -> np.ndarray:  # the truncated separable kernel, as in _grid_pair_sum
+            lag = np.abs(np.arange(m)[:, None] - np.arange(m)[None, :])
+            return np.where(lag <= r, _rho_gaussian(lag * cell, ell), 0.0)
+
+        sums = np.sum(cnt * (band(ny) @ cnt @ band(nx)), axis=(1, 2))
+        n = np.array([p.size for p in parts], dtype=np.float64)
+        big_n = totals[batch].astype(np.float64)
+        mean_rho = np.maximum(sums - n, 0.0) / (n * (n - 1))
+        out[batch] = np.clip(big_n / (1.0 + (big_n - 1) * frac * mean_rho), 1.0, big_n)
+    for f in range(ng):
+        idx = order[bounds[f] : bounds[f + 1]]
+        if idx.size and not np.isfinite(out[f]):
+            out[f] = effective_number(xy[idx], correlation, n_total=int(totals[f]), rng=gen)
+    return out
+
+
+def _grid_pair_sum(xy: np.ndarray, rho, ell: float, cell: float, cutoff: float) -> float:
+    """Σ_ij ρ(d_ij) (diagonal included) from a count grid convolved with ρ (truncated at ``cutoff``)."""
     lo = xy.min(axis=0)
     ij = np.floor((xy - lo) / cell).astype(np.int64)
-    shape = tuple(ij.max(axis=0) + 1)
-    counts = np.zeros(shape[::-1])
-    np.add.at(counts, (ij[:, 1], ij[:, 0]), 1.0)
-    r = int(min(np.ceil(cutoff / cell), max(shape)))
+    nx, ny = (int(v) for v in ij.max(axis=0) + 1)
+    counts = np.bincount(ij[:, 1] * nx + ij[:, 0], minlength=nx * ny).reshape(ny, nx).astype(np.float64)
+    r = int(np.ceil(cutoff / cell))
+    if rho is _rho_gaussian and max(nx, ny) <= 400:  # small grids (a face); FFT wins on large ones
+        # exp(-(dx² + dy²) / 2ℓ²) = exp(-dx²/2ℓ²) exp(-dy²/2ℓ²): the 2-D convolution is two 1-D
+        # ones, here as banded (Toeplitz) matrices — Σ counts ⊙ (T_y counts T_x)
+        def band(n: int) -> np.ndarray:
+            lag = np.abs(np.arange(n)[:, None] - np.arange(n)[None, :])
+            return np.where(lag <= r, rho(lag * cell, ell), 0.0)
+
+        return float(np.sum(counts * (band(ny) @ counts @ band(nx))))
+    from scipy.signal import fftconvolve
+
+    r = min(r, max(nx, ny))
     k = np.arange(-r, r + 1) * cell
     kernel = rho(np.hypot(k[:, None], k[None, :]), ell)
     conv = fftconvolve(counts, kernel, mode="same")

@@ -14,7 +14,10 @@ are imported inside the command bodies, so ``plenometry --help`` stays fast.
 
 from __future__ import annotations
 
+import math
+import re
 import sys
+from pathlib import Path
 
 import typer
 
@@ -140,8 +143,13 @@ def main(argv: list[str] | None = None) -> int:
         The process exit code.
     """
     args = sys.argv[1:] if argv is None else list(argv)
+    previous = _sigterm_as_interrupt()
     try:
-        app(args=args, prog_name="plenometry", standalone_mode=False)
+        _refuse_empty_and_nan(args)
+        code = _group().main(args=args, prog_name="plenometry", standalone_mode=False)
+        if code == _INTERRUPTED:  # typer turns a KeyboardInterrupt into this return value
+            typer.echo("interrupted", err=True)
+            return _INTERRUPTED
     except SystemExit as exc:  # raised by typer.Exit / --help
         return int(exc.code or 0)
     except typer.Exit as exc:
@@ -156,7 +164,165 @@ def main(argv: list[str] | None = None) -> int:
             return int(getattr(exc, "exit_code", 2))
         if isinstance(exc, (ValueError, OSError)):
             # a KeyError/IndexError/TypeError is a programming error: its traceback is shown
-            typer.echo(f"error: {user_message(exc)}", err=True)
+            typer.echo(f"error: {_in_cli_words(user_message(exc), args)}", err=True)
             return 2
         raise
+    finally:
+        _restore_sigterm(previous)
     return 0
+
+
+_GROUPS: dict[int, tuple[typer.Typer, object]] = {}
+
+
+def _group() -> object:
+    """The click group of the current :data:`app`, built once (building it costs ~40 ms a call)."""
+    current = app
+    cached = _GROUPS.get(id(current))
+    if cached is None or cached[0] is not current:
+        cached = _GROUPS[id(current)] = (current, typer.main.get_command(current))
+    return cached[1]
+
+
+def _options(args: list[str]) -> tuple[object | None, dict[str, object]]:
+    """The invoked command and its option strings -> parameters (None, {} for no known command)."""
+    if not args or args[0].startswith("-"):
+        return None, {}
+    commands = getattr(_group(), "commands", {})
+    command = commands.get(args[0])
+    if command is None:
+        return None, {}
+    table = {}
+    for p in command.params:
+        if p.param_type_name == "option":
+            table.update({o: p for o in [*p.opts, *p.secondary_opts]})
+    return command, table
+
+
+def _given(args: list[str]) -> list[tuple[str, object | None, str]]:
+    """(option string or argument name, parameter, value) of each value on the command line."""
+    command, table = _options(args)
+    if command is None:
+        return []
+    positional = [p for p in command.params if p.param_type_name == "argument"]
+    out, i = [], 1
+    while i < len(args):
+        a = args[i]
+        if a == "--":
+            out += [(positional[0].name.upper() if positional else "ARG", None, v) for v in args[i + 1 :]]
+            break
+        name, eq, inline = a.partition("=")
+        if a.startswith("--") and eq and name in table:
+            out.append((name, table[name], inline))
+        elif a in table:
+            p = table[a]
+            if not (getattr(p, "is_flag", False) or getattr(p, "count", False)) and i + 1 < len(args):
+                out.append((a, p, args[i + 1]))
+                i += 1
+        elif not a.startswith("-") or a == "":
+            arg = positional[0] if positional else None
+            out.append((arg.name.upper() if arg is not None else "ARG", arg, a))
+        i += 1
+    return out
+
+
+#: Largest magnitude of a number option: 1e12 mm is a million km, 1e12 px or degrees no less
+#: absurd; beyond it a value is a typo (1e308 overflowed fits and meshes into tracebacks or hangs).
+MAX_NUMBER = 1e12
+
+
+def _refuse_empty_and_nan(args: list[str]) -> None:
+    """What no command takes: an empty value, NaN, ±inf (unless the option says so), |x| > 1e12, a negative seed.
+
+    An empty string for a path is the working folder (so ``--out ""`` wrote into it) and for a
+    name an empty name; NaN compares false with every limit a command checks; an infinite or
+    astronomically large number is no length, angle or count. All are always a mistake, so they
+    are refused here, for every command, before it starts, naming the option.
+    """
+    for name, p, value in _given(args):
+        if not value.strip():
+            raise ValueError(f"{name}: expected a value, got an empty string")
+        kind = str(p.bare_type()) if p is not None else ""
+        if "float" not in kind and "int" not in kind:
+            continue
+        try:
+            number = float(value)
+        except ValueError:
+            continue  # the parser's own message follows
+        if math.isnan(number):
+            raise ValueError(f"{name}: expected a number, got {value!r}")
+        if math.isinf(number) and "'inf' allowed" not in (p.help or ""):
+            raise ValueError(f"{name}: expected a finite number, got {value!r}")
+        if math.isfinite(number) and abs(number) > MAX_NUMBER:
+            raise ValueError(f"{name}: {value} is beyond any meaningful value (|x| <= {MAX_NUMBER:g})")
+        if p.name == "seed" and number < 0:
+            raise ValueError(f"{name}: expected an integer >= 0, got {value}")
+
+
+#: Library parameter names that differ from the CLI option carrying them.
+_LIBRARY_NAMES = {
+    "methods": "--method",
+    "split_by": "--split",
+    "n_poses": "--calibration-poses",
+    "window_radius_px": "--window-px",
+    "virtual_depth_range": "--v-min/--v-max",
+    "focal_length_mm": "--focal-mm",
+    "micro_lens_diameter_px": "--micro-lens-px",
+    "rows/cols/pitch_mm": "--rows/--cols/--pitch-mm",
+    "max_tilt_rad": "--max-tilt-deg",
+    "dot_diameter_mm": "--dot-mm",
+    "out_dir": "--out",
+}
+
+
+def _in_cli_words(message: str, args: list[str]) -> str:
+    """A message that starts with a library parameter or a file given to an option names that option."""
+    given = _given(args)
+    _, table = _options(args)
+    names = {p.name: p.opts[0] for p in table.values()}
+    head, sep, rest = message.partition(": ")
+    if not sep or head.startswith("-"):
+        return message
+    if re.fullmatch(r"[A-Za-z_][A-Za-z0-9_/]*", head):
+        alias = _LIBRARY_NAMES.get(head, "")
+        known = alias and all(part in table for part in alias.split("/"))
+        flag = names.get(head) or (alias if known else None)
+        if flag is not None:
+            return f"{flag}: {rest}"
+    for name, _p, value in given:
+        if not value or len(value) < 2:
+            continue
+        # the file itself, a folder above it, or a file named after it (<out>_overlays)
+        if (
+            head == value
+            or Path(head) == Path(value)
+            or value.startswith(head.rstrip("/") + "/")
+            or head.startswith(value)
+        ):
+            return f"{name}: {message}"
+    return message
+
+
+#: Exit code of a run ended by Ctrl-C or SIGTERM (128 + SIGINT, the shell's convention).
+_INTERRUPTED = 130
+
+
+def _interrupt(signum: int, frame: object) -> None:
+    raise KeyboardInterrupt
+
+
+def _sigterm_as_interrupt() -> object:
+    """SIGTERM ends a run like Ctrl-C: temp files are removed and a batch's journal kept for --resume."""
+    import signal
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        return None
+    return signal.signal(signal.SIGTERM, _interrupt)
+
+
+def _restore_sigterm(previous: object) -> None:
+    import signal
+
+    if previous is not None:
+        signal.signal(signal.SIGTERM, previous)

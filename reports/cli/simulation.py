@@ -87,6 +87,15 @@ def simulate_cmd(
     pixel_stride: int = typer.Option(1, "--pixel-stride", help="Cast one ray every N pixels (faster, fewer points)."),
     prefix: str = typer.Option("acq", "--prefix", help="File name prefix: PREFIX_001.pcd, ..."),
     seed: int = typer.Option(0, "--seed", help="Seed of all the simulation's randomness."),
+    fidelity: str = typer.Option(
+        "analytic",
+        "--fidelity",
+        help="analytic: exact virtual depth plus the theory's noise (fast); raw: render the raw micro images with "
+        "the ray tracer and estimate virtual depth from them (slow; also writes the raw, the XML, the vdepth map "
+        "and the total-focus image; --camera must then carry an [mla] table; --pixel-stride is the virtual-depth "
+        "map's step).",
+    ),
+    rays_per_pixel: int = typer.Option(8, "--rays-per-pixel", help="--fidelity raw: rays per pixel of the tracer."),
     overwrite: bool = typer.Option(
         False,
         "--overwrite",
@@ -123,6 +132,12 @@ def simulate_cmd(
         return
     if out is None:
         raise ValueError("--out: expected an output directory (required unless --write-spec)")
+    from reports.cli.common import check_int_range
+
+    check_int_range(settings.count, "--count", 1, 10_000)  # each is a full cloud on disk
+    cal_sigma = settings.calibration_sigma_px
+    if cal_sigma is not None and not cal_sigma >= 0:  # the library names it sigma_px, which is another option
+        raise ValueError(f"--calibration-sigma-px: expected a number >= 0, got {cal_sigma:g}")
     count = settings.count
     with Progress(disable=quiet, transient=True) as bar:
         label = "?" if settings.distance_mm is None else f"{settings.distance_mm:g}"

@@ -30,7 +30,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from reports.workflows.demo_config import DemoConfig
+from reports.workflows.demo_config import F_NUMBER_SOURCE, DemoConfig
 
 __all__ = [
     "DemoConfig",
@@ -39,6 +39,7 @@ __all__ = [
     "sigma_theory_table",
     "refocus_table",
     "calibration_sigma_px",
+    "calibration_residuals_table",
     "validity_tables",
 ]
 
@@ -279,6 +280,29 @@ def _calibration_table(calibrations: dict[float, Any], camera: Any) -> pd.DataFr
     return pd.DataFrame(rows)
 
 
+def calibration_residuals_table(calibrations: dict[float, Any]) -> pd.DataFrame | None:
+    """Per calibration dot and distance: where it was seen and its residual (mm, camera frame).
+
+    Columns ``distance_mm`` (the working distance), ``pose, point, x_px, y_px, dx_mm, dy_mm,
+    dz_mm, residual_mm`` (the Euclidean residual) and ``normalized``; None when no calibration
+    kept its residuals (``true`` / ``perturbed`` modes).
+
+    Parameters
+    ----------
+    calibrations : dict of float to CameraCalibration
+        The demo's calibration per working distance (mm).
+    """
+    parts = [
+        cal.residuals.rename(columns={"distance_mm": "residual_mm"}).assign(distance_mm=float(d))
+        for d, cal in calibrations.items()
+        if getattr(cal, "residuals", None) is not None
+    ]
+    if not parts:
+        return None
+    out = pd.concat(parts, ignore_index=True)
+    return out[["distance_mm"] + [c for c in out.columns if c != "distance_mm"]]
+
+
 def _camera_note(camera: Any) -> str:
     model = camera.model
     return (
@@ -319,6 +343,7 @@ def _write_demo_report(
     parameters: dict,
     benchmark_dir: Any,
     unc: Any = None,
+    raw_sections: Any = (),
 ) -> Path:
     """The report of the run (HTML and PDF): σ curve, refocus and calibration tables, deviation map,
     the comparison's tables."""
@@ -328,16 +353,27 @@ def _write_demo_report(
     optics = {
         "refocus": refocus_table(),
         "calibration": _calibration_table(sim.calibrations, camera),
+        "calibration_residuals": calibration_residuals_table(sim.calibrations),
         **validity_tables(parameters.get("scene")),
         **sim.tables,
     }
     notes = [_camera_note(camera)]
-    tables = _comparison_tables(batch.faces, camera, notes)
+    fidelity = parameters.get("config", {}).get("fidelity", "analytic")
+    if fidelity == "raw":
+        from reports.workflows.demo_raw import raw_fidelity_note
+
+        cfg = parameters["config"]
+        notes.insert(0, raw_fidelity_note(cfg["pixel_stride"], cfg["calibration"]))
+    compared = batch.faces
+    if fidelity == "raw":  # raw clouds leave faces empty (holes, refused registrations): compare the measured ones
+        compared = compared[np.isfinite(compared["error_mm"])]
+    tables = _comparison_tables(compared, camera, notes)
     faces = batch.faces
-    sections = []
+    sections = list(raw_sections)
     if unc is not None and len(unc.run):
         from reports.report import write_output
         from reports.uncertainty_report import budget_figure, uncertainty_summary
+        from reports.workflows.deviation import en_face_render
         from reports.workflows.uncertainty import add_to_faces
 
         faces = add_to_faces(batch.faces, unc)
@@ -354,11 +390,14 @@ def _write_demo_report(
         )
         if len(unc.validation):
             tables["uncertainty_gum_vs_mc"] = unc.validation
+        en_png = en_face_render(unc.run, truth)  # faces coloured by E_n in 3-D (None: no GL, the heat map stays)
+        if en_png is not None:
+            write_output(out / "figures" / "en_faces_3d.png", en_png)
         notes.append(unc_notes[-1])
     return write_report(
         out,
         faces,
-        title="plenometry demo — the thesis experiment, simulated",
+        title="plenometry demo — the thesis experiment, simulated" + (" at raw fidelity" if fidelity == "raw" else ""),
         failures=batch.failures,
         acquisitions=batch.acquisitions,
         sigma_curve=sigma_theory_table(camera),
@@ -374,7 +413,16 @@ def _write_demo_report(
         images=sim.images,
         notes=notes,
         pdf=True,
+        **_demo_mpe(parameters["config"].get("mpe_mm")),
     )
+
+
+def _demo_mpe(mpe_mm: Any) -> dict:
+    """The verdict's MPE and its label: the demo's example tolerance, or the run configuration's own."""
+    from reports.workflows.demo_config import DEMO_MPE_MM, DEMO_MPE_NOTE
+
+    note = DEMO_MPE_NOTE if mpe_mm == DEMO_MPE_MM else "MPE: from the demo's run configuration (--spec)"
+    return {"mpe_mm": mpe_mm, "mpe_note": note if mpe_mm is not None else ""}
 
 
 def run_demo(
@@ -443,7 +491,16 @@ def _run_demo(
     camera = thesis_camera(sc, pixel_stride=int(config.pixel_stride))
 
     t0 = time.perf_counter()
-    sim = _SIMULATORS[via](camera, truth, spec, sc, config, acq_dir, prog)
+    raw_sections: list = []
+    if config.fidelity == "raw":  # rendered micro images, estimated depth (reports.workflows.demo_raw)
+        from reports.workflows.demo_raw import simulate_raw_demo
+
+        files, cals, seeds, camera, raw_sections = simulate_raw_demo(
+            truth, spec, sc, config, acq_dir, prog, calibration_sigma_px
+        )
+        sim = _Simulated(files, cals, seeds)
+    else:  # analytic: the camera's files (default) or the simulator's shortcut
+        sim = _SIMULATORS[via](camera, truth, spec, sc, config, acq_dir, prog)
     timings["simulate_s"] = time.perf_counter() - t0
 
     t0 = time.perf_counter()
@@ -460,11 +517,12 @@ def _run_demo(
         "config": {k: (list(v) if isinstance(v, tuple) else v) for k, v in asdict(config).items()},
         "scene": sc,
         "camera": camera.to_dict(),
+        "f_number_source": F_NUMBER_SOURCE,
         "board": spec.to_dict(),
     }
     if benchmark_dir is None:
         benchmark_dir = _default_benchmark_dir()
-    report = _write_demo_report(out, batch, sim, camera, truth, parameters, benchmark_dir, unc)
+    report = _write_demo_report(out, batch, sim, camera, truth, parameters, benchmark_dir, unc, raw_sections)
     timings["report_s"] = time.perf_counter() - t0
     timings["total_s"] = time.perf_counter() - t_start
     prog("report", 1, 1)
@@ -479,8 +537,9 @@ def _run_demo(
 
 
 #: Acquisitions per distance the demo's uncertainty budget is computed on (the terms of one set-up
-#: differ little between acquisitions; the run budget still averages over all of them).
-_BUDGET_ACQUISITIONS = 5
+#: differ little between acquisitions; the run budget still averages over all of them). Ten since
+#: the budget stopped re-segmenting with segment_faces: they cost less than five did.
+_BUDGET_ACQUISITIONS = 10
 
 
 def _demo_uncertainty(batch: Any, sim: _Simulated, camera: Any, truth: Any, sc: dict, config: Any, prog: Any) -> Any:

@@ -13,10 +13,10 @@ Where the covariance comes from: the ``CalibrationResult`` of :func:`plenoptic.c
 (/tmp/arch/REQUESTS.md); :func:`write_covariance` / :func:`read_covariance` keep it in a sidecar
 ``<camera>.covariance.csv`` beside the camera TOML, written by ``plenometry calibrate``.
 
-``--uncertainty`` modes: ``gum`` (default: first order costs ≈ 20 % of ``assess`` per
-acquisition and answers "± what?" for every face), ``mc`` (adds 1000 Monte Carlo draws through
-the projection model, ≈ 3 s per acquisition, and the GUM-S1 §8 check that first order is good
-enough), ``none``.
+``--uncertainty`` modes: ``gum`` (default: first order costs 7–28 % of ``assess`` per
+acquisition in ``benchmarks/bench_uncertainty.py``, and answers "± what?" for every face), ``mc``
+(adds 1000 Monte Carlo draws through the projection model, 3–7 s per acquisition on the shared
+2-core machine, and the GUM-S1 §8 check that first order is good enough), ``none``.
 """
 
 from __future__ import annotations
@@ -135,21 +135,24 @@ def calibration_input(
         Calibrated parameters (``ProjectionModel`` field names), their values and covariance.
     points_mm : ndarray (N, 3)
         Camera-frame cloud.
-    labels : ndarray (N,)
-        Per-point face labels (plate -2).
+    labels : ndarray (N,) or metrology.uncertainty.LabelIndex
+        Per-point face labels (plate -2), or their :func:`metrology.label_index` (built once
+        per acquisition and shared with :func:`metrology.acquisition_budget`).
     max_points_per_face : int
-        Subsample per face and of the plate (default 200, :func:`metrology.uncertainty.subsample_by_label`).
+        Subsample per face and of the plate (default 200, :meth:`metrology.uncertainty.LabelIndex.draw`).
+    rng : int or numpy.random.Generator
+        Subsample seed.
     """
-    from metrology import CalibrationInput, subsample_by_label
+    from metrology import CalibrationInput, label_index
 
     names = tuple(str(n) for n in names)
     bad = [n for n in names if not hasattr(model, n)]
     if bad:
         raise ValueError(f"covariance: parameter(s) {bad} are not fields of the camera model")
-    sub = subsample_by_label(labels, max_points_per_face, rng=rng, keep=[-2])
-    x_px, y_px, v = model.to_virtual(np.asarray(points_mm, dtype=np.float64)[sub])
+    sub, lab_sub = label_index(labels).draw(max_points_per_face, rng=rng, keep=[-2])
+    x_px, y_px, v = model.to_virtual(np.asarray(points_mm)[sub].astype(np.float64))
     ok = np.isfinite(x_px) & np.isfinite(y_px) & np.isfinite(v)
-    sub, x_px, y_px, v = sub[ok], x_px[ok], y_px[ok], v[ok]
+    lab_sub, x_px, y_px, v = lab_sub[ok], x_px[ok], y_px[ok], v[ok]
 
     def points_from_parameters(theta: np.ndarray) -> np.ndarray:
         return model.replace(**dict(zip(names, map(float, theta)))).to_metric(x_px, y_px, v)
@@ -158,13 +161,18 @@ def calibration_input(
         np.asarray(values, dtype=np.float64),
         np.asarray(covariance, dtype=np.float64),
         names,
-        np.asarray(labels)[sub],
+        lab_sub,
         points_from_parameters,
     )
 
 
 def face_labels(points_mm: np.ndarray, truth: Any, board_from_camera: np.ndarray, diagnostics: dict) -> np.ndarray:
     """Per-point labels under the assessed pose, with the assessment's margin and gate.
+
+    For a batch, whose results keep no per-point labels (``Assessment.labels`` would hold a
+    cloud's worth of memory per acquisition × method): the pipeline's own one-pass labelling
+    (:func:`metrology.label_cloud`) with the gate centred on the CAD heights (the assessment
+    centred it on measured medians; the labels agree to about one point in a million).
 
     Parameters
     ----------
@@ -176,19 +184,19 @@ def face_labels(points_mm: np.ndarray, truth: Any, board_from_camera: np.ndarray
     diagnostics : dict
         The assessment's diagnostics (``margin_mm``, ``height_gate_mm``).
     """
-    from metrology import segment_faces
+    from metrology import face_grid, label_cloud, segment_faces
 
+    def given(key):
+        v = diagnostics.get(key)
+        return None if v is None or not np.isfinite(v) else float(v)
+
+    margin, gate = given("margin_mm"), given("height_gate_mm")
     t = np.asarray(board_from_camera, dtype=np.float64)
-    b = np.asarray(points_mm, dtype=np.float64) @ t[:3, :3].T + t[:3, 3]
-    margin = diagnostics.get("margin_mm")
-    gate = diagnostics.get("height_gate_mm")
-    seg = segment_faces(
-        b,
-        truth,
-        margin_mm=None if margin is None or not np.isfinite(margin) else float(margin),
-        height_gate_mm=None if gate is None or not np.isfinite(gate) else float(gate),
-    )
-    return seg.labels
+    if margin is None:  # no recorded margin: the segmentation's own default
+        b = np.asarray(points_mm, dtype=np.float64) @ t[:3, :3].T + t[:3, 3]
+        return segment_faces(b, truth, height_gate_mm=gate).labels
+    labels, _, _ = label_cloud(np.asarray(points_mm), t, truth, face_grid(truth), "footprint", margin, gate, None)
+    return labels
 
 
 @dataclass(frozen=True)
@@ -245,7 +253,7 @@ def run_uncertainty(
     calibration_for : callable(row) -> (model, covariance) or None, optional
     rng : int
     """
-    from metrology import acquisition_budget, en_number, read_cloud, run_budget
+    from metrology import acquisition_budget, en_number, label_index, read_cloud, run_budget
 
     if mode not in UNCERTAINTY_MODES:
         raise ValueError(f"--uncertainty: expected one of {UNCERTAINTY_MODES}, got {mode!r}")
@@ -273,7 +281,7 @@ def run_uncertainty(
         pts = pts[np.isfinite(pts).all(axis=1)]
         pose = batch.board_from_camera(r.acquisition, r.method)
         diag = {k[5:]: getattr(r, k) for k in acq.columns if k.startswith("diag_")}
-        labels = face_labels(pts, truth, pose, diag)
+        labels = label_index(face_labels(pts, truth, pose, diag))  # grouped once for every subsample
         sel = (batch.faces["acquisition"] == r.acquisition) & (batch.faces["method"] == r.method)
         f = batch.faces[sel].set_index("face").reindex(faces_ids)
         cal, this_mode = None, cal_mode
