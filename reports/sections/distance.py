@@ -140,6 +140,7 @@ def calibration(run: RunTables) -> list[ReportContent]:
             order=0,
         ),
         *calibration_residuals(run),
+        *_camera_files(run),
     ]
 
 
@@ -228,7 +229,7 @@ def calibration_residuals(run: RunTables) -> list[ReportContent]:
             ],
             order=10,
         )
-    ] + _camera_files(run)
+    ]
 
 
 def _camera_files(run: RunTables) -> list[ReportContent]:

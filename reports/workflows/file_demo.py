@@ -330,8 +330,13 @@ def _calibrate_from_images(camera, spec, scene, dist, sigma_px, cdir, gen, progr
         cdir / "camera.toml", overwrite=True, calibration_info=res.calibration_info(str(det.path)), covariance=cov
     )
     quality = {key: float(getattr(res, key)) for key in ("mean_distance_mm", "std_distance_mm", "max_distance_mm")}
+    # per dot where it was seen and its residual, as plenoptic.camera_calibration keeps them
+    seen = obs[["pose", "point", "x_px", "y_px"]].drop_duplicates(["pose", "point"])
+    resid = res.residuals.merge(seen, on=["pose", "point"], how="left", validate="one_to_one")
+    front = ["pose", "point", "x_px", "y_px"]
     cal = CameraCalibration(
         model=res.model, mode="calibrated", quality=quality, covariance=cov,
+        residuals=resid[front + [c for c in resid.columns if c not in front]],
         parameters={
             "distance_mm": float(dist), "n_poses": n_poses, "sigma_px": float(sigma_px), "sigma_v": sigma_v,
             "source": "files", "n_observations": int(len(obs)), "camera_file": str(cdir / "camera.toml"),
