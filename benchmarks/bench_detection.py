@@ -9,10 +9,12 @@ scale, 16-bit quantisation) — one factor varied at a time from a base pose (12
 3 seeds/poses per setting. Written to ``benchmarks/results/detection_accuracy.csv`` and
 ``detection_accuracy.png``.
 
-Speed: detection on a 12 MP (4000 x 3000) 8-bit image and ``cloud_from_depth_map`` of a
-12 MP virtual-depth map, as seconds (median of 3) and as ratios to baselines in the same run
-(one numpy pass over the image: ``img.astype(float32).sum()``; one scipy Gaussian filter,
-sigma 1, of the image; one numpy pass of the map's arithmetic ``x * 2 + y * 3 + v``).
+Speed: detection on a 12 MP (4000 x 3000) 8-bit image, ``cloud_from_depth_map`` of a 12 MP
+virtual-depth map, and the whole ``plenometry project`` workflow on it (read the float32 TIFF,
+check it, project, write the organised PCD), as seconds (median of 3) and as ratios to baselines
+in the same run (one numpy pass over the image: ``img.astype(float32).sum()``; one scipy Gaussian
+filter, sigma 1, of the image; one numpy pass of the map's arithmetic ``x * 2 + y * 3 + v``; the
+workflow's I/O alone: read the TIFF, write the PCD's bytes raw).
 Issue 12 targets: detection <= 0.5 s, projection <= 1 s. Written to
 ``benchmarks/results/detection_speed.csv``.
 """
@@ -142,18 +144,23 @@ def speed(spec):
     from plenoptic.projection import default_camera
 
     size = (4000, 3000)
+    # the projection first: after the detection's threaded passes its threads measured 1.7x slower
+    # here (0.42 s -> 0.72 s) on the shared 2-core machine
+    cam = default_camera().replace(sensor_size_px=size, principal_point_px=((size[0] - 1) / 2, (size[1] - 1) / 2))
+    yy, xx = np.mgrid[0 : size[1], 0 : size[0]]
+    vmap = 4.0 + 3.0 * np.sin(xx / 400.0) * np.cos(yy / 300.0)
+    vmap[::7, ::5] = np.nan
+    cloud_from_depth_map(cam, vmap[:8, :8])  # compile (or load the cached kernel) outside the timing
+    t_proj, cloud = timed(lambda: cloud_from_depth_map(cam, vmap))
+    xf, yf = xx.astype(float).ravel(), yy.astype(float).ravel()
+    t_arith, _ = timed(lambda: xf * 2 + yf * 3 + vmap.ravel())
+    t_flow, t_io = _project_workflow(cam, vmap)
+    t_chain, _ = timed(lambda: _numpy_chain(cam, xf, yf, vmap.ravel()), repeats=1)
     h = pose_homography(size, f_px=7000.0, distance_mm=350.0, tilt_rad=0.4, tilt_axis_rad=0.3, roll_rad=0.2)
     img, _ = render_circle_grid(spec, h, size, supersample=2, blur_sigma_px=1.5, noise_sigma=0.01, bits=8)
     t_det, det = timed(lambda: detect_circle_grid(img, spec))
     t_pass, _ = timed(lambda: img.astype(np.float32).sum())
     t_gauss, _ = timed(lambda: gaussian_filter(img, 1.0))
-    cam = default_camera().replace(sensor_size_px=size, principal_point_px=((size[0] - 1) / 2, (size[1] - 1) / 2))
-    yy, xx = np.mgrid[0 : size[1], 0 : size[0]]
-    vmap = 4.0 + 3.0 * np.sin(xx / 400.0) * np.cos(yy / 300.0)
-    vmap[::7, ::5] = np.nan
-    t_proj, cloud = timed(lambda: cloud_from_depth_map(cam, vmap))
-    xf, yf = xx.astype(float).ravel(), yy.astype(float).ravel()
-    t_arith, _ = timed(lambda: xf * 2 + yf * 3 + vmap.ravel())
     rows = [
         {
             "what": "detect 12 MP",
@@ -179,6 +186,30 @@ def speed(spec):
             "ratio": t_proj / t_arith,
             "target_s": 1.0,
         },
+        {
+            "what": "project 12 MP",
+            "seconds": t_proj,
+            "baseline": "the same chain in numpy (to_metric_checked, 2^18-point chunks)",
+            "baseline_s": t_chain,
+            "ratio": t_proj / t_chain,
+            "target_s": 1.0,
+        },
+        {
+            "what": "project workflow 12 MP (read TIFF, check, project, write PCD)",
+            "seconds": t_flow,
+            "baseline": "numpy pass",
+            "baseline_s": t_arith,
+            "ratio": t_flow / t_arith,
+            "target_s": 1.0,
+        },
+        {
+            "what": "project workflow 12 MP (read TIFF, check, project, write PCD)",
+            "seconds": t_flow,
+            "baseline": "read the TIFF + write the PCD's bytes raw",
+            "baseline_s": t_io,
+            "ratio": t_flow / t_io,
+            "target_s": 1.0,
+        },
     ]
     for r in rows:
         print(
@@ -186,6 +217,37 @@ def speed(spec):
         )
     print(f"  detected {len(det.dots)} dots; cloud counts {cloud.counts}")
     return rows
+
+
+def _numpy_chain(cam, xf, yf, v):
+    """The projection as the suite did it before the fused kernel: to_metric_checked in chunks."""
+    step = 1 << 18
+    for i in range(0, v.size, step):
+        cam.to_metric_checked(xf[i : i + step], yf[i : i + step], v[i : i + step])
+
+
+def _project_workflow(cam, vmap):
+    """``plenometry project`` as a function on a 12 MP float32 TIFF: seconds, and the seconds of
+    its I/O alone (read the map, write as many bytes as the PCD holds) as a baseline."""
+    import tempfile
+
+    import tifffile
+
+    from plenoptic.images import write_depth_map
+    from reports.workflows.project import project_maps
+
+    with tempfile.TemporaryDirectory() as tmp:
+        tmp = Path(tmp)
+        m = write_depth_map(tmp / "map.tif", vmap)
+        t_flow, _ = timed(lambda: project_maps([m], cam, tmp / "out", overwrite=True))
+        payload = np.empty((vmap.size, 3), dtype=np.float32)
+
+        def io_only():
+            tifffile.imread(m)
+            payload.tofile(tmp / "raw.bin")
+
+        t_io, _ = timed(io_only)
+    return t_flow, t_io
 
 
 def write_csv(rows, path):
@@ -201,6 +263,8 @@ def main() -> int:
     spec = CircleGridSpec()
     sp = speed(spec)
     write_csv(sp, RESULTS / "detection_speed.csv")
+    if "--speed-only" in sys.argv:
+        return 0
     rows = accuracy(spec)
     write_csv(rows, RESULTS / "detection_accuracy.csv")
     plot(rows, RESULTS / "detection_accuracy.png")
