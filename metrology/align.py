@@ -263,8 +263,10 @@ def _level_normal(q0: np.ndarray, normal: np.ndarray, rng, cell_mm: float = 6.0)
         if good.sum() < 6:
             return normal
         lam = np.full(k, np.inf)
-        lam[good] = np.linalg.eigvalsh(cov[good] / cnt[good][:, None, None])[:, 0]
+        ev_cell, vec_cell = np.linalg.eigh(cov[good] / cnt[good][:, None, None])
+        lam[good] = ev_cell[:, 0]
         planar = good & (lam <= 3.0 * np.quantile(lam[good], 0.25) + 1e-24 * float(np.max(lam[good])))
+        planar[good] &= _untilted_cells(vec_cell[:, :, 0], ev_cell, cnt[good], planar[good])
         noise = np.sqrt(np.maximum(lam[planar], 0.0) / cnt[planar])
         thr = max(0.6, 4.0 * float(np.median(noise)))
         # adjacency of planar cells (right and up neighbours) at the same height
@@ -286,7 +288,7 @@ def _level_normal(q0: np.ndarray, normal: np.ndarray, rng, cell_mm: float = 6.0)
         # >= 3 planar cells, all regions at once
         cp = comp[idx_pl]
         n_cells = np.bincount(cp)
-        sel = idx_pl[n_cells[cp] >= 3]
+        sel = idx_pl[(n_cells[cp] >= 3) & _flat_regions(comp, idx_pl, mean, cnt, lam)[cp]]
         if sel.size == 0:
             return normal
         cs = comp[sel]
@@ -312,6 +314,73 @@ def _level_normal(q0: np.ndarray, normal: np.ndarray, rng, cell_mm: float = 6.0)
         if done:
             break
     return normal
+
+
+def _untilted_cells(normals: np.ndarray, eigenvalues: np.ndarray, counts: np.ndarray, planar: np.ndarray) -> np.ndarray:
+    """Which cells' own normals agree with the planar cells' common direction, to their noise.
+
+    A cell straddling a step smaller than about twice the noise passes the eigenvalue test, and its
+    centroid sits between the two levels: it links neighbouring faces of a staircase into one region,
+    and in a frame tilted towards the staircase the steps look smaller still, so the next round links
+    more (seen: 4° off on a 20 000-point subsample of the thesis board, a one-block-shifted pose
+    after). Its own plane, though, leans towards the step (about 6 f (1 - f) h / L rad for a share f
+    of the cell at height h over a cell of L): kept are cells within 3 standard deviations of their
+    normal's noise (σ_tilt² ≈ 2 λ₀ / ((n - 3) λ₁), a least-squares slope on n points) plus 1.5°,
+    of the count-weighted mean normal of the planar cells (the frame's own error drops out).
+
+    Parameters
+    ----------
+    normals : ndarray (K, 3)
+        Each cell's smallest eigenvector, in the current frame.
+    eigenvalues : ndarray (K, 3)
+        Ascending eigenvalues of each cell's covariance, mm².
+    counts : ndarray (K,)
+    planar : ndarray of bool (K,)
+        The cells that passed the eigenvalue test.
+    """
+    n = normals * np.where(normals[:, 2:3] < 0, -1.0, 1.0)
+    if np.count_nonzero(planar) < 3:
+        return planar
+    ref = (n[planar] * counts[planar, None]).sum(axis=0)
+    ref /= np.linalg.norm(ref)
+    tilt = np.arccos(np.clip(np.abs(n @ ref), 0.0, 1.0))
+    sigma = np.sqrt(
+        2.0 * np.maximum(eigenvalues[:, 0], 0.0) / (np.maximum(counts - 3, 1) * np.maximum(eigenvalues[:, 1], 1e-300))
+    )
+    return planar & (tilt <= 3.0 * sigma + np.deg2rad(1.5))
+
+
+def _flat_regions(comp: np.ndarray, idx_pl: np.ndarray, mean: np.ndarray, cnt: np.ndarray, lam: np.ndarray):
+    """Per region (component id): do its planar cells' centroids lie on one plane, to their noise?
+
+    A cell straddling a step smaller than about twice the noise passes the planarity test, and its
+    centroid sits between the two levels, so it chains neighbouring faces of a staircase into one
+    "region" whose plane is the staircase's slope (2 mm per 29 mm row of the thesis board: 4°,
+    seen on a 20 000-point subsample). Each region's own best plane through its centroids must fit
+    them within 3 times their expected scatter (sum of the cells' smallest eigenvalue / count,
+    the count-weighted centroid variance) or 0.25 mm, whichever is larger (the lens's residual
+    bow over the plate's border ring stays well inside; a 2 mm staircase leaves ~0.7 mm).
+    Regions of fewer than 4 cells cannot be tested and are kept.
+
+    Returns
+    -------
+    ndarray of bool, shape (n_components,)
+    """
+    cp = comp[idx_pl]
+    ok = np.ones(int(comp.max()) + 1, dtype=bool)
+    order = np.argsort(cp, kind="stable")
+    bounds = np.flatnonzero(np.diff(cp[order])) + 1
+    for members in np.split(idx_pl[order], bounds):
+        if members.size < 4:
+            continue
+        w = cnt[members].astype(np.float64)
+        x = mean[members]
+        mu = (x * w[:, None]).sum(axis=0) / w.sum()
+        d = (x - mu) * np.sqrt(w)[:, None]
+        resid_var = float(np.linalg.eigvalsh(d.T @ d)[0]) / w.sum()
+        expected_var = float(np.sum(np.maximum(lam[members], 0.0))) / w.sum()
+        ok[comp[members[0]]] = resid_var <= max(9.0 * expected_var, 0.25**2)
+    return ok
 
 
 # ---------------------------------------------------------------------------- coarse pose

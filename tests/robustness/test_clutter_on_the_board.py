@@ -1,4 +1,4 @@
-"""Issue 17 §2: a hand or a cable in view; the board pipeline measures the faces it can see."""
+"""Issue 17 §2: a hand, a clamp or a cable in view; the board pipeline measures the faces it can see."""
 
 from __future__ import annotations
 
@@ -73,3 +73,27 @@ def test_a_cable_across_the_board_keeps_every_face(capture):
         a = assess(pts, truth, method="cad", minimum_zone=False)
     ok = a.faces["status"] == "ok"
     assert ok.all() and a.faces.loc[ok, "error_mm"].abs().max() < 2.5  # as above
+
+
+def test_a_clamp_on_an_edge_hides_the_face_it_grips_and_spares_the_others(capture):
+    """A C-clamp at the middle of one edge: its jaw 20 mm in front of the board, its body beyond the edge."""
+    truth = board_truth(BoardSpec())
+    gen = np.random.default_rng(3)
+    x_mm, y_mm = capture[:, 0], capture[:, 1]
+    jaw = (x_mm > 70.0) & (np.abs(y_mm) < 20.0)  # wider than the edge face it grips
+    board_z_mm = float(np.median(capture[jaw, 2]))
+    m = 2 * int(jaw.sum())  # twice the jaw's board area (the body goes beyond the edge), the same density
+    clamp = np.column_stack(
+        [gen.uniform(70.0, 140.0, m), gen.uniform(-20.0, 20.0, m), board_z_mm - 20.0 + 0.5 * gen.normal(size=m)]
+    )
+    pts = np.vstack([capture[~jaw], clamp])
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        a = assess(pts, truth, method="cad", minimum_zone=False)
+    f = a.faces.reset_index(drop=True)
+    ok = f["status"] == "ok"
+    assert ok.sum() >= 44 and f.loc[ok, "error_mm"].abs().max() < 2.5  # as for the hand
+    # a face the jaw covers is not reported ok, and only faces near the jaw are lost (a face is 28 mm wide)
+    centres = _faces_in_camera(a, truth)
+    near = (centres[:, 0] > 70.0 - 20.0) & (np.abs(centres[:, 1]) < 20.0 + 20.0)
+    assert (~ok).sum() >= 1 and near[~ok].all()
