@@ -613,6 +613,11 @@ def coarse_pose(points, truth: BoardTruth, *, max_points: int = 60_000, cell_mm:
     # view matches several hypotheses equally well; among those, prefer the one whose board x
     # axis is closest to the camera x axis (deterministic; documented)
     tied = [x for x in scored if x[0] <= 1.05 * best_fine + 1e-9]
+    # ... and the board's own symmetry makes a twin of each tied pose exactly as good, whether or
+    # not the raster search scored it: without the twins, noise and lens distortion put the twin
+    # > 5 % behind now and then (1 of 30 acquisitions of the demo at 450 mm) and the convention
+    # gave way to a half-turned labelling (r0c0 read as r6c6)
+    tied += [(x[0], sym @ x[1], x[2], x[3], (x[4] + dk) % 4) for x in tied for sym, dk in board_symmetries(grid)]
     fine, pose, score, flip, k = max(tied, key=lambda x: float(x[1][0, 0]))
     info = {
         "normal_camera": (normal if flip == 1 else -normal),
@@ -628,6 +633,32 @@ def coarse_pose(points, truth: BoardTruth, *, max_points: int = 60_000, cell_mm:
         "spacing_mm": spacing,
     }
     return pose, info
+
+
+def board_symmetries(grid: FaceGrid, tol_mm: float = 1e-6) -> list[tuple[np.ndarray, int]]:
+    """The in-plane turns that map the board onto itself: ``(S, quarter_turns)`` pairs.
+
+    ``S`` (4 × 4) acts on board-frame points; a turn counts when the plate, the block layout and
+    every face height map onto themselves within ``tol_mm`` (the thesis board: the half turn).
+    The identity is not listed. A cloud of such a board cannot tell a pose from ``S @ pose``.
+    """
+    cx, cy = grid.plate_x_mm / 2.0, grid.plate_y_mm / 2.0
+    span_x = (grid.n_cols - 1) * grid.pitch_x_mm + grid.block_mm
+    span_y = (grid.n_rows - 1) * grid.pitch_y_mm + grid.block_mm
+    centred = abs(grid.x0_mm + span_x / 2.0 - cx) <= tol_mm and abs(grid.y0_mm + span_y / 2.0 - cy) <= tol_mm
+    if not centred:
+        return []
+    z = grid.face_z_mm
+    out = []
+    for dk in (1, 2, 3):
+        if dk % 2 == 1:
+            square = grid.n_rows == grid.n_cols and abs(grid.pitch_x_mm - grid.pitch_y_mm) <= tol_mm
+            if not (square and abs(grid.plate_x_mm - grid.plate_y_mm) <= tol_mm):
+                continue
+        if np.allclose(np.rot90(z, dk), z, atol=tol_mm, rtol=0.0):
+            r = rot_z(dk * np.pi / 2)
+            out.append((rigid_transform(r, np.array([cx, cy, 0.0]) - r @ np.array([cx, cy, 0.0])), dk))
+    return out
 
 
 # ---------------------------------------------------------------------------- in-plane refine

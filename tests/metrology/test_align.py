@@ -148,3 +148,52 @@ def test_bad_point_arrays_are_alignment_errors_naming_the_problem(call, points, 
     }[call]
     with pytest.raises(AlignmentError, match=match):
         getattr(align, call)(*args)
+
+
+def test_board_symmetries_are_the_turns_that_map_the_heights_onto_themselves():
+    from metrology.align import board_symmetries
+    from metrology.faces import face_grid
+
+    sym = board_symmetries(face_grid(DEFAULT))
+    assert [dk for _, dk in sym] == [2]  # the thesis board: rows and columns differ, so only the half turn
+    s = sym[0][0]
+    g = face_grid(DEFAULT)
+    c = np.column_stack([g.centres_xy(), np.zeros(g.n_faces), np.ones(g.n_faces)])
+    moved = (s @ c.T).T[:, :2]
+    # every face centre lands on a face centre of the same height (the twin labelling)
+    d = np.linalg.norm(moved[:, None, :] - g.centres_xy()[None, :, :], axis=2)
+    j = d.argmin(axis=1)
+    assert d.min(axis=1).max() < 1e-9 and np.allclose(g.face_z_mm.ravel()[j], g.face_z_mm.ravel())
+    assert board_symmetries(face_grid(ASYM)) == []
+    four = board_truth(
+        BoardSpec(heights_mm=tuple(tuple(float(min(i, 6 - i, j, 6 - j)) + 3 for j in range(7)) for i in range(7)))
+    )
+    assert sorted(dk for _, dk in board_symmetries(face_grid(four))) == [1, 2, 3]
+
+
+@pytest.mark.parametrize("in_plane_deg", [-8.0, 8.0, 172.0, 188.0])
+def test_a_symmetric_board_gets_the_labelling_whose_x_axis_is_the_cameras(in_plane_deg):
+    # the documented convention for the half-turn-symmetric board, whichever of the two twins the
+    # raster search scores better: the chosen pose's board x axis points along the camera's x
+    cfb = camera_from_board(in_plane_rad=np.deg2rad(in_plane_deg), tilt=(0.03, -0.02))
+    gen = np.random.default_rng(int(in_plane_deg) % 97)
+    cloud = apply_transform(cfb, sample_board_surface(DEFAULT, 60_000, rng=gen))
+    cloud = cloud + gen.normal(0.0, 0.9, cloud.shape) * np.array([0.1, 0.1, 1.0])  # noise mostly along the rays
+    t, info = coarse_pose(cloud, DEFAULT)
+    assert t[0, 0] > 0.9  # cos(8°) = 0.99; the twin would give -0.99
+    assert info["n_equivalent_hypotheses"] >= 2  # the twin is always among the equivalent ones
+
+
+def test_the_twin_of_a_demo_acquisition_that_was_read_half_turned_is_back_to_the_convention():
+    """Regression: acquisition 15 of 30 at 450 mm of the full demo (camera files path), as the
+    pose saw it (its 20 000-point stratified subsample and the generator's state at that point):
+    the half-turned twin was the only hypothesis within 5 % and won, so every face was read as
+    its opposite (r0c0 as r6c6; algorithm 1's range over the run 2.0 mm instead of 0.4)."""
+    import json
+    from pathlib import Path
+
+    data = np.load(Path(__file__).parent / "data" / "coarse_pose_half_turn.npz")
+    gen = np.random.default_rng()
+    gen.bit_generator.state = json.loads(str(data["rng_state"]))
+    t, info = coarse_pose(data["points_camera_mm"], DEFAULT, rng=gen)
+    assert t[0, 0] > 0.99 and info["quarter_turns"] == 0  # the camera looks along the board's x (±2°)
