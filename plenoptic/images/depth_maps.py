@@ -135,6 +135,7 @@ class DepthMapCheck:
     v_min: float
     v_max: float
     camera_v_range: tuple[float, float]
+    step_px: int = 1  # the map holds sensor pixel (c·step, r·step) at (r, c)
 
 
 def sidecar_path(path: str | os.PathLike) -> Path:
@@ -349,7 +350,11 @@ def check_depth_map(
     ----------
     depth_map : DepthMap
     camera : ProjectionModel
-        Its ``sensor_size_px`` must equal the map's ``(W, H)``.
+        Its ``sensor_size_px`` must equal the map's ``(W, H)``, or the map holds every
+        ``step``-th sensor pixel (``⌈W/step⌉ × ⌈H/step⌉``, map pixel ``(r, c)`` at sensor pixel
+        ``(c·step, r·step)``), as the ``depth`` command and ``simulate --fidelity raw`` write
+        with ``--pixel-stride``; ``step_px`` in the result says which. A map *averaged* down by
+        ``step`` is not such a map (its samples sit half a block off) and gets that offset.
     max_outside_fraction : float, default 0.5
         Largest fraction of the valid pixels allowed outside the camera's virtual-depth range
         before the map is refused (a larger share means wrong units or a wrong scale/offset);
@@ -370,10 +375,19 @@ def check_depth_map(
     name = depth_map.name
     h, w = depth_map.shape
     cw, ch = camera.sensor_size_px
-    if (w, h) != (cw, ch):
+    steps = _map_steps(int(w), int(h), int(cw), int(ch))
+    if len(steps) > 1:
+        raise DepthMapError(
+            f"{name}: a {w} x {h} px map of a {cw} x {ch} px sensor could hold every k-th pixel for k in "
+            f"{steps}; write it at full size (NaN where no depth) or at a step the size tells apart",
+            depth_map.path,
+        )
+    step = steps[0] if steps else None
+    if step is None:
         raise DepthMapError(
             f"{name}: the depth map is {w} x {h} px but the camera's sensor is {cw} x {ch} px "
-            "(sensor_width_px x sensor_height_px); a virtual-depth map must have one value per sensor pixel",
+            "(sensor_width_px x sensor_height_px); a virtual-depth map must have one value per sensor pixel "
+            "(or one every k-th pixel, ceil(W/k) x ceil(H/k))",
             depth_map.path,
         )
     v = depth_map.virtual_depth
@@ -404,7 +418,26 @@ def check_depth_map(
         v_min=vmin,
         v_max=vmax,
         camera_v_range=(lo, hi),
+        step_px=step,
     )
+
+
+def _map_steps(w: int, h: int, sensor_w: int, sensor_h: int) -> list[int]:
+    """Every k with ``(w, h) == (⌈W/k⌉, ⌈H/k⌉)`` ([1] for a full-size map; several when the shape
+    cannot tell them apart, as for steps beyond about √W)."""
+    if (w, h) == (sensor_w, sensor_h):
+        return [1]
+    if w < 1 or h < 1 or w >= sensor_w or h >= sensor_h:
+        return []
+    # ⌈W/k⌉ = w  <=>  W/w <= k < W/(w - 1)
+    lo = -(-sensor_w // w)
+    hi = (sensor_w - 1) // (w - 1) if w > 1 else sensor_w
+    return [k for k in range(max(lo, 2), hi + 1) if -(-sensor_w // k) == w and -(-sensor_h // k) == h]
+    k = -(-sensor_w // w)  # the smallest k with ⌈W/k⌉ <= w; ⌈W/k⌉ is non-increasing in k
+    for cand in range(max(k - 1, 2), k + 2):
+        if -(-sensor_w // cand) == w and -(-sensor_h // cand) == h:
+            return cand
+    return None
 
 
 def _write_tiff(p: Path, v: np.ndarray, overwrite: bool) -> None:

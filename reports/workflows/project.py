@@ -144,14 +144,21 @@ def project_maps(
         row = {"map": str(path), "status": "ok", "pcd": "", "message": ""}
         try:
             dm = read_depth_map(path, **depth_kw)
-            check_depth_map(dm, camera)
+            chk = check_depth_map(dm, camera)
         except (ImageReadError, OSError) as exc:
             row.update(status="skipped", message=str(exc))
             rows.append(row)
             if on_skipped is not None:
                 on_skipped(str(path), "read", str(exc))
             continue
-        cloud = cloud_from_depth_map(camera, dm.virtual_depth, pixel_stride=pixel_stride)
+        v, step = dm.virtual_depth, int(chk.step_px)
+        if step > 1:  # a map of every step-th sensor pixel: on the sensor grid, projected at that stride
+            cw, ch = camera.sensor_size_px
+            full = np.full((int(ch), int(cw)), np.nan, dtype=np.float32)
+            full[::step, ::step] = v
+            v = full
+        cloud = cloud_from_depth_map(camera, v, pixel_stride=step * int(pixel_stride))
+        row["map_step_px"] = step
         h, w = cloud.status.shape
         target = out_dir / f"{path.stem}.pcd"
         out_dir.mkdir(parents=True, exist_ok=True)

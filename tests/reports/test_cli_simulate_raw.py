@@ -83,3 +83,33 @@ def test_raw_fidelity_refuses_a_camera_file_without_mla(tmp_path, run_cli):
     old = r12_like_camera(sensor_size_px=(480, 400)).projection_model().to_toml(tmp_path / "old.toml")
     r = run_cli("simulate", "--fidelity", "raw", "--camera", old, "--distance-mm", "750", "--out", tmp_path / "o")
     assert r.code == 2 and "no [mla] table" in r.err and "Traceback" not in r.err
+
+
+def test_the_camera_commands_run_on_the_raw_outputs(raw_run, tmp_path, capsys):
+    """Issue 12 §4: depth (raw + XML -> virtual depth) and project (map + camera -> cloud) on what
+    the raw-fidelity simulator wrote, as on a real camera's files."""
+    import open3d as o3d
+
+    from plenoptic import read_depth_map
+    from reports.cli import main
+
+    depth_out, clouds = tmp_path / "depth", tmp_path / "clouds"
+    raw, xml, cam = raw_run / "acq_001_raw.png", raw_run / "acq_calib.xml", raw_run / "acq_camera.toml"
+    assert main(["depth", str(raw), "--calibration", str(xml), "--out", str(depth_out)]) == 0
+    # the command's estimate and the simulator's: the same estimator on the same raw
+    redone = read_depth_map(next(depth_out.glob("*_vdepth.tif*"))).virtual_depth
+    written = read_depth_map(raw_run / "acq_001_vdepth.tiff").virtual_depth
+    full = redone if redone.shape == written.shape else redone[::2, ::2]  # the simulator's map at its step
+    both = np.isfinite(full) & np.isfinite(written)
+    assert both.mean() > 0.8
+    # float32 maps; the estimator is deterministic on a given raw
+    assert np.nanmax(np.abs(full[both] - written[both])) < 1e-3
+    # project the simulator's map through the camera file: a metric cloud on the board
+    assert main(["project", str(raw_run / "acq_001_vdepth.tiff"), "--camera", str(cam), "--out", str(clouds)]) == 0
+    pcd = next(clouds.glob("*.pcd"))
+    pts = np.asarray(o3d.io.read_point_cloud(str(pcd)).points)
+    ref = np.asarray(o3d.io.read_point_cloud(str(raw_run / "acq_001.pcd")).points)
+    pts = pts[np.isfinite(pts).all(axis=1)]  # project keeps the organised grid (NaN where no depth)
+    # the same map through the same model (the camera file is the simulator's true one) in the same
+    # pixel order: the simulator's own export, point for point (both float32 PCDs)
+    assert pts.shape == ref.shape and np.abs(pts - ref).max() < 1e-4

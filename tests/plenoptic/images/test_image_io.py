@@ -200,3 +200,18 @@ def test_rgb_depth_map_refused(tmp_path):
     p = write_image(tmp_path / "rgb.png", np.zeros((4, 4, 3), np.uint8))
     with pytest.raises(ImageReadError, match="single-channel"):
         read_depth_map(p, scale=1.0, offset=0.0)
+
+
+def test_a_map_of_every_kth_pixel_is_recognised_with_its_step(tmp_path):
+    cam = default_camera().replace(sensor_size_px=(16, 12), principal_point_px=(7.5, 5.5))
+    full = _map()
+    for k, shape in ((2, (6, 8)), (3, (4, 6))):  # ceil(12 / k) x ceil(16 / k)
+        d = read_depth_map(write_depth_map(tmp_path / f"k{k}.npy", full[::k, ::k]))
+        assert d.shape == shape and check_depth_map(d, cam).step_px == k
+    assert check_depth_map(read_depth_map(write_depth_map(tmp_path / "k1.npy", full)), cam).step_px == 1
+    # no k gives 7 x 5 for a 16 x 12 sensor (ceil(16/3) = 6, ceil(16/2) = 8): refused, not guessed
+    with pytest.raises(DepthMapError, match=r"7 x 5 px but the camera's sensor is 16 x 12"):
+        check_depth_map(read_depth_map(write_depth_map(tmp_path / "odd.npy", full[:5, :7])), cam)
+    # 4 x 3 is ceil(16/k) x ceil(12/k) for k = 4 and for k = 5: the size cannot tell, so it is refused
+    with pytest.raises(DepthMapError, match=r"every k-th pixel for k in \[4, 5\]"):
+        check_depth_map(read_depth_map(write_depth_map(tmp_path / "k5.npy", full[::5, ::5])), cam)
