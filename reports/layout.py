@@ -119,30 +119,22 @@ def _png_size(png: bytes) -> tuple[int, int]:
     return 0, 0
 
 
-def _draw(fig_fn: Callable[[], Any], name: str, out_dir: Path | None, write: Callable | None) -> bytes:
-    """Call a drawing function; save its figure as PNG (+ SVG under ``figures/``); close it."""
-    import io
+def _draw(
+    fig_fn: Callable[[], Any], name: str, out_dir: Path | None, write: Callable | None, drawn: tuple | None = None
+) -> bytes:
+    """Draw a figure (or take its ``drawn`` (PNG, SVG) bytes); save it as PNG (+ SVG under ``figures/``)."""
+    from reports.drawing import render_figure
 
-    import matplotlib
-
-    matplotlib.use("Agg", force=True)
-    import matplotlib.pyplot as plt
-
-    with matplotlib.rc_context({"svg.fonttype": "none"}):  # SVG text as text: small and fast
-        fig = fig_fn()
-        png, svg = io.BytesIO(), io.BytesIO()
-        # the charts use constrained layout, so no tight-bbox pass; metadata pinned for identical files
-        fig.savefig(png, format="png", dpi=110, metadata={"Software": None})
-        fig.savefig(svg, format="svg", metadata={"Date": None})
-    plt.close(fig)
+    png, svg = drawn if drawn is not None else render_figure(fig_fn)
     if out_dir is not None and write is not None:
-        write(out_dir / "figures" / f"{name}.png", png.getvalue())
-        write(out_dir / "figures" / f"{name}.svg", svg.getvalue())
-    return png.getvalue()
+        write(out_dir / "figures" / f"{name}.png", png)
+        write(out_dir / "figures" / f"{name}.svg", svg)
+    return png
 
 
-def figure_view(figure: ReportFigure, root: Path, write: Callable | None = None) -> dict:
-    """``{title, caption, src, width, file}``: the image as a data URI (drawn when a callable)."""
+def figure_view(figure: ReportFigure, root: Path, write: Callable | None = None, drawn: tuple | None = None) -> dict:
+    """``{title, caption, src, width, file}``: the image as a data URI (drawn when a callable,
+    unless ``drawn`` holds its (PNG, SVG) bytes already)."""
     src = figure.source
     mime, data, file = "image/png", b"", ""
     if hasattr(src, "png") and hasattr(src, "svg"):
@@ -152,7 +144,7 @@ def figure_view(figure: ReportFigure, root: Path, write: Callable | None = None)
             write(root / "figures" / f"{figure.name}.svg", src.svg)
         file = f"figures/{figure.name}.png"
     elif callable(src):
-        data = _draw(src, figure.name, root, write)
+        data = _draw(src, figure.name, root, write, drawn)
         file = f"figures/{figure.name}.png"
     elif isinstance(src, bytes):
         data = src
@@ -179,6 +171,17 @@ def slot_views(content: Sequence[ReportContent], root: Path, write: Callable | N
     by_slot: dict[str, list[ReportContent]] = {s: [] for s in SLOTS}
     for c in content:
         by_slot[c.slot].append(c)
+    # every drawing function at once (in parallel: reports.drawing), then laid out in order
+    from reports.drawing import draw_all
+
+    pending = [
+        f
+        for cs in by_slot.values()
+        for c in cs
+        for f in c.figures
+        if callable(f.source) and not hasattr(f.source, "png")
+    ]
+    drawn = dict(zip(map(id, pending), draw_all([f.source for f in pending])))
     out = []
     for slot in SLOTS:
         blocks = sorted(by_slot[slot], key=lambda c: c.order)
@@ -195,7 +198,7 @@ def slot_views(content: Sequence[ReportContent], root: Path, write: Callable | N
                         "finding": b.finding,
                         "details": b.details,
                         "tables": [table_view(t) for t in b.tables],
-                        "figures": [figure_view(f, root, write) for f in b.figures],
+                        "figures": [figure_view(f, root, write, drawn.get(id(f))) for f in b.figures],
                     }
                     for b in blocks
                 ],
