@@ -42,7 +42,16 @@ from .faces import face_grid, sample_board_surface, segment_faces
 from .io import Cloud, CloudReadError, CloudWriteError, UnitsWarning, read_cloud, read_e57_clouds, write_cloud
 from .minzone import MinimumZone, MinimumZoneError, minimum_zone
 from .pick import PlatePick, pick_plate_points, picks_from_json, picks_to_json
-from .pipeline import ASSESS_METHODS, Assessment, AssessmentError, PoseWarning, assess, label_cloud, possible_methods
+from .pipeline import (
+    ASSESS_METHODS,
+    Assessment,
+    AssessmentError,
+    PoseWarning,
+    assess,
+    initial_pose,
+    label_cloud,
+    possible_methods,
+)
 from .planes import Plane, PlaneFitError, fit_plane, flatness
 from .plausibility import PlausibilityLimits, plausibility
 from .stats import FACE_COLUMNS, aggregate, face_statistics
@@ -115,6 +124,7 @@ __all__ = [
     "acceptance_figures",
     "aggregate",
     "assess",
+    "initial_pose",
     "assess_files",
     "compare_runs",
     "expand_inputs",

@@ -269,7 +269,7 @@ def _assess_one(
 ) -> dict:
     """Read one file and assess it with each method (runs in a worker)."""
     from metrology.io import read_cloud
-    from metrology.pipeline import assess
+    from metrology.pipeline import assess, initial_pose
 
     options = dict(options)
     units = options.pop("units", None)  # the file's unit, for the reader (not an assess option)
@@ -285,18 +285,36 @@ def _assess_one(
     out["sha256"] = getattr(cloud, "sha256", None)
     points = np.asarray(cloud.points_mm, dtype=np.float64)
     errors = []
+    # one automatic pose for all methods (assess(init=initial_pose(...)) is assess() exactly);
+    # a Generator as rng would be advanced by the shared pose, so then each method poses itself
+    shared, t_pose = None, 0.0
+    if len(methods) > 1 and "init" not in options and not isinstance(options.get("rng"), np.random.Generator):
+        t0 = time.perf_counter()
+        pose_opts = {k: options[k] for k in ("max_fit_points", "pose_points", "rng") if k in options}
+        try:
+            shared = initial_pose(points, truth, **pose_opts)
+        except Exception as exc:  # noqa: BLE001 - reported per method below, as assess would have
+            shared = exc
+        t_pose = (time.perf_counter() - t0) / len(methods)  # each method's share of the shared pose
     for method in methods:
         t0 = time.perf_counter()
         extra = {"plate_pick": run_pick} if method == "three_point" and run_pick is not None else {}
         if method == "three_point" and pick_error is not None:
             errors.append((method, "AssessmentError", pick_error))
             continue
+        if isinstance(shared, Exception):
+            errors.append((method, type(shared).__name__, str(shared)))
+            continue
+        if shared is not None:
+            extra["init"] = shared[0]
         try:
             a = assess(points, truth, method=method, reference_face=reference_face, **options, **extra)
         except Exception as exc:  # noqa: BLE001 - one failing method does not lose the others
             errors.append((method, type(exc).__name__, str(exc)))
             continue
         diag = getattr(a, "diagnostics", {}) or {}
+        if shared is not None:
+            diag = {**diag, **{f"coarse_{k}": v for k, v in shared[1].items()}, "pose_shared": True}
         out["results"].append(
             {
                 "method": method,
@@ -304,7 +322,7 @@ def _assess_one(
                 "n_points": int(getattr(a, "n_points", len(points))),
                 "n_unassigned": int(getattr(a, "n_unassigned", 0)),
                 "board_from_camera": np.array(a.board_from_camera, dtype=np.float64),
-                "seconds": time.perf_counter() - t0,
+                "seconds": time.perf_counter() - t0 + t_pose,
                 "diagnostics": {k: v for k, v in diag.items() if isinstance(v, (int, float, str, bool))},
             }
         )

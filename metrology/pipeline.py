@@ -98,6 +98,7 @@ __all__ = [
     "AssessmentError",
     "PoseWarning",
     "assess",
+    "initial_pose",
     "possible_methods",
     "check_cloud",
     "label_cloud",
@@ -551,6 +552,49 @@ def _plane_method_pose(
     return t
 
 
+def _pose(p: np.ndarray, s: np.ndarray, truth: BoardTruth, pose_points: int, seed: int) -> tuple[np.ndarray, dict]:
+    """Coarse pose on a stratified subsample, refined in the plane on the fit subsample ``s``."""
+    gen = np.random.default_rng(seed)
+    try:
+        # the coarse search only has to land in the refinement's basin: a stratified subsample
+        # of pose_points (from the fit subsample when it is larger, else from the cloud)
+        src = s if s.shape[0] >= pose_points else p
+        s_coarse = src[stratified_subsample(src, pose_points, gen)].astype(np.float64)
+        t, info = coarse_pose(s_coarse, truth, rng=gen)
+        t, _ = refine_in_plane(s if s.shape[0] >= s_coarse.shape[0] else s_coarse, truth, t)
+    except AlignmentError as exc:
+        raise AssessmentError(str(exc)) from None
+    return t, info
+
+
+def initial_pose(
+    points_mm, truth: BoardTruth, *, max_fit_points: int = 40_000, pose_points: int = 20_000, rng=0
+) -> tuple[np.ndarray, dict]:
+    """The automatic initial ``board_from_camera`` that :func:`assess` computes, and its diagnostics.
+
+    ``assess(points, truth, method, init=initial_pose(points, truth, rng=r)[0], rng=r)`` gives what
+    ``assess(points, truth, method, rng=r)`` gives, for every method (same subsamples, same
+    streams): a caller assessing one cloud with several methods poses it once.
+
+    Parameters
+    ----------
+    points_mm : array_like (N, 3)
+        Camera-frame cloud, mm.
+    truth : BoardTruth
+    max_fit_points, pose_points, rng
+        As for :func:`assess` (an int seed; a Generator is advanced as assess would advance it).
+
+    Returns
+    -------
+    (ndarray (4, 4), dict)
+        The pose and the coarse search's diagnostics (:func:`metrology.align.coarse_pose`).
+    """
+    p, _ = check_cloud(points_mm)
+    gen = rng if isinstance(rng, np.random.Generator) else np.random.default_rng(rng)
+    s = p[subsample(p.shape[0], int(max_fit_points), gen)].astype(np.float64)
+    return _pose(p, s, truth, int(pose_points), int(gen.integers(2**63)))
+
+
 def assess(
     points_mm,
     truth: BoardTruth,
@@ -622,26 +666,21 @@ def assess(
     grid = face_grid(truth)
     gen = rng if isinstance(rng, np.random.Generator) else np.random.default_rng(rng)
     s = p[subsample(n, int(max_fit_points), gen)].astype(np.float64)
+    # the pose's randomness has a stream of its own, drawn whether or not init is given, so that
+    # assess(init=initial_pose(...)) is assess() exactly (the batch poses a cloud once for all methods)
+    pose_seed = int(gen.integers(2**63))
     diag: dict = {"n_nonfinite_dropped": n_bad, "n_fit_points": int(s.shape[0]), "pick_seed": int(pick_seed)}
     if plate_pick is not None and method == "three_point":
         if not isinstance(plate_pick, PlatePick):
             raise AssessmentError(f"plate_pick: expected a metrology.PlatePick, got {type(plate_pick).__name__}")
         diag["_plate_pick"] = plate_pick
-    try:
-        if init is None:
-            # the coarse search only has to land in the refinement's basin: a stratified subsample
-            # of pose_points (from the fit subsample when it is larger, else from the cloud)
-            src = s if s.shape[0] >= int(pose_points) else p
-            s_coarse = src[stratified_subsample(src, int(pose_points), gen)].astype(np.float64)
-            t, info = coarse_pose(s_coarse, truth, rng=gen)
-            diag.update({f"coarse_{k}": v for k, v in info.items()})
-            t, _ = refine_in_plane(s if s.shape[0] >= s_coarse.shape[0] else s_coarse, truth, t)
-        else:
-            t = np.asarray(init, dtype=np.float64)
-            if t.shape != (4, 4):
-                raise AssessmentError(f"init: expected a 4 x 4 transform, got shape {t.shape}")
-    except AlignmentError as exc:
-        raise AssessmentError(str(exc)) from None
+    if init is None:
+        t, info = _pose(p, s, truth, int(pose_points), pose_seed)
+        diag.update({f"coarse_{k}": v for k, v in info.items()})
+    else:
+        t = np.asarray(init, dtype=np.float64)
+        if t.shape != (4, 4) or not np.isfinite(t).all():
+            raise AssessmentError(f"init: expected a finite 4 x 4 transform, got shape {t.shape}")
     diag["t_coarse_s"] = time.perf_counter() - t_start
     b = apply_transform(t, s)
     spacing_s = point_spacing_mm(b[:, :2])
