@@ -6,7 +6,7 @@ report, 7 s of it one forest plot of 45 panels). :func:`draw_all` draws them in 
 processes — fork, because the drawing functions are closures over the run's tables, which
 cannot be pickled — and falls back to drawing in this process whatever a worker did not
 return (an error, a broken pool, a hang past ``timeout_s``), so a figure is never lost. The
-bytes are those the serial path gives (pinned metadata, the same rc settings).
+bytes are those the serial path gives (pinned metadata and SVG hash salt, the same rc settings).
 """
 
 from __future__ import annotations
@@ -29,7 +29,9 @@ def render_figure(fig_fn: Callable[[], Any]) -> tuple[bytes, bytes]:
     matplotlib.use("Agg", force=True)
     import matplotlib.pyplot as plt
 
-    with matplotlib.rc_context({"svg.fonttype": "none"}):  # SVG text as text: small and fast
+    # SVG text as text (small and fast); a fixed hash salt makes the SVG's ids, and so its bytes,
+    # the same in every process and run (matplotlib salts them with a fresh uuid otherwise)
+    with matplotlib.rc_context({"svg.fonttype": "none", "svg.hashsalt": "plenometry"}):
         fig = fig_fn()
         png, svg = io.BytesIO(), io.BytesIO()
         try:

@@ -66,7 +66,8 @@ def _finish(fig: Any, name: str, title: str, caption: str) -> Figure:
     png, svg = io.BytesIO(), io.BytesIO()
     # metadata pinned so identical data gives identical files
     fig.savefig(png, format="png", dpi=110, bbox_inches="tight", metadata={"Software": None})
-    fig.savefig(svg, format="svg", bbox_inches="tight", metadata={"Date": None})
+    with plt.rc_context({"svg.hashsalt": "plenometry"}):  # fixed SVG ids: identical data, identical file
+        fig.savefig(svg, format="svg", bbox_inches="tight", metadata={"Date": None})
     plt.close(fig)
     return Figure(name=name, title=title, caption=caption, png=png.getvalue(), svg=svg.getvalue())
 

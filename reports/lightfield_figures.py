@@ -94,7 +94,7 @@ def sharpness_curves_figure(
     ax.legend(fontsize=7, loc="lower right", ncol=2)
     png, svg = io.BytesIO(), io.BytesIO()
     fig.savefig(png, format="png", dpi=110, bbox_inches="tight", metadata={"Software": None})
-    with plt.rc_context({"svg.fonttype": "none"}):  # text stays text (searchable, scalable)
+    with plt.rc_context({"svg.fonttype": "none", "svg.hashsalt": "plenometry"}):  # text stays text; ids fixed
         fig.savefig(svg, format="svg", bbox_inches="tight", metadata={"Date": None})
     plt.close(fig)
     caption = "Each curve peaks where its object is sharpest; dashed bars mark the slice each object was placed for."

@@ -65,7 +65,8 @@ def budget_figure(
     fig.tight_layout()
     png, svg = io.BytesIO(), io.BytesIO()
     fig.savefig(png, format="png", dpi=110, bbox_inches="tight", metadata={"Software": None})
-    fig.savefig(svg, format="svg", bbox_inches="tight", metadata={"Date": None})
+    with plt.rc_context({"svg.hashsalt": "plenometry"}):  # fixed SVG ids: identical data, identical file
+        fig.savefig(svg, format="svg", bbox_inches="tight", metadata={"Date": None})
     plt.close(fig)
     caption = (
         "Per face: each term's variance of the per-face mean over the run (stacked), and E_n = error / "

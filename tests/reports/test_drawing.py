@@ -27,9 +27,8 @@ def test_parallel_png_bytes_equal_the_serial_ones():
     fns = [_line(k) for k in range(5)]
     serial = [render_figure(f) for f in fns]
     parallel = draw_all(fns, workers=2)
-    # PNG metadata is pinned, so the bytes are the same; SVG ids carry a per-process salt
-    assert [p for p, _ in parallel] == [p for p, _ in serial]
-    assert all(s.startswith(b"<?xml") for _, s in parallel)
+    # metadata and the SVG hash salt are pinned: the same bytes from a worker as from here
+    assert parallel == serial
 
 
 def test_a_failing_drawing_raises_its_own_error():
