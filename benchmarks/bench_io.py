@@ -26,6 +26,9 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from _memory import peak_extra_bytes  # noqa: E402
 
 import metrology.io.registry as registry  # noqa: E402
 from metrology.io import read_cloud, write_cloud  # noqa: E402
@@ -61,22 +64,6 @@ def _ratio(path: Path, repeat: int = 7) -> tuple[float, float, float]:
     return statistics.median(ours), statistics.median(theirs), statistics.median(ratios)
 
 
-def _peak_extra_bytes(fn):
-    """(result, resident high-water mark above the level before ``fn``, bytes) or None off Linux."""
-    import re
-
-    def status(key):
-        return int(re.search(rf"{key}:\s+(\d+) kB", Path("/proc/self/status").read_text()).group(1)) * 1024
-
-    try:
-        Path("/proc/self/clear_refs").write_text("5")
-        base = status("VmRSS")
-    except OSError:
-        return fn(), None
-    out = fn()
-    return out, status("VmHWM") - base
-
-
 def _mapped_vs_bytes(path: Path, repeat: int = 5) -> tuple[float, float, float, int | None, int | None]:
     """(mapped s, bytes s, median ratio mapped/bytes, peak extra mapped, peak extra bytes)."""
     ratios, t_map, t_bytes = [], [], []
@@ -89,9 +76,9 @@ def _mapped_vs_bytes(path: Path, repeat: int = 5) -> tuple[float, float, float, 
             acc.append(time.perf_counter() - t0)
         ratios.append(t_map[-1] / t_bytes[-1])
     registry._USE_MMAP = True
-    _, peak_map = _peak_extra_bytes(lambda: read_cloud(path))
+    _, peak_map = peak_extra_bytes(lambda: read_cloud(path))
     registry._USE_MMAP = False
-    _, peak_bytes = _peak_extra_bytes(lambda: read_cloud(path))
+    _, peak_bytes = peak_extra_bytes(lambda: read_cloud(path))
     registry._USE_MMAP = True
     return statistics.median(t_map), statistics.median(t_bytes), statistics.median(ratios), peak_map, peak_bytes
 

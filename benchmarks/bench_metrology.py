@@ -33,6 +33,9 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from _memory import peak_extra_bytes  # noqa: E402
 
 from metrology.align import apply_transform, rigid_transform, rot_x, rot_y, rot_z, rotation_to_z  # noqa: E402
 from metrology.faces import sample_board_surface, segment_faces  # noqa: E402
@@ -43,26 +46,6 @@ from targets import board_truth  # noqa: E402
 N_POINTS = 5_000_000
 SIGMA_MM = 0.3
 RESULTS = ROOT / "benchmarks" / "results"
-
-
-def _peak_extra_bytes(fn):
-    """(result, peak resident memory above the level before ``fn``, bytes) — Linux VmHWM reset.
-
-    numba's allocations are invisible to tracemalloc, so the kernel's resident high-water mark
-    is used (``/proc/self/clear_refs`` 5 resets it); None where /proc is not available.
-    """
-    import re
-
-    def status(key):
-        return int(re.search(rf"{key}:\s+(\d+) kB", Path("/proc/self/status").read_text()).group(1)) * 1024
-
-    try:
-        Path("/proc/self/clear_refs").write_text("5")
-        base = status("VmRSS")
-    except OSError:
-        return fn(), None
-    out = fn()
-    return out, status("VmHWM") - base
 
 
 def _timed(fn, repeat: int):
@@ -116,8 +99,8 @@ def main() -> int:
     t_full, q_full, s1, a_full = interleaved(lambda: assess(cloud, truth, "tls"), 2)
     t_fast, q_fast, s2, a_fast = interleaved(lambda: assess(cloud, truth, "tls", minimum_zone=False), 5)
     t_sum = statistics.median([s1, s2])
-    _, peak_mz = _peak_extra_bytes(lambda: assess(cloud, truth, "tls"))
-    _, peak_fast = _peak_extra_bytes(lambda: assess(cloud, truth, "tls", minimum_zone=False))
+    _, peak_mz = peak_extra_bytes(lambda: assess(cloud, truth, "tls"))
+    _, peak_fast = peak_extra_bytes(lambda: assess(cloud, truth, "tls", minimum_zone=False))
 
     import open3d as o3d
 

@@ -64,7 +64,6 @@ def render_deviation_png(
     import matplotlib
 
     matplotlib.use("Agg", force=True)
-    import matplotlib.image as mpimg
     import pyvista as pv
 
     pts = np.asarray(points_board_mm, dtype=np.float64)
@@ -96,14 +95,27 @@ def render_deviation_png(
                 "width": 0.06,
             },
         )
-        cx, cy = float(np.mean(board.points[:, 0])), float(np.mean(board.points[:, 1]))
-        span = float(np.ptp(board.points[:, 0]))
-        plotter.camera_position = [(cx - 0.45 * span, cy - 0.9 * span, 1.2 * span), (cx, cy, 5.0), (0.0, 0.0, 1.0)]
-        plotter.reset_camera()
-        plotter.camera.zoom(1.15)
+        _oblique_view(plotter, board.points, back=0.45, height=1.2, zoom=1.15)
         img = plotter.screenshot(None, return_img=True)
     finally:
         plotter.close()
+    return _png(img)
+
+
+def _oblique_view(plotter: Any, points: np.ndarray, *, back: float, height: float, zoom: float) -> None:
+    """Look at the board from the front left, above it: the camera ``back`` spans to the left,
+    0.9 spans in front and ``height`` spans up (span = the points' x extent), aimed at its centre."""
+    cx, cy = float(np.mean(points[:, 0])), float(np.mean(points[:, 1]))
+    span = float(np.ptp(points[:, 0]))
+    plotter.camera_position = [(cx - back * span, cy - 0.9 * span, height * span), (cx, cy, 5.0), (0.0, 0.0, 1.0)]
+    plotter.reset_camera()
+    plotter.camera.zoom(zoom)
+
+
+def _png(img: np.ndarray) -> bytes:
+    """A screenshot (H, W, 3|4) uint8 as PNG bytes."""
+    import matplotlib.image as mpimg
+
     buf = io.BytesIO()
     mpimg.imsave(buf, np.ascontiguousarray(img), format="png")
     return buf.getvalue()
@@ -221,7 +233,6 @@ def render_face_values_png(
     import matplotlib
 
     matplotlib.use("Agg", force=True)
-    import matplotlib.image as mpimg
     import pyvista as pv
 
     vals = np.atleast_2d(np.asarray(values, dtype=np.float64))
@@ -261,17 +272,11 @@ def render_face_values_png(
                     ring = np.array([[x0, y0, z], [x1, y0, z], [x1, y1, z], [x0, y1, z], [x0, y0, z]]) + [0, 0, 0.2]
                     plotter.add_mesh(pv.lines_from_points(ring), color="black", line_width=2)
             plotter.add_text(titles[k], font_size=10, color="black", position="upper_left")
-            cx, cy = float(np.mean(board.points[:, 0])), float(np.mean(board.points[:, 1]))
-            span = float(np.ptp(board.points[:, 0]))
-            plotter.camera_position = [(cx - 0.3 * span, cy - 0.9 * span, 1.3 * span), (cx, cy, 5.0), (0, 0, 1)]
-            plotter.reset_camera()
-            plotter.camera.zoom(1.1)
+            _oblique_view(plotter, board.points, back=0.3, height=1.3, zoom=1.1)
         img = plotter.screenshot(None, return_img=True)
     finally:
         plotter.close()
-    buf = io.BytesIO()
-    mpimg.imsave(buf, np.ascontiguousarray(img), format="png")
-    return buf.getvalue()
+    return _png(img)
 
 
 def render_face_values(
