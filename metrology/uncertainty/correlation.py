@@ -103,18 +103,12 @@ def _check_xy(xy, name: str = "xy") -> np.ndarray:
     return a
 
 
-def _pairs(xy: np.ndarray, k: int, n_random: int, gen: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
-    from scipy.spatial import cKDTree
-
-    n = xy.shape[0]
-    kk = min(int(k), n - 1)
-    _, nb = cKDTree(xy).query(xy, k=kk + 1)
-    i_nn = np.repeat(np.arange(n), kk)
-    j_nn = nb[:, 1:].ravel()
+def _random_pairs(n: int, n_random: int, gen: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+    """``n_random`` uniform index pairs of range(n), the self-pairs dropped (local indices)."""
     i_r = gen.integers(0, n, size=int(n_random))
     j_r = gen.integers(0, n, size=int(n_random))
     keep = i_r != j_r
-    return np.concatenate([i_nn, i_r[keep]]), np.concatenate([j_nn, j_r[keep]])
+    return i_r[keep], j_r[keep]
 
 
 def empirical_variogram(
@@ -164,8 +158,11 @@ def empirical_variogram(
     g = np.zeros(r.size, dtype=np.int64) if groups is None else np.asarray(groups).ravel()
     if g.shape != r.shape:
         raise UncertaintyError(f"groups: expected shape {r.shape}, got {g.shape}")
+    if int(k_neighbours) < 1 or int(n_random_pairs) < 0:
+        raise UncertaintyError(
+            f"k_neighbours, n_random_pairs: expected >= 1 and >= 0, got {k_neighbours!r}, {n_random_pairs!r}"
+        )
     gen = as_generator(rng, error=UncertaintyError)
-    d_all, sq_all, extent = [], [], 0.0
     if np.issubdtype(g.dtype, np.integer):  # labels: a shift and a count (np.unique hashes, slowly)
         inverse = g - g.min(initial=0)
         sizes = np.bincount(inverse)
@@ -176,28 +173,36 @@ def empirical_variogram(
     use = np.flatnonzero(sizes >= 4)
     if max_groups is not None and use.size > int(max_groups):
         use = np.sort(gen.choice(use, size=int(max_groups), replace=False))
+    from ._pair_kernels import lag_bins, pair_lags
+
+    subsets, randoms = [], []
     for gi in use:
         idx = order[bounds[gi] : bounds[gi + 1]]
         if idx.size > int(max_points):
             idx = gen.choice(idx, size=int(max_points), replace=False)
-        i, j = _pairs(xy[idx], k_neighbours, n_random_pairs, gen)
-        d_all.append(np.hypot(*(xy[idx[i]] - xy[idx[j]]).T))
-        sq_all.append(0.5 * (r[idx[i]] - r[idx[j]]) ** 2)
-        extent = max(extent, float(np.ptp(xy[idx], axis=0).max()))
-    if not d_all:
+        subsets.append(idx)
+        randoms.append(_random_pairs(idx.size, n_random_pairs, gen))
+    if not subsets:
         raise UncertaintyError("xy_mm: no group has >= 4 points; no variogram can be estimated")
-    d = np.concatenate(d_all)
-    sq = np.concatenate(sq_all)
-    pos = d > 0
-    d, sq = d[pos], sq[pos]
-    lo = max(float(np.percentile(d, 2)), 1e-9)
+    extent = max(float(np.ptp(xy[idx], axis=0).max()) for idx in subsets)
+    idx = np.concatenate(subsets)
+    starts = np.concatenate([[0], np.cumsum([s.size for s in subsets])]).astype(np.int64)
+    rstarts = np.concatenate([[0], np.cumsum([i.size for i, _ in randoms])]).astype(np.int64)
+    ri = np.concatenate([i for i, _ in randoms]).astype(np.int64)
+    rj = np.concatenate([j for _, j in randoms]).astype(np.int64)
+    d, sq = pair_lags(np.ascontiguousarray(xy[idx]), r[idx], starts, int(k_neighbours), ri, rj, rstarts)
+    # the 2nd percentile of the positive distances (np.percentile's linear rule on a partition)
+    n_zero = int(np.count_nonzero(d <= 0))
+    if n_zero == d.size:
+        raise UncertaintyError("xy_mm: every pair of points coincides; no variogram can be estimated")
+    rank = n_zero + 0.02 * (d.size - n_zero - 1)
+    r0 = int(np.floor(rank))
+    r1 = min(r0 + 1, d.size - 1)
+    part = np.partition(d, [r0, r1])
+    lo = max(float(part[r0] + (rank - r0) * (part[r1] - part[r0])), 1e-9)
     hi = max(0.5 * extent, 1.01 * lo)
     edges = np.geomspace(lo, hi, int(n_bins) + 1)
-    b = np.digitize(d, edges) - 1
-    ok = (b >= 0) & (b < int(n_bins))
-    n = np.bincount(b[ok], minlength=int(n_bins))
-    lag = np.bincount(b[ok], weights=d[ok], minlength=int(n_bins))
-    gam = np.bincount(b[ok], weights=sq[ok], minlength=int(n_bins))
+    n, lag, gam = lag_bins(d, sq, edges)
     has = n > 0
     return pd.DataFrame({"lag_mm": lag[has] / n[has], "gamma_mm2": gam[has] / n[has], "n_pairs": n[has]})
 
@@ -391,7 +396,8 @@ def effective_numbers(xy_mm, groups, n_groups: int, correlation: CorrelationMode
         parts = [order[bounds[f] : bounds[f + 1]] for f in batch]
         which = np.repeat(np.arange(len(batch)), [p.size for p in parts])
         pts = xy[np.concatenate(parts)]
-        lo = np.stack([xy[p].min(axis=0) for p in parts])
+        first = np.concatenate([[0], np.cumsum([p.size for p in parts[:-1]], dtype=np.int64)]).astype(np.int64)
+        lo = np.minimum.reduceat(pts, first, axis=0)
         ij = np.floor((pts - lo[which]) / cell).astype(np.int64)
         nx, ny = (int(v) for v in ij.max(axis=0) + 1)
         cnt = np.bincount((which * ny + ij[:, 1]) * nx + ij[:, 0], minlength=len(batch) * ny * nx)

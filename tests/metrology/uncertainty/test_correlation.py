@@ -153,3 +153,52 @@ def test_n_eff_of_all_faces_at_once_equals_face_by_face():
         exact = effective_number(xy[groups == f], corr, n_total=int(totals[f]), max_pair_evaluations=10**8)
         assert got[f] == pytest.approx(one, rel=1e-9)  # the stacked grid is the per-face grid
         assert got[f] == pytest.approx(exact, rel=0.01)  # and within the grid's 1 % of the exact double sum
+
+
+def _variogram_by_kd_tree(xy, r, groups, k, n_bins=24):
+    """The nearest-neighbour variogram re-derived with scipy's k-d tree and np.digitize (no random pairs)."""
+    from scipy.spatial import cKDTree
+
+    d_all, sq_all, extent = [], [], 0.0
+    for g in np.unique(groups):
+        p, v = xy[groups == g], r[groups == g]
+        kk = min(k, len(p) - 1)
+        _, nb = cKDTree(p).query(p, k=kk + 1)
+        i, j = np.repeat(np.arange(len(p)), kk), nb[:, 1:].ravel()
+        d_all.append(np.hypot(*(p[i] - p[j]).T))
+        sq_all.append(0.5 * (v[i] - v[j]) ** 2)
+        extent = max(extent, float(np.ptp(p, axis=0).max()))
+    d, sq = np.concatenate(d_all), np.concatenate(sq_all)
+    d, sq = d[d > 0], sq[d > 0]
+    edges = np.geomspace(max(np.percentile(d, 2), 1e-9), 0.5 * extent, n_bins + 1)
+    b = np.digitize(d, edges) - 1
+    ok = (b >= 0) & (b < n_bins)
+    n = np.bincount(b[ok], minlength=n_bins)
+    lag = np.bincount(b[ok], weights=d[ok], minlength=n_bins)
+    gam = np.bincount(b[ok], weights=sq[ok], minlength=n_bins)
+    has = n > 0
+    return n[has], lag[has] / n[has], gam[has] / n[has]
+
+
+def test_variogram_pairs_are_the_k_nearest_neighbours_of_a_k_d_tree():
+    gen = np.random.default_rng(5)
+    # groups that stress the grid search: uniform, clustered with an empty middle, a thin strip,
+    # a tiny group (k > n - 1) and one far from the origin
+    blobs = np.concatenate([gen.normal(0, 0.3, (150, 2)), gen.normal(12, 0.3, (150, 2))])
+    strip = np.column_stack([gen.uniform(0, 40, 200), gen.uniform(0, 0.01, 200)])
+    parts = [gen.uniform(0, 25, (400, 2)), blobs, strip, gen.uniform(0, 1, (5, 2)), 1e4 + gen.uniform(0, 3, (60, 2))]
+    xy = np.concatenate(parts)
+    groups = np.repeat(np.arange(len(parts)), [len(p) for p in parts])
+    r = gen.normal(size=len(xy))
+    for k in (1, 3, 8):
+        vg = empirical_variogram(xy, r, groups, max_points=10_000, k_neighbours=k, n_random_pairs=0, rng=0)
+        n, lag, gam = _variogram_by_kd_tree(xy, r, groups, k)
+        # same pairs, same bins: equal up to the summation order
+        np.testing.assert_array_equal(vg["n_pairs"].to_numpy(), n)
+        np.testing.assert_allclose(vg["lag_mm"].to_numpy(), lag, rtol=1e-12)
+        np.testing.assert_allclose(vg["gamma_mm2"].to_numpy(), gam, rtol=1e-12)
+
+
+def test_variogram_refuses_no_neighbours():
+    with pytest.raises(UncertaintyError, match="k_neighbours"):
+        empirical_variogram(grid_xy(10, 1.0), np.zeros(100), k_neighbours=0)
