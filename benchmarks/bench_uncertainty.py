@@ -12,6 +12,8 @@ calibration input). All in the same run:
   subsample, about 200 points per face and of the plate, mapped back to sensor coordinates) and
   ``acquisition_budget(mode="gum")`` — sensitivity coefficients by central differences through
   the projection model, noise with its variogram and n_eff per face, the datum, the artefact;
+- the same in a run (``gum_in_run``): the noise correlation fitted once per run and given
+  (``correlation=``), as ``plenometry assess`` does for every acquisition after a run's first;
 - the same with ``mode="mc"``: plus 1000 Monte Carlo draws of the calibration parameters
   through the projection model, and the GUM-S1 §8 comparison;
 - for the record, what relabelling would cost (``metrology.faces.segment_faces`` on the
@@ -100,7 +102,7 @@ def main() -> int:
         a = assess(p, truth, method=method)  # warm-up (and the labels)
         d = a.diagnostics
 
-        def budget(mode, a=a, n_draws=1000):
+        def budget(mode, a=a, n_draws=1000, correlation=None):
             index = label_index(a.labels)
             cal = calibration_input(result, p, index)
             return acquisition_budget(
@@ -114,14 +116,16 @@ def main() -> int:
                 height_mm=a.faces["mean_mm"].to_numpy(),
                 mode=mode,
                 n_draws=n_draws,
+                correlation=correlation,
             )
 
         gum = budget("gum")  # warm-up (numba kernels compile on first use)
-        t_assess, t_gum = [], []
+        t_assess, t_gum, t_run = [], [], []
         for _ in range(REPEAT):
             t_assess.append(_timed(lambda method=method: assess(p, truth, method=method), 1)[0])
             t_gum.append(_timed(lambda: budget("gum"), 1)[0])
-        t_assess, t_gum = statistics.median(t_assess), statistics.median(t_gum)
+            t_run.append(_timed(lambda: budget("gum", correlation=gum.correlation), 1)[0])
+        t_assess, t_gum, t_run = (statistics.median(t) for t in (t_assess, t_gum, t_run))
         t_mc, mc = _timed(lambda: budget("mc"), 1)
 
         def relabel(a=a, d=d):
@@ -143,6 +147,8 @@ def main() -> int:
                 "gum_s": t_gum,
                 "mc_1000_s": t_mc,
                 "gum_over_assess": t_gum / t_assess,
+                "gum_in_run_s": t_run,
+                "gum_in_run_over_assess": t_run / t_assess,
                 "relabel_over_assess": t_label / t_assess,
                 "relabel_agreement": same,
                 "median_u_mm": float(gum.faces.loc[ok, "u_mm"].median()),
@@ -157,6 +163,7 @@ def main() -> int:
         print(
             f"{method}: {r['n_points']} points; assess {t_assess:.2f} s; budget (gum) {t_gum:.3f} s = "
             f"{r['gum_over_assess']:.1%} of assess (goal <= 20 %; relabelling, no longer needed, would add {r['relabel_over_assess']:.1%}); "
+            f"in a run, the correlation fitted once per run: {t_run:.3f} s = {r['gum_in_run_over_assess']:.1%}; "
             f"Monte Carlo 1000 draws {t_mc:.2f} s (goal <= 5 s); GUM-S1 §8: agree {agree:.0%}, disagree {disagree:.0%} of faces (rest inconclusive at 1000 draws); "
             f"median u {r['median_u_mm']:.3f} mm (calibration {r['median_u_calibration_mm']:.3f}, noise "
             f"{r['median_u_noise_mm']:.3f}), correlation length {r['length_mm']:.2f} mm"

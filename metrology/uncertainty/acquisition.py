@@ -218,6 +218,7 @@ def acquisition_budget(
     datum: str = "plate_plane",
     sigma_mm=None,
     correlation_model: str = "gaussian",
+    correlation: CorrelationModel | None = None,
     registration: str = "jacobian",
     truth_table: pd.DataFrame | None = None,
     material: str | None = None,
@@ -262,6 +263,10 @@ def acquisition_budget(
         pipeline's ``faces_best_fit``; ``diagnostics["datum"]`` says so), whose term is the
         variance of the faces' mean offset, ``Σ u_noise² / F²``, common to every face.
     sigma_mm, correlation_model : see :func:`noise.face_noise`.
+    correlation : CorrelationModel, optional
+        The noise correlation fitted before (e.g. on another acquisition of the same run: the
+        same camera, distance and board give the same noise process), instead of fitting this
+        acquisition's variogram — the largest part of the budget's cost.
     registration : {"jacobian", "bootstrap"}
         Datum evaluation (:mod:`.registration`).
     truth_table, material, temperature_offset_K, u_temperature_K : see :func:`artefact.artefact_uncertainty`.
@@ -357,6 +362,7 @@ def acquisition_budget(
         nf,
         sigma_mm=sigma_mm,
         model=correlation_model,
+        correlation=correlation,
         camera_centre_board_mm=centre,
         counts=counts,
         rng=gen,

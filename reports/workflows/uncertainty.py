@@ -234,7 +234,10 @@ def run_uncertainty(
     budget then still averages their terms as if they were the run's (a note says so) — the
     terms of one set-up differ little between acquisitions. ``calibration_for(row)`` (a row of
     ``batch.acquisitions``) may return ``(model, (names, values, covariance))`` per acquisition —
-    the demo's calibrations differ per distance; it overrides ``camera``/``covariance``.
+    the demo's calibrations differ per distance; it overrides ``camera``/``covariance``. The
+    noise correlation (the variogram fit) is fitted on the first budgeted acquisition of each run
+    (method × distance × run) and reused for its other acquisitions: one camera, distance and
+    board make one noise process, and the fit is the largest part of a budget's cost.
 
     Parameters
     ----------
@@ -275,7 +278,10 @@ def run_uncertainty(
             f"uncertainty budget computed on {len(acq)} of {len(batch.acquisitions)} acquisition x method rows "
             f"(the first {int(max_acquisitions)} of each method and distance); faces.csv has u/U/En only for those"
         )
+    run_keys = ["method"] + [c for c in ("distance_mm", "run") if c in acq.columns]
+    run_correlation: dict = {}  # the noise correlation of each run, fitted on its first budgeted acquisition
     for i, r in enumerate(acq.itertuples(index=False)):
+        run_key = tuple(getattr(r, c) for c in run_keys)
         cloud = read_cloud(r.path)
         pts = cloud.points_mm
         pts = pts[np.isfinite(pts).all(axis=1)]
@@ -305,11 +311,15 @@ def run_uncertainty(
                 height_mm=f["mean_mm"].to_numpy(dtype=np.float64),
                 truth_table=truth_table,
                 n_draws=n_draws,
+                correlation=run_correlation.get(run_key),
                 rng=rng + i,
             )
         except ValueError as exc:  # a budget the data cannot support is noted, not fatal
             notes.append(f"{r.acquisition} ({r.method}): uncertainty budget not computed: {exc}")
             continue
+        c = b.correlation
+        if run_key not in run_correlation and np.isfinite(c.length_mm) and c.sill_mm2 > 0:
+            run_correlation[run_key] = c
         for df, out in ((b.faces, rows), (b.relative, rel_rows), (b.table, tables)):
             d = df.copy()
             d.insert(0, "acquisition", r.acquisition)
@@ -323,6 +333,11 @@ def run_uncertainty(
             vals.append(v)
         if progress is not None:
             progress(i + 1, len(acq))
+    for key, c in run_correlation.items():
+        notes.append(
+            f"noise correlation of run {' · '.join(map(str, key))} fitted on its first budgeted acquisition and "
+            f"reused for the others: {c.model}, length {c.length_mm:.2f} mm, correlated share {c.correlated_fraction:.2f}"
+        )
     if not rows:
         empty = pd.DataFrame(columns=["acquisition", "method", "face", *FACE_UNCERTAINTY_COLUMNS, "status"])
         return RunUncertainty(empty, empty.copy(), pd.DataFrame(), pd.DataFrame(), pd.DataFrame(), notes)

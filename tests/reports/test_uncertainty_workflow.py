@@ -77,6 +77,48 @@ def test_assess_with_budget_adds_the_columns(noisy_export, tmp_path):
     assert set(run["face"]) == set(ok["face"]) and (run["n_acquisitions"] == 2).all()
 
 
+def test_a_run_fits_its_noise_correlation_once_and_reuses_it(noisy_export):
+    from metrology import acquisition_budget, assess_files, read_cloud
+    from reports.workflows.uncertainty import face_labels, run_uncertainty
+    from targets import board_truth
+
+    truth = board_truth()
+    batch = assess_files([str(noisy_export / "*.pcd")], truth, methods="tls", workers=1)
+    unc = run_uncertainty(batch, truth, mode="none", rng=0)
+    assert any("fitted on its first budgeted acquisition" in n for n in unc.notes)
+    faces_ids = truth.faces["face"].astype(str).tolist()
+
+    def budget(i, correlation):  # acquisition i as run_uncertainty budgets it (its rng is rng + i)
+        r = batch.acquisitions.iloc[i]
+        pts = read_cloud(r.path).points_mm
+        pts = pts[np.isfinite(pts).all(axis=1)]
+        pose = batch.board_from_camera(r.acquisition, r.method)
+        diag = {k[5:]: r[k] for k in batch.acquisitions.columns if k.startswith("diag_")}
+        f = batch.faces[batch.faces["acquisition"] == r.acquisition].set_index("face").reindex(faces_ids)
+        return r.acquisition, acquisition_budget(
+            pts,
+            face_labels(pts, truth, pose, diag),
+            faces_ids,
+            truth.faces["height_mm"],
+            pose,
+            plate_top_z_mm=float(truth.plate_top_z_mm),
+            mode="none",
+            height_mm=f["mean_mm"].to_numpy(),
+            correlation=correlation,
+            rng=i,
+        )
+
+    _, first = budget(0, None)
+    name, reused = budget(1, first.correlation)
+    _, own = budget(1, None)
+    run = unc.faces[unc.faces["acquisition"] == name].set_index("face").reindex(faces_ids)
+    ok = (run["status"] == "ok").to_numpy()
+    # the run's second acquisition is budgeted with the first one's model, not its own variogram
+    np.testing.assert_allclose(run["u_noise_mm"][ok], reused.faces["u_noise_mm"][ok], rtol=1e-12)
+    assert np.abs(own.faces["u_noise_mm"][ok].to_numpy() - run["u_noise_mm"][ok].to_numpy()).max() > 1e-9
+    assert own.correlation.length_mm != first.correlation.length_mm
+
+
 def test_assess_refuses_an_unknown_uncertainty_mode_before_work(noisy_export, tmp_path):
     with pytest.raises(ValueError, match="--uncertainty"):
         assess_batch([str(noisy_export / "*.pcd")], tmp_path / "b", uncertainty="exact", workers=1)
