@@ -70,8 +70,32 @@ def pcd_bytes(
     head = _header(n, width, int(height), [(name, col.dtype) for name, col in columns], data)
     if data == "binary":
         return head + rec.tobytes()
-    rows = "\n".join(" ".join(repr(v.item()) for v in r) for r in rec)
-    return head + (rows + "\n").encode("ascii")
+    return head + _ascii_rows(rec)
+
+
+def _ascii_rows(rec: np.ndarray) -> bytes:
+    """The records as text rows, each value the shortest decimal that reads back to the same double.
+
+    pyarrow's CSV writer (C++, double-conversion's shortest round trip): Python's ``repr`` per
+    value cost 4.5 x Open3D's ascii PCD writer.
+    """
+    import io
+
+    import pyarrow as pa
+    import pyarrow.csv as pa_csv
+
+    # float32 fields as the doubles they are, so the text reads back to the same value in float64
+    # too (a reader need not know to round to float32; the old repr-of-item rows did the same)
+    table = pa.table(
+        {
+            name: np.ascontiguousarray(rec[name], dtype=np.float64 if rec.dtype[name].kind == "f" else None)
+            for name in rec.dtype.names
+        }
+    )
+    buf = io.BytesIO()
+    options = pa_csv.WriteOptions(include_header=False, delimiter=" ", quoting_style="none")
+    pa_csv.write_csv(table, buf, write_options=options)
+    return buf.getvalue()
 
 
 def pcd_header(n_points: int, *, dtype: str = "f4", width: int | None = None, height: int = 1) -> bytes:

@@ -1,11 +1,13 @@
 """Cloud readers against Open3D's reader on the same files (issue 16).
 
 A 307 200-point organised frame (640 × 480, x y z float32 + packed rgb, 2 % NaN rows, the size
-of a camera export) is written as PCD binary, PCD binary_compressed (by Open3D, so the LZF
-stream is not our own encoder's), PLY binary and XYZ text. Each file is read alternately by
+of a camera export) is written as PCD binary, PCD ascii and binary_compressed (by Open3D, so the
+LZF stream is not our own encoder's), PLY binary and ascii (by Open3D) and XYZ text. Each file is read alternately by
 ``metrology.io.read_cloud`` and ``open3d.io.read_point_cloud`` (7 times each, interleaved, so a
 load change on this shared machine hits both); the figure is the median of the per-pair
-ratios. Goal: ≤ 1.5 × Open3D for PCD binary and binary_compressed.
+ratios. Goal (issue 16): ≤ 1.5 × Open3D for every format, PCD ascii (written by Open3D) included;
+the writers likewise (``write_cloud`` against ``open3d.io.write_point_cloud`` on the frame's
+finite points; text in the shortest decimal that reads back exactly, Open3D's in fixed digits).
 
 Memory map (issue 16): 5-million-point float64 clouds as PCD binary, NPY and PLY binary, read
 with the file memory-mapped (the default for these formats) and with its bytes read into
@@ -62,6 +64,39 @@ def _ratio(path: Path, repeat: int = 7) -> tuple[float, float, float]:
         theirs.append(t2 - t1)
         ratios.append((t1 - t0) / (t2 - t1))
     return statistics.median(ours), statistics.median(theirs), statistics.median(ratios)
+
+
+def _write_ratio(d: Path, pc, pts: np.ndarray, ext: str, ours_kw: dict, theirs_kw: dict, repeat: int = 5):
+    """(ours s, open3d s, median ratio) of writing the same points, interleaved."""
+    import open3d as o3d
+
+    ours, theirs, ratios = [], [], []
+    for k in range(repeat + 1):
+        t0 = time.perf_counter()
+        write_cloud(d / f"w_ours{ext}", pts, overwrite=True, **ours_kw)
+        t1 = time.perf_counter()
+        o3d.io.write_point_cloud(str(d / f"w_o3d{ext}"), pc, **theirs_kw)
+        t2 = time.perf_counter()
+        if k:  # the first round warms imports and the page cache
+            ours.append(t1 - t0)
+            theirs.append(t2 - t1)
+            ratios.append((t1 - t0) / (t2 - t1))
+    return statistics.median(ours), statistics.median(theirs), statistics.median(ratios)
+
+
+def _writer_rows(pts: np.ndarray) -> list:
+    import open3d as o3d
+
+    finite = pts[np.isfinite(pts).all(axis=1)]
+    pc = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(finite))
+    cases = [
+        ("pcd binary (float64)", ".pcd", {}, {}),
+        ("pcd ascii (float64)", ".pcd", {"pcd_data": "ascii"}, {"write_ascii": True}),
+        ("ply binary (float64)", ".ply", {}, {}),
+        ("xyz text", ".xyz", {}, {}),
+    ]
+    with tempfile.TemporaryDirectory() as tmp:
+        return [(name, *_write_ratio(Path(tmp), pc, finite, ext, kw, okw)) for name, ext, kw, okw in cases]
 
 
 def _mapped_vs_bytes(path: Path, repeat: int = 5) -> tuple[float, float, float, int | None, int | None]:
@@ -121,12 +156,16 @@ def main() -> int:
         files = {}
         files["pcd binary (float32)"] = d / "b.pcd"
         write_cloud(files["pcd binary (float32)"], pts, dtype="f4")
+        files["pcd ascii (open3d)"] = d / "a.pcd"
+        o3d.io.write_point_cloud(str(files["pcd ascii (open3d)"]), pc, write_ascii=True)
         files["pcd binary_compressed (open3d)"] = d / "c.pcd"
         o3d.io.write_point_cloud(str(files["pcd binary_compressed (open3d)"]), pc, compressed=True)
         files["pcd binary with rgb (open3d)"] = d / "rgb.pcd"
         o3d.io.write_point_cloud(str(files["pcd binary with rgb (open3d)"]), pc)
         files["ply binary (open3d)"] = d / "b.ply"
         o3d.io.write_point_cloud(str(files["ply binary (open3d)"]), pc)
+        files["ply ascii (open3d)"] = d / "a.ply"
+        o3d.io.write_point_cloud(str(files["ply ascii (open3d)"]), pc, write_ascii=True)
         files["xyz text"] = d / "t.xyz"
         write_cloud(files["xyz text"], pts[np.isfinite(pts).all(axis=1)])
         for name, path in files.items():
@@ -135,8 +174,14 @@ def main() -> int:
             rows.append((name, n, ours, theirs, q))
     print(f"{'file (307 200-point frame)':34s} {'points':>8s} {'ours ms':>8s} {'open3d ms':>9s} {'ratio':>6s} goal")
     for name, n, ours, theirs, q in rows:
-        goal = f"<= {GOAL} x {'met' if q <= GOAL else 'MISSED'}" if name.startswith("pcd") else "(no goal)"
+        goal = f"<= {GOAL} x {'met' if q <= GOAL else 'MISSED'}"
         print(f"{name:34s} {n:8d} {ours * 1e3:8.1f} {theirs * 1e3:9.1f} {q:6.2f} {goal}")
+    print()
+    print(f"{'writer (the same frame, finite)':34s} {'ours ms':>8s} {'open3d ms':>9s} {'ratio':>6s} goal")
+    for name, ours, theirs, q in _writer_rows(pts):
+        print(
+            f"{name:34s} {ours * 1e3:8.1f} {theirs * 1e3:9.1f} {q:6.2f} <= {GOAL} x {'met' if q <= GOAL else 'MISSED'}"
+        )
     print()
     print(
         f"{'memory map (5 M points)':30s} {'file MB':>8s} {'mapped ms':>10s} {'bytes ms':>9s} {'ratio':>6s} "

@@ -13,7 +13,7 @@ import numpy as np
 from _plenometry import pcd_bytes
 
 from .cloud import read_error
-from .text import parse_rows
+from .text import parse_block, parse_rows
 
 __all__ = ["read_pcd", "write_pcd"]
 
@@ -148,12 +148,14 @@ def read_pcd(path, data: bytes):
     header, dtype, n_points, kind, pos = _pcd_header(data, path)
     body = memoryview(data)[pos:]
     if kind == "ascii":
-        text = bytes(body).decode("ascii", errors="replace")
-        lines = [ln for ln in text.splitlines() if ln.strip()]
-        if len(lines) != n_points:
-            raise read_error(path, f"PCD header says POINTS {n_points} but the ascii data has {len(lines)} rows")
         n_cols = sum(int(np.prod(dtype[f].shape)) if dtype[f].shape else 1 for f in dtype.names)
-        arr = parse_rows(lines, n_cols, path, first_line=None)
+        arr = parse_block(bytes(body), n_cols, n_points)  # None: the exact path names what is wrong
+        if arr is None:
+            text = bytes(body).decode("ascii", errors="replace")
+            lines = [ln for ln in text.splitlines() if ln.strip()]
+            if len(lines) != n_points:
+                raise read_error(path, f"PCD header says POINTS {n_points} but the ascii data has {len(lines)} rows")
+            arr = parse_rows(lines, n_cols, path, first_line=None)
         return _with_viewpoint(_typed_columns(arr, dtype), header, path)
     if kind == "binary":
         need = n_points * dtype.itemsize

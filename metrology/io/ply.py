@@ -13,6 +13,7 @@ from __future__ import annotations
 import numpy as np
 
 from .cloud import read_error
+from .text import parse_block
 
 __all__ = ["read_ply", "write_ply"]
 
@@ -79,6 +80,9 @@ def read_ply(path, data: bytes):
         if k not in names:
             raise read_error(path, f"PLY vertex element has no '{k}' property (has {names})")
     if fmt == "ascii":
+        fast = _ascii_vertices(bytes(data[nl + 1 :]), elements, names)
+        if fast is not None:
+            return fast
         n_rows = sum(1 for ln in data[nl + 1 :].splitlines() if ln.strip())
         n_want = sum(e[1] for e in elements)
         if n_rows < n_want:
@@ -89,6 +93,36 @@ def read_ply(path, data: bytes):
             )
     _check_sizes(path, fmt, elements, len(data) - nl - 1)
     return _read_plyfile(path, data, names, fmt)
+
+
+def _ascii_vertices(body: bytes, elements: list, names: list[str]) -> dict | None:
+    """The vertex columns of an ascii body whose first element is the vertices, without lists.
+
+    pandas' C parser on the vertex rows (:func:`.text.parse_block`), each column cast to its
+    declared type as plyfile does; None (plyfile then reads the file and names what is wrong)
+    for any other layout, a short or long row, a blank line among the vertices or a bad token.
+    """
+    name, count, props = elements[0]
+    if name != "vertex" or count < 1 or any(t == "list" for _, t in props):
+        return None
+    block = body
+    if len(elements) > 1:  # other elements' rows follow: cut after the count-th line
+        newlines = np.flatnonzero(np.frombuffer(body, dtype=np.uint8) == 10)
+        if newlines.size < count:
+            return None
+        block = body[: newlines[count - 1] + 1]
+    arr = parse_block(block, len(props), count)
+    if arr is None:
+        return None
+    cols = {p: arr[:, k] for k, (p, _) in enumerate(props)}
+    out = {}
+    for p, t in props:
+        if p in names:
+            col = cols[p].astype(t)
+            if np.dtype(t).kind in "iu" and not np.array_equal(col, cols[p]):
+                return None  # a fractional or out-of-range integer: plyfile's verdict
+            out[p] = col
+    return out
 
 
 def _check_sizes(path, fmt: str, elements: list, n_body: int) -> None:

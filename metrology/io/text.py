@@ -2,7 +2,8 @@
 
 ``.xyz``/``.txt``: ``x y z [r g b | intensity]``; ``.pts``: a point-count line first, then
 ``x y z [intensity] [r g b]``. Separators may be spaces, commas or semicolons; ``#`` and ``//``
-lines are comments. Written with 17 significant digits (``repr``), so a round trip is exact.
+lines are comments. Written in the shortest decimal that reads back to the same double, so a round
+trip is exact.
 """
 
 from __future__ import annotations
@@ -13,30 +14,62 @@ import numpy as np
 
 from .cloud import read_error
 
-__all__ = ["parse_rows", "read_pts", "read_xyz", "write_pts", "write_xyz"]
+__all__ = ["parse_block", "parse_rows", "read_pts", "read_xyz", "write_pts", "write_xyz"]
 
 _SPLIT = re.compile(r"[,\s;]+")
 
 
-def _parse_fast(lines: list[str], n_cols: int | None):
-    """pandas' C parser on the rows; None whenever the result might differ from the exact path."""
-    if n_cols is None or not lines:
-        return None
+_NAN_TOKENS = ["nan", "NaN", "NAN", "-nan", "-NaN", "+nan"]
+
+
+def parse_block(data: bytes, n_cols: int, n_rows: int | None = None) -> np.ndarray | None:
+    """The rows of a text block (no comments, no count line) by pandas' C parser, straight from bytes.
+
+    Returns None whenever the result might differ from :func:`parse_rows` (which then parses it
+    and names what is wrong): a row of another width, a token that is not a number, a row count
+    other than ``n_rows``. Only the file's own ``nan`` tokens become NaN (organised clouds carry
+    them for pixels without depth): without pandas' default NA strings, the missing fields of a
+    short row are empty strings, which fail the float conversion instead of passing as NaN.
+
+    Parameters
+    ----------
+    data : bytes
+        The data rows, separated by newlines; values by spaces, tabs, commas or semicolons.
+    n_cols : int
+        Values per row.
+    n_rows : int, optional
+        Rows expected (blank lines do not count).
+    """
     import io
 
     import pandas as pd
 
-    text = "\n".join(lines)
-    if "," in text or ";" in text:
-        text = text.replace(",", " ").replace(";", " ")  # the same separators as _SPLIT
+    if not data.strip():
+        return None
+    if b"," in data or b";" in data:
+        data = data.translate(bytes.maketrans(b",;", b"  "))
     try:
-        arr = pd.read_csv(io.StringIO(text), sep=r"\s+", header=None, dtype=np.float64, engine="c").to_numpy()
+        arr = pd.read_csv(
+            io.BytesIO(data),
+            sep=r"\s+",
+            header=None,
+            dtype=np.float64,
+            engine="c",
+            na_values=_NAN_TOKENS,
+            keep_default_na=False,
+        ).to_numpy()
     except (ValueError, pd.errors.ParserError):
         return None
-    # a short row becomes NaN in pandas: leave every doubtful file to the exact parser below
-    if arr.shape != (len(lines), n_cols) or np.isnan(arr).any():
+    if arr.shape[1] != n_cols or (n_rows is not None and arr.shape[0] != n_rows):
         return None
     return np.ascontiguousarray(arr)
+
+
+def _parse_fast(lines: list[str], n_cols: int | None):
+    """:func:`parse_block` of rows already split into lines (None where it declines)."""
+    if n_cols is None or not lines:
+        return None
+    return parse_block("\n".join(lines).encode("utf-8", errors="replace"), n_cols, len(lines))
 
 
 def parse_rows(lines: list[str], n_cols: int | None, path, first_line: int | None):
@@ -85,7 +118,37 @@ def parse_rows(lines: list[str], n_cols: int | None, path, first_line: int | Non
     return arr
 
 
+def _read_text_fast(data: bytes) -> np.ndarray | None:
+    """The rows of a text cloud without comments straight from its bytes (None: take the exact path)."""
+    if b"#" in data or b"//" in data or data.startswith(b"\xef\xbb\xbf"):
+        return None
+    start = len(data) - len(data.lstrip())
+    end = data.find(b"\n", start)
+    end = len(data) if end < 0 else end
+    first = _SPLIT.split(data[start:end].decode("utf-8", errors="replace").strip())
+    if len(first) == 1:  # a count line
+        try:
+            count = int(first[0])
+        except ValueError:
+            return None
+        if count <= 0:
+            return None
+        nxt = data[end + 1 :]
+        s2 = len(nxt) - len(nxt.lstrip())
+        e2 = nxt.find(b"\n", s2)
+        width = len(_SPLIT.split(nxt[s2 : len(nxt) if e2 < 0 else e2].decode("utf-8", errors="replace").strip()))
+        return parse_block(nxt, width, count) if width >= 3 else None
+    return parse_block(data, len(first)) if len(first) >= 3 else None
+
+
 def _read_text(path, data: bytes, kind: str):
+    arr = _read_text_fast(data)
+    if arr is None:
+        arr = _read_text_exact(path, data)
+    return _text_columns(arr, kind)
+
+
+def _read_text_exact(path, data: bytes) -> np.ndarray:
     text = data.decode("utf-8", errors="replace").splitlines()
     numbered = [(k + 1, ln) for k, ln in enumerate(text) if ln.strip() and not ln.lstrip().startswith(("#", "//"))]
     if not numbered:
@@ -112,7 +175,10 @@ def _read_text(path, data: bytes, kind: str):
     if width < 3:
         raise read_error(path, f"line {numbered[0][0]}: expected at least 3 values (x y z), got {width}")
     lines = [ln for _, ln in numbered]
-    arr = parse_rows(lines, width, path, first_line=numbered[0][0])
+    return parse_rows(lines, width, path, first_line=numbered[0][0])
+
+
+def _text_columns(arr: np.ndarray, kind: str) -> dict:
     cols = {"x": arr[:, 0], "y": arr[:, 1], "z": arr[:, 2]}
     rest = arr[:, 3:]
     if kind == "pts" and rest.shape[1] in (1, 4):
@@ -136,17 +202,32 @@ def read_pts(path, data: bytes) -> dict:
 
 
 def _text_bytes(points_mm, rgb, intensity, *, count_line: bool) -> bytes:
+    """Rows ``x y z [intensity] [r g b]`` in the shortest decimal that reads back to the same double.
+
+    Written by pyarrow's CSV writer (C++, double-conversion's shortest round trip): Python's
+    ``repr`` per value cost 4 x Open3D's writer on a camera frame.
+    """
+    import io
+
+    import pyarrow as pa
+    import pyarrow.csv as pa_csv
+
     cols = [points_mm[:, 0], points_mm[:, 1], points_mm[:, 2]]
     if intensity is not None:
         cols.append(np.asarray(intensity, dtype=np.float64))
-    out = np.column_stack(cols + ([rgb.astype(np.float64)] if rgb is not None else []))
-    lines = [str(points_mm.shape[0])] if count_line else []
-    body = "\n".join(" ".join(repr(float(v)) for v in row) for row in out)
-    return ("\n".join(lines + [body]) + "\n").encode("ascii")
+    if rgb is not None:
+        cols.extend(np.asarray(rgb, dtype=np.float64).T)
+    table = pa.table({f"c{k}": np.ascontiguousarray(c, dtype=np.float64) for k, c in enumerate(cols)})
+    buf = io.BytesIO()
+    if count_line:
+        buf.write(f"{points_mm.shape[0]}\n".encode("ascii"))
+    options = pa_csv.WriteOptions(include_header=False, delimiter=" ", quoting_style="none")
+    pa_csv.write_csv(table, buf, write_options=options)
+    return buf.getvalue()
 
 
 def write_xyz(points_mm, rgb, intensity, *, dtype: str, pcd_data: str) -> bytes:
-    """XYZ text: ``x y z [intensity] [r g b]`` per line, 17 significant digits."""
+    """XYZ text: ``x y z [intensity] [r g b]`` per line, each value its shortest exact decimal."""
     return _text_bytes(points_mm, rgb, intensity, count_line=False)
 
 

@@ -53,14 +53,20 @@ def test_pcd_bytes_are_the_hand_computed_encoding(tmp_path):
     rec["rgb"] = (rgb[:, 0] << 16) | (rgb[:, 1] << 8) | rgb[:, 2]
     path = write_cloud(tmp_path / "k.pcd", Cloud(pts, colors=colors, intensity=inten))
     assert path.read_bytes() == head + rec.tobytes()
-    # float32 ascii without extras: the header's SIZE/TYPE follow, rows are repr of the f4 values
+    # float32 ascii without extras: the header's SIZE/TYPE follow; each row holds the f4 values as
+    # the doubles they are, in decimals no longer than repr's (the shortest that read back exactly)
     path = write_cloud(tmp_path / "a.pcd", pts, dtype="f4", pcd_data="ascii")
     head = (
         head.replace(b"x y z intensity rgb", b"x y z").replace(b"8 8 8 4 4", b"4 4 4").replace(b"F F F F U", b"F F F")
     )
     head = head.replace(b"1 1 1 1 1", b"1 1 1").replace(b"DATA binary", b"DATA ascii")
-    rows = "\n".join(" ".join(repr(v.item()) for v in r) for r in pts.astype("<f4")) + "\n"
-    assert path.read_bytes() == head + rows.encode("ascii")
+    data = path.read_bytes()
+    assert data.startswith(head) and data.endswith(b"\n")
+    rows = [ln.split(b" ") for ln in data[len(head) :].splitlines()]
+    for toks, r in zip(rows, pts.astype("<f4"), strict=True):
+        values = [v.item() for v in r]
+        assert [float(t) for t in toks] == values
+        assert all(len(t) <= len(repr(v)) for t, v in zip(toks, values))
 
 
 def test_colours_and_intensity_survive(tmp_path, points):
@@ -152,6 +158,11 @@ def _pcd_header(n, data="ascii", fields="x y z"):
         ("n.xyz", b"1 2 3\n4 five 6\n", "non-numeric value at line 2"),
         ("k.xyz", b"1 2 3\n4 5\n", "line 2 has 2 values"),
         ("m.pts", b"3\n1 2 3\n4 5 6\n", "count line says 3 points but 2"),
+        # a short row among nan rows: pandas' NaN fill must not pass for the file's own nan
+        ("j.xyz", b"nan nan nan\n1 2 3\n4 5\n6 7 8\n", "line 3 has 2 values"),
+        ("l.xyz", b"1 2 3\n4 5 6 7\n", "line 2 has 4 values"),
+        ("i.pcd", _pcd_header(3) + b"nan nan nan\n1 2\n3 4 5\n", "data row 2 has 2 values"),
+        ("o.xyz", b"1 2 3\n4 NA 6\n", "non-numeric value at line 2"),
         ("z.npy", b"\x93NUMPY garbage", "not a readable NPY"),
         ("u.npy", None, "NPY must hold"),
     ],
@@ -219,3 +230,64 @@ def test_large_open3d_compressed_pcd_equals_the_points(tmp_path):
     got = read_cloud(tmp_path / "big.pcd").points_mm
     # Open3D writes float32 coordinates: equal to the float32-rounded input
     np.testing.assert_array_equal(got, pts.astype(np.float32).astype(np.float64))
+
+
+def test_text_readers_parse_every_layout_the_exact_way(tmp_path):
+    """Separators, blank lines, leading spaces, count lines, comments and nan cells: the byte-level
+    fast path and the line-by-line parser give the same points."""
+    rng = np.random.default_rng(3)
+    p = rng.normal(size=(40, 3)) * 100
+    p[5] = np.nan
+    rows = [" ".join(repr(float(v)) for v in r) for r in p]
+    expected = p[np.isfinite(p).all(axis=1)]
+    layouts = {
+        "plain.xyz": "\n".join(rows) + "\n",
+        "commas.xyz": "\n".join(r.replace(" ", ",") for r in rows),
+        "semis.txt": "\n".join(r.replace(" ", "; ") for r in rows),
+        "blank.xyz": "\n\n".join("   " + r.replace(" ", "\t") for r in rows) + "\n\n",
+        "comment.xyz": "# scanner export\n" + "\n".join(rows),  # the exact path
+        "count.pts": f"{len(rows)}\n" + "\n".join(rows),
+    }
+    for name, text in layouts.items():
+        path = tmp_path / name
+        path.write_text(text)
+        np.testing.assert_array_equal(read_cloud(path).points_mm, expected, err_msg=name)
+
+
+def test_organised_ascii_pcd_with_nan_pixels_reads_as_the_binary_one(tmp_path, points):
+    p = points.copy()
+    p[::7] = np.nan  # pixels without depth, as an organised camera frame has them
+    a = read_cloud(write_cloud(tmp_path / "a.pcd", p, pcd_data="ascii"))
+    b = read_cloud(write_cloud(tmp_path / "b.pcd", p))
+    np.testing.assert_array_equal(a.points_mm, b.points_mm)
+    assert a.n_nonfinite_dropped == b.n_nonfinite_dropped == len(p[::7])
+
+
+def test_ascii_ply_vertices_equal_plyfiles_reading(tmp_path):
+    import io
+
+    from plyfile import PlyData
+
+    rng = np.random.default_rng(4)
+    xyz = (rng.normal(size=(300, 3)) * 100).astype(np.float32)
+    rgb = rng.integers(0, 256, size=(300, 3))
+    header = (
+        "ply\nformat ascii 1.0\nelement vertex 300\nproperty float x\nproperty float y\nproperty float z\n"
+        "property uchar red\nproperty uchar green\nproperty uchar blue\nelement face 2\n"
+        "property list uchar int vertex_indices\nend_header\n"
+    )
+    rows = "".join(f"{a!r} {b!r} {c!r} {r} {g} {bl}\n" for (a, b, c), (r, g, bl) in zip(xyz.tolist(), rgb.tolist()))
+    data = (header + rows + "3 0 1 2\n3 2 3 4\n").encode()
+    path = tmp_path / "v.ply"
+    path.write_bytes(data)
+    cloud = read_cloud(path)
+    ref = PlyData.read(io.BytesIO(data))["vertex"].data
+    np.testing.assert_array_equal(cloud.points_mm, np.column_stack([ref["x"], ref["y"], ref["z"]]).astype(np.float64))
+    np.testing.assert_allclose(
+        cloud.colors, np.column_stack([ref["red"], ref["green"], ref["blue"]]) / 255.0, rtol=1e-12
+    )
+    short = data.replace(rows.splitlines()[7].encode() + b"\n", b"1 2 3\n")
+    bad = tmp_path / "s.ply"
+    bad.write_bytes(short)
+    with pytest.raises(CloudReadError, match=str(bad)):
+        read_cloud(bad)
