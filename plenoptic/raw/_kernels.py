@@ -154,9 +154,48 @@ def _scene(ox, oy, oz, dx, dy, dz, rot, trans, heights, grid, hmax, tex, texgeo)
     return t, _texture(tex, hx, hy + hz, texgeo[0], texgeo[1], texgeo[2])
 
 
+@njit(cache=True)
+def type_table(i0, j0, lat, cell, toffs, out):
+    """``out[a, b]`` = :func:`lens_type` of lattice lens ``(i0 + a, j0 + b)``: one evaluation per lens
+    instead of one per pixel and sampled lens (its six float modulos were 40 % of the render time)."""
+    for a in range(out.shape[0]):
+        for b in range(out.shape[1]):
+            out[a, b] = lens_type(float(i0 + a), float(j0 + b), lat, cell, toffs)
+
+
+@njit(cache=True, inline="always")
+def _type_of(li, lj, ttab, t0, lat, cell, toffs):
+    a = int(li) - t0[0]
+    b = int(lj) - t0[1]
+    if 0 <= a < ttab.shape[0] and 0 <= b < ttab.shape[1]:
+        return ttab[a, b]
+    return lens_type(li, lj, lat, cell, toffs)  # outside the table (never for the tracer's own window)
+
+
+@njit(cache=True)
+def _own_lens(xs, ys, ppx, ppy, kappa, basis, basis_inv, mla_off):
+    """Lattice indices (float) of the lens whose micro image (centre scaled by 1 + B/D, eq. 19) is nearest."""
+    xl = ppx + (xs - ppx) / kappa
+    yl = ppy + (ys - ppy) / kappa
+    qx = basis_inv[0, 0] * (xl - mla_off[0]) + basis_inv[0, 1] * (yl - mla_off[1])
+    qy = basis_inv[1, 0] * (xl - mla_off[0]) + basis_inv[1, 1] * (yl - mla_off[1])
+    fi, fj = math.floor(qx), math.floor(qy)
+    bi, bj, bd = 0.0, 0.0, 1e300
+    for di in range(2):
+        for dj in range(2):
+            ci = fi + di
+            cj = fj + dj
+            ex = mla_off[0] + basis[0, 0] * ci + basis[0, 1] * cj - xl
+            ey = mla_off[1] + basis[1, 0] * ci + basis[1, 1] * cj - yl
+            if ex * ex + ey * ey < bd:
+                bd = ex * ex + ey * ey
+                bi, bj = ci, cj
+    return bi, bj
+
+
 @njit(parallel=True, cache=True)
 def render_kernel(
-    win, nrays, seed, cam, basis, basis_inv, mla_off, lat, cell, toffs, tfocal, nbr,
+    win, nrays, seed, cam, basis, basis_inv, mla_off, lat, cell, toffs, ttab, t0, tfocal, nbr,
     rot, trans, heights, grid, hmax, tex, texgeo, background, illum,
     out_e, out_v, out_p, want_truth,
 ):  # fmt: skip
@@ -164,7 +203,10 @@ def render_kernel(
 
     ``cam = (pix, ppx, ppy, B, D, Rp2, rim_w, rim_R2, b0, F, h12, R_lens)`` (rim_w < 0: no rim);
     ``grid = (gx0, gy0, gsx, gsy)``; ``texgeo = (u0, v0, texel)``. ``nbr`` (M, 2) are the lattice
-    offsets of the lenses whose apertures are sampled besides the pixel's own (crosstalk).
+    offsets of the lenses whose apertures are sampled besides the pixel's own (crosstalk);
+    ``ttab[a, b]`` is the type of lens ``t0 + (a, b)`` (:func:`type_table`, covering the window).
+    Rows are independent (each pixel's rays come from the hash of seed, pixel and ray), so any
+    scheduling of the rows over threads gives the same image.
     """
     x0, y0, w, h = win[0], win[1], win[2], win[3]
     pix, ppx, ppy, bb, dd, rp2, rim_w, rim_r2, b0, ff, _h12, rl = (  # H1H2 only moves the origin
@@ -177,27 +219,15 @@ def render_kernel(
     mult = 5
     while math.gcd(mult, nrays) != 1:
         mult += 2
+    gold = np.empty(nrays)  # the Vogel spiral's angles of the aperture strata, once (a float modulo each)
+    for a in range(nrays):
+        gold[a] = (a * _GOLDEN) % 1.0
     for r in prange(h):
         for c in range(w):
             xs = float(x0 + c)
             ys = float(y0 + r)
             pidx = (y0 + r) * 1000003 + (x0 + c)
-            # own lens: the one whose micro image (centre scaled by 1 + B/D, eq. 19) is nearest
-            xl = ppx + (xs - ppx) / (1.0 + bb / dd)
-            yl = ppy + (ys - ppy) / (1.0 + bb / dd)
-            qx = basis_inv[0, 0] * (xl - mla_off[0]) + basis_inv[0, 1] * (yl - mla_off[1])
-            qy = basis_inv[1, 0] * (xl - mla_off[0]) + basis_inv[1, 1] * (yl - mla_off[1])
-            fi, fj = math.floor(qx), math.floor(qy)
-            bi, bj, bd = 0.0, 0.0, 1e300
-            for di in range(2):
-                for dj in range(2):
-                    ci = fi + di
-                    cj = fj + dj
-                    ex = mla_off[0] + basis[0, 0] * ci + basis[0, 1] * cj - xl
-                    ey = mla_off[1] + basis[1, 0] * ci + basis[1, 1] * cj - yl
-                    if ex * ex + ey * ey < bd:
-                        bd = ex * ex + ey * ey
-                        bi, bj = ci, cj
+            bi, bj = _own_lens(xs, ys, ppx, ppy, 1.0 + bb / dd, basis, basis_inv, mla_off)
             acc = 0.0
             wsum = 0.0
             vsum = 0.0
@@ -210,7 +240,7 @@ def render_kernel(
             for m in range(nbr.shape[0] + 1):
                 li = bi + (0.0 if m == 0 else float(nbr[m - 1, 0]))
                 lj = bj + (0.0 if m == 0 else float(nbr[m - 1, 1]))
-                k = lens_type(li, lj, lat, cell, toffs)
+                k = _type_of(li, lj, ttab, t0, lat, cell, toffs)
                 if k < 0:
                     continue
                 f = tfocal[k]
@@ -232,7 +262,7 @@ def render_kernel(
                     syp = smy + (((n // nside) % nrow + u2) / nrow - 0.5) * pix
                     a_idx = (n * mult + poff + m) % nrays  # aperture strata permuted against pixel strata
                     rad = rl * math.sqrt((a_idx + u3) / nrays)
-                    ang = 2.0 * math.pi * ((a_idx * _GOLDEN) % 1.0 + u4 / nrays)
+                    ang = 2.0 * math.pi * (gold[a_idx] + u4 / nrays)
                     px_ = cx + rad * math.cos(ang)
                     py_ = cy + rad * math.sin(ang)
                     tx = (px_ - sxp) / bb - (px_ - cx) / f  # micro lens: tangent form of the thin lens

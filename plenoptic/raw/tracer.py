@@ -86,7 +86,24 @@ def _window(camera: RawCamera, window_px) -> tuple[int, int, int, int]:
     return (x0, y0, ww, hh)
 
 
-def _kernel_args(camera: RawCamera, scene: Scene, crosstalk: bool):
+def _type_table(camera: RawCamera, win, lat, toffs, nbr, basis) -> tuple[np.ndarray, np.ndarray]:
+    """Lens types of every lens a pixel of ``win`` samples, as a table and its first lattice index."""
+    from plenoptic.raw._kernels import type_table  # numba: imported when first used
+
+    x0, y0, w, h = win
+    pp = np.asarray(camera.principal_point_px, dtype=np.float64)
+    corners = np.array([[x0, y0], [x0 + w - 1, y0], [x0, y0 + h - 1], [x0 + w - 1, y0 + h - 1]], dtype=np.float64)
+    lens_xy = pp + (corners - pp) / (1.0 + camera.mla_sensor_distance_mm / camera.exit_pupil_distance_mm)
+    q = (lens_xy - np.asarray(camera.mla.offset_px, dtype=np.float64)) @ np.linalg.inv(basis).T
+    reach = int(np.abs(nbr).max()) if len(nbr) else 0  # the own lens is floor(q) or floor(q) + 1
+    lo = np.floor(q.min(axis=0)).astype(np.int64) - 1 - reach
+    hi = np.floor(q.max(axis=0)).astype(np.int64) + 2 + reach
+    table = np.empty((int(hi[0] - lo[0]) + 1, int(hi[1] - lo[1]) + 1), dtype=np.int64)
+    type_table(int(lo[0]), int(lo[1]), lat, np.asarray(camera.mla.sub_grid_base, dtype=np.float64), toffs, table)
+    return table, lo
+
+
+def _kernel_args(camera: RawCamera, scene: Scene, crosstalk: bool, win):
     g = camera.mla
     basis = g.basis_px()
     lat = np.array([g.lens_base_x, g.lens_base_y], dtype=np.float64).T
@@ -104,6 +121,7 @@ def _kernel_args(camera: RawCamera, scene: Scene, crosstalk: bool):
         ],
         dtype=np.float64,
     )  # fmt: skip
+    ttab, t0 = _type_table(camera, win, lat, toffs, nbr, basis)
     m = scene.camera_from_surface
     fin = scene.heights_mm[np.isfinite(scene.heights_mm)]
     hmax = float(fin.max()) if fin.size else -1e300
@@ -111,7 +129,7 @@ def _kernel_args(camera: RawCamera, scene: Scene, crosstalk: bool):
     texgeo = np.array([*scene.texture_origin_mm, scene.texel_mm], dtype=np.float64)
     return (
         cam, basis, np.linalg.inv(basis), np.asarray(g.offset_px, dtype=np.float64), lat,
-        np.asarray(g.sub_grid_base, dtype=np.float64), toffs, tfocal, np.ascontiguousarray(nbr, dtype=np.int64),
+        np.asarray(g.sub_grid_base, dtype=np.float64), toffs, ttab, t0, tfocal, np.ascontiguousarray(nbr, dtype=np.int64),
         np.ascontiguousarray(m[:3, :3]), np.ascontiguousarray(m[:3, 3]), scene.heights_mm, grid, hmax,
         scene.texture, texgeo, float(scene.background), float(scene.illuminance),
     )  # fmt: skip
@@ -141,10 +159,15 @@ def render_irradiance(
     out_e = np.zeros((h, w), dtype=np.float64)
     out_v = np.empty((h, w) if truth else (1, 1), dtype=np.float64)
     out_p = np.empty((h, w, 3) if truth else (1, 1, 3), dtype=np.float64)
+    import numba
+
     from plenoptic.raw._kernels import render_kernel  # numba: imported when first used
 
-    args = _kernel_args(camera, scene, crosstalk)
-    render_kernel(np.array(win, dtype=np.int64), n, int(seed), *args, out_e, out_v, out_p, bool(truth))
+    args = _kernel_args(camera, scene, crosstalk, win)
+    # rows in chunks of 4 handed out as threads free up: the cost per row varies (vignetting, the
+    # object's extent) and the 2 cores are shared, so a static split leaves one thread idle
+    with numba.parallel_chunksize(4):
+        render_kernel(np.array(win, dtype=np.int64), n, int(seed), *args, out_e, out_v, out_p, bool(truth))
     return out_e, (out_v if truth else None), (out_p if truth else None)
 
 
