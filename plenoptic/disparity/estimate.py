@@ -248,6 +248,18 @@ def _lookup(ij: np.ndarray):
     return table, lo
 
 
+def _run_estimate(K, img, centres, types, nbr, bdir, blen_px, n_near, zgrid, settings, kappa, usable, ranges, out, npairs, reason):
+    """One call of the lens kernel (its long argument list in one place)."""
+    K.estimate_kernel(
+        img, np.ascontiguousarray(centres), types.astype(np.int64), nbr, np.ascontiguousarray(bdir),
+        blen_px, n_near, zgrid, int(settings.n_fine), _patch(settings.window_radius_px), COSTS[settings.cost][0],
+        float(settings.window_radius_px), float(usable), kappa, ranges, float(settings.focus_weight),
+        float(settings.min_contrast), float(settings.min_level), float(settings.max_cost),
+        float(settings.consistency_px), float(settings.min_consistent), int(settings.min_pairs),
+        out["z"], out["conf"], out["sigma"], npairs, reason, out["cost"],
+    )  # fmt: skip
+
+
 def estimate_lens_depth(image: np.ndarray, calib: CalibData, settings: DepthSettings = DepthSettings()) -> LensDepth:
     """Virtual depth per micro lens from a luminance image (see the module notes).
 
@@ -296,14 +308,13 @@ def estimate_lens_depth(image: np.ndarray, calib: CalibData, settings: DepthSett
     out = {k: np.empty(n) for k in ("z", "conf", "sigma", "cost")}
     npairs = np.zeros(n, dtype=np.int64)
     reason = np.zeros(n, dtype=np.uint8)
-    K.estimate_kernel(
-        img, np.ascontiguousarray(centres), types.astype(np.int64), nbr, np.ascontiguousarray(bdir),
-        blen_mi / (1.0 + kappa), n_near, zgrid, int(settings.n_fine), _patch(settings.window_radius_px), COSTS[settings.cost][0],
-        float(settings.window_radius_px), float(usable), kappa, ranges, float(settings.focus_weight),
-        float(settings.min_contrast), float(settings.min_level), float(settings.max_cost),
-        float(settings.consistency_px), float(settings.min_consistent), int(settings.min_pairs),
-        out["z"], out["conf"], out["sigma"], npairs, reason, out["cost"],
-    )  # fmt: skip
+    import numba
+
+    # lenses in chunks of 64 handed out as threads free up: textureless lenses return at once, so a
+    # static halving of the lens list leaves one core idle when the scene covers part of the sensor
+    with numba.parallel_chunksize(64):
+        _run_estimate(K, img, centres, types, nbr, bdir, blen_mi / (1.0 + kappa), n_near, zgrid, settings, kappa,
+                      usable, ranges, out, npairs, reason)  # fmt: skip
     v = 1.0 / out["z"]
     d_nn = float(blen_mi.min() / (1.0 + kappa))
     with np.errstate(invalid="ignore", divide="ignore"):

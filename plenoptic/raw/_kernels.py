@@ -45,7 +45,7 @@ def lens_type(i, j, lat, cell, toffs):
     return -1
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _texture(tex, u, v, u0, v0, texel):
     h, w = tex.shape
     fx = (u - u0) / texel - 0.5
@@ -61,7 +61,7 @@ def _texture(tex, u, v, u0, v0, texel):
     return (1 - ay) * ((1 - ax) * tex[y0, x0] + ax * tex[y0, x1]) + ay * ((1 - ax) * tex[y1, x0] + ax * tex[y1, x1])
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def hit_heightfield(ox, oy, oz, dx, dy, dz, heights, gx0, gy0, gsx, gsy, hmax):
     """First hit of a ray with the height field: (t, kind) — kind 0 top, 1 x-wall, 2 y-wall, -1 miss."""
     ny, nx = heights.shape
@@ -132,7 +132,7 @@ def hit_heightfield(ox, oy, oz, dx, dy, dz, heights, gx0, gy0, gsx, gsy, hmax):
     return -1.0, -1
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")  # a call with 13 arguments per ray cost ~9 %
 def _scene(ox, oy, oz, dx, dy, dz, rot, trans, heights, grid, hmax, tex, texgeo):
     """Camera-frame ray -> (t, reflectance) at its first hit of the textured height field; t < 0: miss."""
     so_x = rot[0, 0] * (ox - trans[0]) + rot[1, 0] * (oy - trans[1]) + rot[2, 0] * (oz - trans[2])
@@ -193,7 +193,10 @@ def _own_lens(xs, ys, ppx, ppy, kappa, basis, basis_inv, mla_off):
     return bi, bj
 
 
-@njit(parallel=True, cache=True)
+# arcp: divisions by the loop's constants (B, f, F, strata counts) become multiplications by their
+# reciprocals; contract: fused multiply-adds. Together ~15 % faster; irradiance changes by < 1e-12
+# relative except where a ray grazes a stop or a cell edge (measured in benchmarks/bench_raw.py)
+@njit(parallel=True, cache=True, fastmath={"arcp", "contract"})
 def render_kernel(
     win, nrays, seed, cam, basis, basis_inv, mla_off, lat, cell, toffs, ttab, t0, tfocal, nbr,
     rot, trans, heights, grid, hmax, tex, texgeo, background, illum,

@@ -110,7 +110,10 @@ def expose(irradiance, noise: SensorNoise, rng=0, *, origin_px=(0, 0)) -> tuple[
     n = g.poisson(np.clip(mean, 0, None)).astype(np.float64) if noise.shot_noise else mean.copy()
     if noise.read_noise_e > 0:
         n += g.normal(0.0, noise.read_noise_e, n.shape)
-    n = np.clip(n, 0.0, noise.full_well_e)
-    dn = np.rint(n / noise.gain_e_per_dn) + noise.black_level_dn
-    raw = np.clip(dn, 0, 2 ** int(noise.adc_bits) - 1).astype(np.uint16)
-    return raw, mean
+    # in place: a 12.5 MP frame is 100 MB per temporary (same values as the out-of-place chain)
+    np.clip(n, 0.0, noise.full_well_e, out=n)
+    np.divide(n, noise.gain_e_per_dn, out=n)
+    np.rint(n, out=n)
+    n += noise.black_level_dn
+    np.clip(n, 0, 2 ** int(noise.adc_bits) - 1, out=n)
+    return n.astype(np.uint16), mean
