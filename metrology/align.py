@@ -551,6 +551,13 @@ def coarse_pose(points, truth: BoardTruth, *, max_points: int = 60_000, cell_mm:
     Robust to any in-plane rotation (including 90° and 180°, "upside down") and to the sign of
     the normal; the cloud may cover only part of the board (the part must have height structure
     — a flat patch of one face matches anywhere).
+
+    Two normals may be tried: :func:`estimate_board_normal` (planar cells; robust to clutter) and,
+    when it differs from it by more than 1°, the whole subsample's plane (PCA). A cloud whose noise
+    is correlated over a cell (a focused plenoptic camera's per-pixel depth blended from per-lens
+    estimates: at 750 mm the R12-like raw fidelity's cells lean by 25–37° median) makes the
+    planar-cell consensus arbitrary (3–12° off) while the board's own plane is still right to
+    0.4°; the CAD match then decides, by the verified residual of each normal's best hypothesis.
     """
     p = _check_points(points, "points", 10)
     grid = face_grid(truth)
@@ -558,6 +565,25 @@ def coarse_pose(points, truth: BoardTruth, *, max_points: int = 60_000, cell_mm:
     idx = subsample(p.shape[0], max_points, rng)
     s = p[idx]
     c = s.mean(axis=0)
+    best = _pose_for_normal(s, c, normal, grid, truth, cell_mm, rng, None)
+    _, _, vt = np.linalg.svd((s - c)[:: max(1, s.shape[0] // 20000)], full_matrices=False)
+    plane = vt[2] if vt[2] @ c <= 0 else -vt[2]
+    if np.arccos(min(1.0, abs(float(plane @ normal)))) > np.deg2rad(1.0):
+        sv = best[3]  # both normals verified on the same points (no further draw from rng)
+        if best[0] is None:  # a single raster hypothesis was not verified: verify it now to compare
+            best = _pose_for_normal(s, c, normal, grid, truth, cell_mm, rng, sv)
+        other = _pose_for_normal(s, c, plane, grid, truth, cell_mm, rng, sv)
+        if other[0] < best[0]:
+            best = other
+    return best[1], best[2]
+
+
+def _pose_for_normal(s, c, normal, grid: FaceGrid, truth: BoardTruth, cell_mm, rng, sv):
+    """:func:`coarse_pose` for one normal: (verified residual or None, pose, diagnostics, verification points).
+
+    ``sv`` None: the verification points are drawn from ``rng`` (after the slab cut, as before) and
+    a single raster hypothesis is not verified; given: they are these, and every hypothesis is.
+    """
     r0 = rotation_to_z(normal)
     q = apply_transform(rigid_transform(r0, -r0 @ c), s)
     # clutter in front of the board (a hand, a clamp) or behind it: keep the slab as thick as
@@ -591,15 +617,16 @@ def coarse_pose(points, truth: BoardTruth, *, max_points: int = 60_000, cell_mm:
     cands = sorted((hh for hh in hyps if hh[0] <= 1.5 * best_score + 1e-6), key=lambda hh: hh[0])[:4]
     # verify the candidates on the points: refine each in the plane, then score the residual to
     # the CAD height map (median offset, truncated quadratic) — decisive where the raster is not
-    iv = subsample(s.shape[0], 10_000, rng)
-    sv = s[iv]
+    verify = len(cands) > 1 or sv is not None
+    if sv is None:
+        sv = s[subsample(s.shape[0], 10_000, rng)]
     scored = []
     for score, h, lo, t, off, flip, k in cands:
         shift_xy = cm.origin + np.array(t) * cell - lo
         rot = h @ rot_z(-theta) @ r0
         trans = np.array([shift_xy[0], shift_xy[1], -off]) - rot @ c
         tk = rigid_transform(rot, trans)
-        if len(cands) > 1:
+        if verify:
             tk, _ = refine_in_plane(sv, truth, tk, iterations=3)
             b = apply_transform(tk, sv)
             r = b[:, 2] - grid.height_map(b[:, :2], outside_mm=0.0)
@@ -632,7 +659,7 @@ def coarse_pose(points, truth: BoardTruth, *, max_points: int = 60_000, cell_mm:
         "raster_cell_mm": cell,
         "spacing_mm": spacing,
     }
-    return pose, info
+    return (best_fine if verify else None), pose, info, sv
 
 
 def board_symmetries(grid: FaceGrid, tol_mm: float = 1e-6) -> list[tuple[np.ndarray, int]]:
