@@ -16,18 +16,25 @@
    the full R12-like sensor at 450 and 750 mm (one acquisition each), per-face std against the
    true pose beside the thesis' 0.865–0.9 / 0.87–0.95 mm (heavy: minutes).
 
-5. ``fidelity``: one raw-fidelity acquisition of the thesis board at 750 mm on the full sensor
-   (only the board's window rendered): render, then the estimate twice (the second reuses the
-   flat-field's radius bins, as every acquisition after the first does), as ratios to the baseline.
+5. ``fidelity``: one raw-fidelity acquisition of the thesis board at 450 and 750 mm on the full
+   sensor, rendering only the pixels that see the scene's objects (the board's window,
+   :func:`plenoptic.board_window_px`; issue 11 §6 allows it): render, then the estimate twice (the
+   second reuses the flat-field's radius bins, as every acquisition after the first does), as
+   ratios to the baseline.
+
+Every row records the 1-minute load average (``os.getloadavg``) and the process CPU time beside the
+wall time: the 2 cores are shared, and the CPU time is the figure that does not depend on whether
+another job held a core.
 
 Writes ``benchmarks/results/bench_raw.csv``, ``bench_raw_trade.csv``, ``bench_raw_trade.png``,
 ``bench_raw_e2e.csv``, ``bench_raw_fidelity.csv`` (and ``bench_raw_thesis.csv``). ``--quick`` runs a quarter-size sensor and a
-smaller grid; ``--e2e`` runs only part 3 (and 4 with ``--thesis``).
+smaller grid; ``--e2e`` runs only parts 3 and 5 (and 4 with ``--thesis``); ``--fidelity`` only part 5.
 """
 
 from __future__ import annotations
 
 import csv
+import os
 import sys
 import time
 from pathlib import Path
@@ -47,6 +54,17 @@ def timed(fn):
     return out, time.perf_counter() - t0
 
 
+def timed_cpu(fn):
+    """(result, wall s, process CPU s over all threads)."""
+    c0, t0 = time.process_time(), time.perf_counter()
+    out = fn()
+    return out, time.perf_counter() - t0, time.process_time() - c0
+
+
+def load_1min() -> float:
+    return round(os.getloadavg()[0], 2)
+
+
 def scene(distance_mm: float, size_mm=(420.0, 320.0)):
     return textured_plane(distance_mm, size_mm=size_mm, feature_mm=1.0, contrast=0.8, texel_mm=0.1, rng=1)
 
@@ -57,10 +75,11 @@ def full_size(rows: list[dict], quick: bool) -> None:
     sc = scene(450.0)
     # warm-up: compile (or load) the numba kernels on a tiny window
     render(cam, sc, window_px=(0, 0, 64, 64), truth=False)
-    im, t_render = timed(lambda: render(cam, sc, rays_per_pixel=8, truth=False))
+    load = load_1min()
+    im, t_render, c_render = timed_cpu(lambda: render(cam, sc, rays_per_pixel=8, truth=False))
     small = r12_like_camera(sensor_size_px=(240, 200))
     estimate_virtual_depth(render(small, sc, window_px=None, truth=False).raw, small.calib_data())  # warm-up
-    res, t_est = timed(lambda: estimate_virtual_depth(im.raw, im.calib, step_px=2))
+    res, t_est, c_est = timed_cpu(lambda: estimate_virtual_depth(im.raw, im.calib, step_px=2))
     img = im.raw.astype(np.float64)
     _, t_base = timed(lambda: np.sqrt(img * 1.0001))
     lens = res.lenses
@@ -68,8 +87,9 @@ def full_size(rows: list[dict], quick: bool) -> None:
     v_true = float(cam.virtual_depth(450.0))
     rows.append(
         {
-            "case": "full", "width_px": size[0], "height_px": size[1], "lenses": len(lens.ij), "rays_per_pixel": 8,
-            "render_s": round(t_render, 3), "estimate_s": round(t_est, 3), "baseline_s": round(t_base, 4),
+            "case": "full", "pixels": "full frame", "width_px": size[0], "height_px": size[1], "lenses": len(lens.ij),
+            "rays_per_pixel": 8, "load_1min": load, "render_s": round(t_render, 3), "render_cpu_s": round(c_render, 2),
+            "estimate_s": round(t_est, 3), "estimate_cpu_s": round(c_est, 2), "baseline_s": round(t_base, 4),
             "render_over_baseline": round(t_render / t_base, 1), "estimate_over_baseline": round(t_est / t_base, 1),
             "median_rel_error": float(np.median(lens.virtual_depth[ok]) / v_true - 1), "measured_fraction": float(ok.mean()),
         }
@@ -148,23 +168,30 @@ def fidelity(rows: list[dict]) -> None:
     from targets import BoardSpec, board_truth
 
     truth, cam, fid = board_truth(BoardSpec()), r12_like_camera(), RawFidelity()
-    sc, corners = board_scene(truth, board_pose(truth, 750.0), fid)
-    win = board_window_px(cam, corners)
-    render_irradiance(cam, sc, rays_per_pixel=1, window_px=(2000, 1500, 16, 16), truth=False)  # warm-up
-    (e, _, _), t_render = timed(lambda: render_irradiance(cam, sc, rays_per_pixel=8, window_px=win, truth=False))
-    raw = np.zeros(cam.sensor_size_px[::-1], dtype=np.uint16)
-    raw[win[1] : win[1] + win[3], win[0] : win[0] + win[2]] = expose(e, fid.noise, 1, origin_px=win[:2])[0]
-    _, t_first = timed(lambda: estimate_virtual_depth(raw, cam.calib_data()))
-    _, t_again = timed(lambda: estimate_virtual_depth(raw, cam.calib_data()))
-    img = raw.astype(np.float64)
-    _, t_base = timed(lambda: np.sqrt(img * 1.0001))
-    rows.append(
-        {
-            "case": "fidelity", "window_mp": round(win[2] * win[3] / 1e6, 2), "render_s": round(t_render, 2),
-            "estimate_first_s": round(t_first, 2), "estimate_again_s": round(t_again, 2), "baseline_s": round(t_base, 4),
-            "render_over_baseline": round(t_render / t_base, 1), "estimate_over_baseline": round(t_again / t_base, 1),
-        }
-    )  # fmt: skip
+    for distance in (450.0, 750.0):
+        sc, corners = board_scene(truth, board_pose(truth, distance), fid)
+        win = board_window_px(cam, corners)
+        render_irradiance(cam, sc, rays_per_pixel=1, window_px=(2000, 1500, 16, 16), truth=False)  # warm-up
+        load = load_1min()
+        (e, _, _), t_render, c_render = timed_cpu(
+            lambda: render_irradiance(cam, sc, rays_per_pixel=8, window_px=win, truth=False)
+        )
+        raw = np.zeros(cam.sensor_size_px[::-1], dtype=np.uint16)
+        raw[win[1] : win[1] + win[3], win[0] : win[0] + win[2]] = expose(e, fid.noise, 1, origin_px=win[:2])[0]
+        _, t_first = timed(lambda: estimate_virtual_depth(raw, cam.calib_data()))
+        _, t_again, c_again = timed_cpu(lambda: estimate_virtual_depth(raw, cam.calib_data()))
+        img = raw.astype(np.float64)
+        _, t_base = timed(lambda: np.sqrt(img * 1.0001))
+        rows.append(
+            {
+                "case": "fidelity", "pixels": "only those that see the board (its window)", "distance_mm": distance,
+                "window_mp": round(win[2] * win[3] / 1e6, 2), "load_1min": load, "render_s": round(t_render, 2),
+                "render_cpu_s": round(c_render, 2), "estimate_first_s": round(t_first, 2),
+                "estimate_again_s": round(t_again, 2), "estimate_again_cpu_s": round(c_again, 2),
+                "baseline_s": round(t_base, 4), "render_over_baseline": round(t_render / t_base, 1),
+                "estimate_over_baseline": round(t_again / t_base, 1),
+            }
+        )  # fmt: skip
 
 
 def thesis(rows: list[dict]) -> None:
@@ -227,11 +254,13 @@ def main() -> int:
     out = HERE / "results"
     out.mkdir(exist_ok=True)
     rows: list[dict] = []
-    if "--e2e" not in sys.argv:
+    only_fidelity = "--fidelity" in sys.argv
+    if "--e2e" not in sys.argv and not only_fidelity:
         full_size(rows, quick)
         print(rows[-1])
         trade(rows, quick)
-    e2e(rows, quick)
+    if not only_fidelity:
+        e2e(rows, quick)
     fidelity(rows)
     if "--thesis" in sys.argv:
         thesis(rows)
@@ -248,6 +277,13 @@ def main() -> int:
         plot(rows, out / "bench_raw_trade.png")
     for r in rows[1:]:
         print(r)
+    for r in rows:
+        if r["case"] in ("full", "fidelity"):
+            what = "full frame" if r["case"] == "full" else f"only the board's pixels at {r['distance_mm']:.0f} mm"
+            est = r.get("estimate_s", r.get("estimate_again_s"))
+            print(
+                f"{what}: render {r['render_s']} s (CPU {r['render_cpu_s']} s), estimate {est} s, load {r['load_1min']}"
+            )
     return 0
 
 

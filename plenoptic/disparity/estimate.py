@@ -248,7 +248,9 @@ def _lookup(ij: np.ndarray):
     return table, lo
 
 
-def _run_estimate(K, img, centres, types, nbr, bdir, blen_px, n_near, zgrid, settings, kappa, usable, ranges, out, npairs, reason):
+def _run_estimate(
+    K, img, centres, types, nbr, bdir, blen_px, n_near, zgrid, settings, kappa, usable, ranges, out, npairs, reason
+):
     """One call of the lens kernel (its long argument list in one place)."""
     K.estimate_kernel(
         img, np.ascontiguousarray(centres), types.astype(np.int64), nbr, np.ascontiguousarray(bdir),
