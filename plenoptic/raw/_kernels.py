@@ -62,8 +62,15 @@ def _texture(tex, u, v, u0, v0, texel):
 
 
 @njit(cache=True, inline="always")
-def hit_heightfield(ox, oy, oz, dx, dy, dz, heights, gx0, gy0, gsx, gsy, hmax):
-    """First hit of a ray with the height field: (t, kind) — kind 0 top, 1 x-wall, 2 y-wall, -1 miss."""
+def hit_heightfield(ox, oy, oz, dx, dy, dz, heights, gx0, gy0, gsx, gsy, hmax, floor):
+    """First hit of a ray with the height field: (t, kind) — kind 0 top, 1 x-wall, 2 y-wall, -1 miss.
+
+    The columns stand on ``z = floor``: a ray that reaches the field's footprint only below it passes
+    under the object (without a floor the outer walls went down for ever, and a ray passing beside a
+    small plate hit its wall several mm deep, where the wall texture ``(x + z, y)`` shows the top's
+    texture from the middle of the plate: a circle-grid dot on the axis lit the rim of the on-axis
+    micro image).
+    """
     ny, nx = heights.shape
     tmin, tmax = 0.0, 1e300
     kind = 0
@@ -95,6 +102,8 @@ def hit_heightfield(ox, oy, oz, dx, dy, dz, heights, gx0, gy0, gsx, gsy, hmax):
             kind = 0
         if tmin > tmax:
             return -1.0, -1
+    if oz + tmin * dz < floor:
+        return -1.0, -1
     t = tmin
     px = ox + t * dx
     py = oy + t * dy
@@ -141,7 +150,9 @@ def _scene(ox, oy, oz, dx, dy, dz, rot, trans, heights, grid, hmax, tex, texgeo)
     sd_x = rot[0, 0] * dx + rot[1, 0] * dy + rot[2, 0] * dz
     sd_y = rot[0, 1] * dx + rot[1, 1] * dy + rot[2, 1] * dz
     sd_z = rot[0, 2] * dx + rot[1, 2] * dy + rot[2, 2] * dz
-    t, kind = hit_heightfield(so_x, so_y, so_z, sd_x, sd_y, sd_z, heights, grid[0], grid[1], grid[2], grid[3], hmax)
+    t, kind = hit_heightfield(
+        so_x, so_y, so_z, sd_x, sd_y, sd_z, heights, grid[0], grid[1], grid[2], grid[3], hmax, grid[4]
+    )
     if kind < 0:
         return -1.0, 0.0
     hx = so_x + t * sd_x
@@ -205,7 +216,7 @@ def render_kernel(
     """Relative irradiance (and truth) of every pixel of the window ``win = (x0, y0, w, h)``.
 
     ``cam = (pix, ppx, ppy, B, D, Rp2, rim_w, rim_R2, b0, F, h12, R_lens)`` (rim_w < 0: no rim);
-    ``grid = (gx0, gy0, gsx, gsy)``; ``texgeo = (u0, v0, texel)``. ``nbr`` (M, 2) are the lattice
+    ``grid = (gx0, gy0, gsx, gsy, floor)``; ``texgeo = (u0, v0, texel)``. ``nbr`` (M, 2) are the lattice
     offsets of the lenses whose apertures are sampled besides the pixel's own (crosstalk);
     ``ttab[a, b]`` is the type of lens ``t0 + (a, b)`` (:func:`type_table`, covering the window).
     Rows are independent (each pixel's rays come from the hash of seed, pixel and ray), so any

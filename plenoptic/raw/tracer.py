@@ -125,7 +125,9 @@ def _kernel_args(camera: RawCamera, scene: Scene, crosstalk: bool, win):
     m = scene.camera_from_surface
     fin = scene.heights_mm[np.isfinite(scene.heights_mm)]
     hmax = float(fin.max()) if fin.size else -1e300
-    grid = np.array([*scene.grid_origin_mm, *scene.cell_size_mm], dtype=np.float64)
+    # the field stands on its frame's z = 0 (the board's plate bottom, a sheet's plane), or lower
+    floor = min(0.0, float(fin.min())) if fin.size else 0.0
+    grid = np.array([*scene.grid_origin_mm, *scene.cell_size_mm, floor], dtype=np.float64)
     texgeo = np.array([*scene.texture_origin_mm, scene.texel_mm], dtype=np.float64)
     return (
         cam, basis, np.linalg.inv(basis), np.asarray(g.offset_px, dtype=np.float64), lat,

@@ -195,15 +195,13 @@ def test_defocus_blur_per_lens_type_follows_the_thin_lens():
     r_dot_px = 0.5 * dot_mm * float(CAM.image_distance_mm(distance)) / distance / v / CAM.pixel_size_mm
     grid = CAM.micro_image_grid()
     ij, centres, types = grid.lenses((4080, 3068))
-    # lenses 15-42 px off the axis (the spot stays inside each cell). OPEN: the lens on the axis
-    # itself (type in focus at v = 3.6) shows a 5-7 % larger second moment when the dot sits on the
-    # axis (1024 rays, three seeds; 10 % was one 256-ray draw). Ruled out (session 2): pixel phase
-    # (the pixel-sampled variance of disc ⊗ disc is within 0.3 % of r²/4 + r_dot²/4 + 1/12 at nine
-    # sub-pixel positions of the spot), the stratified pairing of pixel and aperture strata (pure
-    # random rays, 512 seeds × 1 ray, give +7 %), the rim stop (none: +5 %); type-1 lenses 40 px off
-    # the axis agree to 0.6 % in the same image. Not understood yet
+    # the lens on the axis and those 15-42 px off it (the spot stays inside each cell). The on-axis
+    # lens showed a 3-10 % larger second moment (seed-dependent) until the height field got a floor:
+    # its micro image sees ±5.6 mm of the 10 mm plate, and rays passing beside the plate hit its
+    # bottomless side wall 4-6 mm deep, where the wall texture (x + z, y) is the dot's: one ray in
+    # 256 on a few rim pixels, 9-10 px out, weighted by r² (test below)
     r_off = np.linalg.norm(centres - CAM.principal_point_px, axis=1)
-    near = (r_off > 15) & (r_off < 42)
+    near = r_off < 42
     win = (1985, 1480, 110, 110)
     # own lenses only: a neighbour's spot near the shared border spills into the cell (crosstalk) and
     # would dominate the second moment
@@ -225,6 +223,25 @@ def test_defocus_blur_per_lens_type_follows_the_thin_lens():
         assert var == pytest.approx(expected_var, rel=0.06)
         seen.add(int(types[k]))
     assert seen == {0, 1, 2}
+    assert r_off[near].min() < 1.0  # the on-axis lens was among them
+
+
+def test_rays_passing_beside_a_plate_see_the_background_not_its_wall():
+    # the circle-grid plate of the defocus test, seen by the on-axis micro lens: its micro image
+    # reaches beyond the plate's edge, so some rays pass beside it
+    distance = 450.0
+    scene = circle_grid([[0.0, 0.0]], 2.0, (10.0, 10.0), facing_camera(distance), plate_origin_mm=(-5, -5),
+                        dot_reflectance=1.0, plate_reflectance=0.0, texel_mm=0.02)  # fmt: skip
+    centre = CAM.micro_image_grid().centre_px(CAM.micro_image_grid().nearest_lens([CAM.principal_point_px]))[0]
+    win = (int(centre[0]) - 13, int(centre[1]) - 13, 27, 27)
+    _, _, p = render_irradiance(CAM, scene, rays_per_pixel=64, window_px=win, crosstalk=False)
+    hit = np.isfinite(p[..., 2])
+    assert hit.any() and (~hit).any()  # some pixels see the plate, some only beside it
+    # a sheet has no walls: every hit lies in its plane (before the floor, rays passing beside it hit
+    # its bottomless side wall anywhere below: rim pixels' mean depth up to 3.4 m behind the plate)
+    assert np.abs(p[hit, 2] - distance).max() < 1e-6
+    # and within its footprint
+    assert np.abs(p[hit, :2]).max() <= 5.0 + 1e-6
 
 
 def test_same_seed_same_image_other_seed_other_noise():
