@@ -14,7 +14,9 @@
    its pairs (``LensDepth.sigma_v``) — predicted, not fitted — and their ratio.
 4. ``--thesis``: the thesis experiment at raw fidelity, ``plenometry simulate --fidelity raw`` on
    the full R12-like sensor at 450 and 750 mm (one acquisition each), per-face std against the
-   true pose beside the thesis' 0.865–0.9 / 0.87–0.95 mm (heavy: minutes).
+   true pose beside the thesis' 0.865–0.9 / 0.87–0.95 mm, and what ``assess`` makes of the cloud
+   without the truth (automatic pose, per-face error and std, the plausibility gate's ratio; it
+   refuses above 0.5) (heavy: minutes).
 
 5. ``fidelity``: one raw-fidelity acquisition of the thesis board at 450 and 750 mm on the full
    sensor, rendering only the pixels that see the scene's objects (the board's window,
@@ -199,6 +201,7 @@ def thesis(rows: list[dict]) -> None:
 
     import open3d as o3d
 
+    from metrology import assess
     from reports.workflows import SimulateSettings, simulate
     from targets import BoardSpec, board_truth
 
@@ -211,6 +214,11 @@ def thesis(rows: list[dict]) -> None:
             bfc = np.array(entry["board_from_camera"])
             p = np.asarray(o3d.io.read_point_cloud(str(Path(tmp) / entry["file"])).points)
         q = p @ bfc[:3, :3].T + bfc[:3, 3]
+        # what assess makes of it: the automatic pose (no truth) and the plausibility gate's figure
+        faces = assess(p, truth, "cad", minimum_zone=False, rng=0).faces
+        ok = faces[faces["status"] == "ok"]
+        err = ok["error_mm"].to_numpy()
+        spread = 1.4826 * float(np.median(np.abs(err - np.median(err))))
         stds = []
         for _, f in truth.faces.iterrows():  # 1 mm inside each face: walls are not the face
             sel = (q[:, 0] > f.x_min_mm + 1) & (q[:, 0] < f.x_max_mm - 1) & (q[:, 1] > f.y_min_mm + 1)
@@ -223,6 +231,9 @@ def thesis(rows: list[dict]) -> None:
                 "case": "thesis", "distance_mm": distance, "run_s": round(t_run, 1), "n_points": len(p),
                 "face_std_median_mm": float(np.median(stds)), "face_std_min_mm": float(np.min(stds)),
                 "face_std_max_mm": float(np.max(stds)), "thesis_std_mm": "0.865-0.9" if distance == 450 else "0.87-0.95",
+                "assess_faces_ok": len(ok), "assess_error_abs_median_mm": float(np.median(np.abs(err))),
+                "assess_std_median_mm": float(ok["std_mm"].median()),
+                "gate_ratio": spread / float(np.std(ok["truth_mm"])),  # assess refuses above 0.5
             }
         )  # fmt: skip
 

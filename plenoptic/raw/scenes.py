@@ -4,7 +4,8 @@ Every scene is a height field ``z = heights_mm[iy, ix]`` over a regular grid of 
 its own *surface frame* (x, y along the grid, +z towards the camera), placed in the camera frame by
 ``camera_from_surface`` (4×4). A plane is one cell; the stepped board is its 7 × 7 (or any) cells of
 face heights, walls included (rays are marched cell by cell, issue 11 §2: no mesh); a cell of
-``-inf`` is a hole. The surface carries a reflectance texture (a 2-D array in [0, 1], sampled
+``-inf`` is a hole. The field stands on its frame's ``z = 0`` (the board's plate bottom, a sheet's
+plane) or on its lowest face if that is lower: a ray that passes beside it sees the background. The surface carries a reflectance texture (a 2-D array in [0, 1], sampled
 bilinearly, clamped at its border) on the surface's x/y; walls facing ±x use ``(x + z, y)``, walls
 facing ±y use ``(x, y + z)``. Lighting is a uniform illuminance scale on a Lambertian surface
 (no shading by orientation, no shadows). Rays that miss the surface see ``background``.
