@@ -330,10 +330,11 @@ def fused_footprint_kernel():
 
     ``kernel(points (N,3) f4/f8, board_from_camera (4,4), x0, y0, pitch_x, pitch_y, block,
     n_rows, n_cols, face_z (F,), plate_z, plate_x, plate_y, margin, gate, labels_out (N,) i4,
-    z_out (N,) f8, counts (F,) i8, ref (F,3), sd (F,3), sz (F,), plate_sz (1,)) -> n_plate`` —
-    the same rules
-    as :func:`segment_faces` with ``selection="footprint"``; the last four outputs (zeroed by the
-    caller) are the first moments the face statistics start from.
+    z_out (N,) f8, counts (F,) i8, ref (F,3), sd (F,3), sz (F,), s2 (F,6), plate_sz (1,)) -> n_plate``
+    — the same rules as :func:`segment_faces` with ``selection="footprint"``; the outputs after
+    ``z_out`` (zeroed by the caller) are the first and second moments the face statistics start
+    from (:func:`metrology.stats.face_statistics`: counts, the first point of each face, sums of
+    offsets from it, of board z, of the offsets' products xx, xy, xz, yy, yz, zz; plate z sum).
     numba is optional: without it the pipeline uses the chunked numpy path (same result).
     """
     if _FUSED_KERNEL:
@@ -367,10 +368,12 @@ def fused_footprint_kernel():
         ref,
         sd,
         sz,
+        s2,
         plate_sz,
     ):
         # also accumulates the first pass of the face statistics (counts, a reference point,
-        # sums of offsets from it and of z) so the statistics need not re-read the cloud for it
+        # sums of offsets from it, of their products and of z) so the statistics need not
+        # re-read the cloud for the planes
         n = p.shape[0]
         n_plate = 0
         for i in range(n):
@@ -412,10 +415,19 @@ def fused_footprint_kernel():
                     ref[lab, 1] = b
                     ref[lab, 2] = c
                 counts[lab] += 1
-                sd[lab, 0] += a - ref[lab, 0]
-                sd[lab, 1] += b - ref[lab, 1]
-                sd[lab, 2] += c - ref[lab, 2]
+                d0 = a - ref[lab, 0]
+                d1 = b - ref[lab, 1]
+                d2 = c - ref[lab, 2]
+                sd[lab, 0] += d0
+                sd[lab, 1] += d1
+                sd[lab, 2] += d2
                 sz[lab] += z
+                s2[lab, 0] += d0 * d0
+                s2[lab, 1] += d0 * d1
+                s2[lab, 2] += d0 * d2
+                s2[lab, 3] += d1 * d1
+                s2[lab, 4] += d1 * d2
+                s2[lab, 5] += d2 * d2
             elif lab == -2:
                 n_plate += 1
                 plate_sz[0] += z

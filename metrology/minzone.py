@@ -50,6 +50,7 @@ from dataclasses import dataclass
 import numpy as np
 
 __all__ = [
+    "CandidatePools",
     "MinimumZone",
     "MinimumZoneError",
     "exact_minimum_width",
@@ -97,6 +98,46 @@ class MinimumZone:
     normal: np.ndarray
     rounds: int
     n_candidates: int
+
+
+@dataclass(frozen=True)
+class CandidatePools:
+    """What the statistics' one grouped pass keeps for the minimum zones (:mod:`metrology.stats`).
+
+    In the frame of each face's least-squares plane (``origin``, rows of ``axes``: u, v, normal),
+    the points are binned in cells of the in-plane coordinates; every cell keeps its highest and
+    lowest residual and the points within ``band_mm`` of them. A point left out of its cell's
+    pools lies more than ``band_mm`` inside the cell's extremes, which bounds how high (low) it
+    can reach along any other normal: :func:`minimum_zone_labelled` checks the zone it finds
+    against these bounds and takes full passes for a face whose zone they do not clear.
+
+    Attributes
+    ----------
+    indices : dict of int to ndarray of int64
+        Per face, the sorted point indices of its pools and cell extremes.
+    origin : ndarray, shape (F, 3)
+        Point the residuals were measured from, per face (camera frame, mm).
+    axes : ndarray, shape (F, 3, 3)
+        Rows u, v, normal of each face's least-squares frame.
+    cell_hi_mm, cell_lo_mm : ndarray, shape (F, C)
+        Highest and lowest residual per cell (NaN for an empty cell).
+    cell_u_mm, cell_v_mm : ndarray, shape (F, C, 2)
+        In-plane box (low, high) of the points of every cell, mm.
+    band_mm : ndarray, shape (F,)
+        Depth of the pools below (above) each cell's extreme, mm.
+    usable : ndarray of bool, shape (F,)
+        False where a face's pools outgrew their capacity (that face takes full passes).
+    """
+
+    indices: dict
+    origin: np.ndarray
+    axes: np.ndarray
+    cell_hi_mm: np.ndarray
+    cell_lo_mm: np.ndarray
+    cell_u_mm: np.ndarray
+    cell_v_mm: np.ndarray
+    band_mm: np.ndarray
+    usable: np.ndarray
 
 
 def local_frame(normal: np.ndarray) -> np.ndarray:
@@ -222,6 +263,15 @@ def exact_minimum_width(points) -> float:
     n = n[keep] / nn[keep, None]
     z = q @ n.T
     return float(max(0.0, (z.max(axis=0) - z.min(axis=0)).min()))
+
+
+def _min_width(points: np.ndarray) -> float:
+    """:func:`exact_minimum_width`, compiled when numba is there (the certificate's hot spot)."""
+    try:
+        from ._face_kernels import min_width_enumerated
+    except ImportError:  # pragma: no cover - numba is optional
+        return exact_minimum_width(points)
+    return float(min_width_enumerated(np.ascontiguousarray(points, dtype=np.float64)))
 
 
 def _lp_batch(blocks: list[tuple[np.ndarray, np.ndarray, np.ndarray]]) -> np.ndarray:
@@ -352,6 +402,7 @@ class _Face:
     stuck: int = 0
     result: MinimumZone | None = None
     zone: tuple = (np.inf, -np.inf)  # (lo, hi) of the candidates in the frame's normal
+    checked: tuple = ()  # (normal, zmin, zmax) of the last check of the points
 
 
 def _pass(p, lab, faces: dict[int, _Face], nf: int, *, cells: bool, inv_half=None):
@@ -384,6 +435,60 @@ def _pass(p, lab, faces: dict[int, _Face], nf: int, *, cells: bool, inv_half=Non
     ih = np.ones((nf, 2)) if inv_half is None else inv_half
     _zone_kernel()(p, lab, act, centres, frames, lo, hi, tolv, ih, cells, *out.values())
     return out
+
+
+def _pool_pass(p, pools: CandidatePools, faces: dict[int, _Face], nf: int) -> dict:
+    """:func:`_pass` over each face's pooled points only (same outputs, same point order)."""
+    from ._face_kernels import pool_zone_pass
+
+    keys = list(faces)
+    sts = [faces[f] for f in keys]
+    idx = [pools.indices[f] for f in keys]
+    starts = np.concatenate([[0], np.cumsum([a.size for a in idx])]).astype(np.int64)
+    res = pool_zone_pass(
+        p,
+        np.concatenate(idx).astype(np.int64),
+        starts,
+        np.array([st.centre for st in sts]),
+        np.array([st.frame[2] for st in sts]),
+        np.array([st.zone[0] for st in sts]),
+        np.array([st.zone[1] for st in sts]),
+        np.array([0.25 * st.tol for st in sts]),
+        _K_VIOL,
+        _K_NEAR,
+    )
+    names = ("zmin", "zmax", "imin", "imax", "viol", "nviol", "up_i", "up_z", "lo_i", "lo_z")
+    out = {}
+    for name, arr in zip(names, res):
+        full = np.full((nf, *arr.shape[1:]), -1 if arr.dtype.kind == "i" else np.nan, dtype=arr.dtype)
+        full[keys] = arr
+        out[name] = full
+    return out
+
+
+def _pools_cover(pools: CandidatePools, f: int, st: _Face) -> bool:
+    """Do the bounds of the points left out of face f's pools clear the zone last checked?
+
+    A left-out point of cell k has residual r < hi_k - band (> lo_k + band) and in-plane
+    coordinates in the cell's box, so along the zone normal n it is at most
+    ``n·(origin - centre) + max_box(n_u u + n_v v) + n_n (hi_k - band)`` (n_n > 0) — that must be
+    below the zone's top, and the like above its bottom, by far more than the rounding.
+    """
+    if not st.checked or not pools.usable[f]:
+        return False
+    n, zmin, zmax = st.checked
+    au, av, g = pools.axes[f] @ n
+    if not g > 0.0:
+        return False
+    off = float(n @ (pools.origin[f] - st.centre))
+    u, v = pools.cell_u_mm[f], pools.cell_v_mm[f]
+    hi, lo, band = pools.cell_hi_mm[f], pools.cell_lo_mm[f], pools.band_mm[f]
+    full = ~np.isnan(hi)
+    top = off + np.maximum(au * u[:, 0], au * u[:, 1]) + np.maximum(av * v[:, 0], av * v[:, 1]) + g * (hi - band)
+    bot = off + np.minimum(au * u[:, 0], au * u[:, 1]) + np.minimum(av * v[:, 0], av * v[:, 1]) + g * (lo + band)
+    # rounding of coordinates ~500 mm from the origin is ~1e-13 mm; the margin is far above it
+    margin = 1e-11 + 1e-12 * (abs(zmax) + abs(zmin))
+    return bool(np.all(top[full] <= zmax - margin) and np.all(bot[full] >= zmin + margin))
 
 
 def _local(p, idx: np.ndarray, st: _Face) -> np.ndarray:
@@ -425,7 +530,7 @@ def _certify(p, st: _Face, out: dict, f: int, width: float) -> tuple[float, bool
     sub = np.vstack([lu, ll])
     r = float(np.abs(sub).max())
     # the enumeration rounds at ~1e-16 of the coordinates: a margin far above that
-    lb = max(0.0, exact_minimum_width(sub) - 1e-13 * max(r, 1.0))
+    lb = max(0.0, _min_width(sub) - 1e-13 * max(r, 1.0))
     if width - lb > st.tol:
         spread = _local(p, st.cand, st)
         zmin, zmax = float(out["zmin"][f]), float(out["zmax"][f])
@@ -433,8 +538,11 @@ def _certify(p, st: _Face, out: dict, f: int, width: float) -> tuple[float, bool
     return lb, width - lb <= st.tol
 
 
-def _rounds(p, lab, faces: dict[int, _Face], nf: int, inv_half, max_rounds: int, cell_pass: bool = True) -> None:
-    """Run candidate LPs and full passes until every face is certified or out of rounds."""
+def _rounds(
+    p, lab, faces: dict[int, _Face], nf: int, inv_half, max_rounds: int, cell_pass: bool = True, pools=None
+) -> None:
+    """Run candidate LPs and checks of the points (full passes, or the pools' points when
+    ``pools`` is given) until every face is certified or out of rounds."""
     if cell_pass:
         out = _pass(p, lab, faces, nf, cells=True, inv_half=inv_half)
         for f, st in faces.items():
@@ -443,10 +551,11 @@ def _rounds(p, lab, faces: dict[int, _Face], nf: int, inv_half, max_rounds: int,
     pending = dict(faces)
     while pending:
         _solve_lps(p, pending)
-        out = _pass(p, lab, pending, nf, cells=False)
+        out = _pass(p, lab, pending, nf, cells=False) if pools is None else _pool_pass(p, pools, pending, nf)
         for f in list(pending):
             st = pending[f]
             st.rounds += 1
+            st.checked = (st.frame[2].copy(), float(out["zmin"][f]), float(out["zmax"][f]))
             width = float(out["zmax"][f] - out["zmin"][f])
             nv = int(out["nviol"][f])
             lb, ok = _certify(p, st, out, f, width) if nv == 0 else (0.0, False)
@@ -557,6 +666,7 @@ def minimum_zone_labelled(
     frames=None,
     *,
     initial=None,
+    pools: CandidatePools | None = None,
     max_rounds: int = 50,
 ) -> dict[int, MinimumZone]:
     """Certified minimum zones of several labelled faces of one cloud, all passes shared.
@@ -581,6 +691,12 @@ def minimum_zone_labelled(
         First candidates per face (point indices, -1 = none), e.g. the cell extremes that
         :func:`metrology.stats.face_statistics` gathers in its last pass; then the pass that
         would gather them here is skipped.
+    pools : CandidatePools, optional
+        The points each face's zone can touch (from the same pass as ``initial``): the rounds
+        check those instead of passing over the cloud, and a face whose final zone the pools'
+        bounds do not prove to hold every point is redone with full passes. Same result.
+    max_rounds : int, default 50
+        Limit on the LP rounds per face (each followed by a check of the points).
 
     Returns
     -------
@@ -603,6 +719,20 @@ def minimum_zone_labelled(
         init = np.asarray(initial, dtype=np.int64)
         for f, st in states.items():
             st.cand = np.unique(init[f][init[f] >= 0])
-    if states:
+    if states and pools is not None:
+        _rounds(p, lab, states, nf, inv_half, int(max_rounds), cell_pass=False, pools=pools)
+        # a zone measured on the pools is every point's only where the bounds prove it (else
+        # redo the face with full passes, from its candidates so far); the least-squares zone
+        # reported instead of a wider one is measured over every point already
+        redo = {
+            f: st
+            for f, st in states.items()
+            if st.result.width_mm <= st.lsq_mm and not _pools_cover(pools, f, st)
+        }
+        for st in redo.values():
+            st.stuck = 0
+        if redo:
+            _rounds(p, lab, redo, nf, inv_half, int(max_rounds) + max(st.rounds for st in redo.values()), cell_pass=False)
+    elif states:
         _rounds(p, lab, states, nf, inv_half, int(max_rounds), cell_pass=initial is None)
     return {f: st.result for f, st in states.items()}

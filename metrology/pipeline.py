@@ -265,7 +265,8 @@ def label_cloud(
             raise AssessmentError(f"height_gate_mm: expected a finite number > 0, got {gate!r}")
         segment_faces(p[:2].astype(np.float64), truth, margin_mm=margin, height_gate_mm=g, grid=grid)  # validates
         nf = grid.n_faces
-        pass1 = (np.zeros(nf, dtype=np.int64), np.zeros((nf, 3)), np.zeros((nf, 3)), np.zeros(nf))
+        # counts, reference point, first moments, board-z sum, second moments (faces.py)
+        pass1 = (np.zeros(nf, dtype=np.int64), np.zeros((nf, 3)), np.zeros((nf, 3)), np.zeros(nf), np.zeros((nf, 6)))
         plate_sz = np.zeros(1)
         n_plate = _fused(
             np.ascontiguousarray(p),

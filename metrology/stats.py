@@ -23,6 +23,7 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
+from .minzone import CandidatePools
 from .minzone import minimum_zone as certified_minimum_zone
 from .minzone import minimum_zone_labelled
 from .planes import PlaneFitError, flatness
@@ -136,25 +137,25 @@ def face_statistics(
     kernel = _face_kernel() if _USE_NUMBA else None
     certificates: dict[int, dict] = {}
     if kernel is not None and p.dtype in (np.float32, np.float64) and zb.dtype == np.float64:
+        moments, planes, grouped, order_stats = kernel
+        pc = np.ascontiguousarray(p)
+        zc = np.ascontiguousarray(zb, dtype=np.float64)
         lab32 = np.ascontiguousarray(lab, dtype=np.int32)
-        if _pass1 is None:  # first moments not supplied by the labelling pass: compute them
-            _pass1 = (np.zeros(nf, dtype=np.int64), np.zeros((nf, 3)), np.zeros((nf, 3)), np.zeros(nf))
-            have = False
-        else:
-            have = True
-        res = kernel(
-            np.ascontiguousarray(p),
-            np.ascontiguousarray(zb, dtype=np.float64),
-            lab32,
-            nf,
-            plate,
-            int(min_points),
-            False,  # no point order needed: the minimum zone reads the cloud through its labels
-            *_pass1,
-            have,
-            bool(minimum_zone),
+        if _pass1 is None:  # the moments not supplied by the labelling pass: compute them
+            _pass1 = (np.zeros(nf, dtype=np.int64), np.zeros((nf, 3)), np.zeros((nf, 3)), np.zeros(nf), np.zeros((nf, 6)))
+            moments(pc, zc, lab32, *_pass1)
+        counts, ref, sd, sz, s2 = _pass1
+        c, normal, centre, collinear, axes, half, sigma = planes(counts, ref, sd, s2, int(min_points))
+        # pool depth: one rms residual (a zone tilted by the cells' noise stays within it, see
+        # minzone.CandidatePools), floored far above rounding for a noise-free face
+        band = sigma + 1e-9 * half.max(axis=1)
+        starts, zg, zmean, dz, lo, hi, cells, cz, uv, pools_i, pools_r, npool, overflow = grouped(
+            pc, zc, lab32, plate, counts, ref, c, sz, normal, axes, half, bool(minimum_zone), band, _POOL_CAP
         )
-        order, starts, n, mean, std, med, mad, mn, mx, flat, normal, centre, collinear, axes, half, cells = res
+        flat = np.where(np.isnan(normal[:, 0]), np.nan, hi - lo)
+        mean, std, med, mad, mn, mx = order_stats(zg, starts, zmean, dz, plate)
+        del zg
+        n = counts
         cols.update(mean_mm=mean, std_mm=std, median_mm=med, mad_mm=mad, min_mm=mn, max_mm=mx, flatness_mm=flat)
         status = np.where(n == 0, "empty", np.where((n < int(min_points)) | collinear, "too_few", "ok")).astype(object)
         if minimum_zone:
@@ -162,7 +163,8 @@ def face_statistics(
             for f in np.flatnonzero(status == "ok"):
                 cols["flatness_minzone_mm"][f] = flat[f]
                 certificates[int(f)] = _certificate(None, flat[f])
-            zones = minimum_zone_labelled(p, lab32, todo, normal, centre, flat, half, axes, initial=cells)
+            pools = _candidate_pools(todo, ref + c, axes, half, cells, cz, uv, pools_i, pools_r, npool, overflow, band)
+            zones = minimum_zone_labelled(pc, lab32, todo, normal, centre, flat, half, axes, initial=cells, pools=pools)
             for f, z in zones.items():
                 cols["flatness_minzone_mm"][f] = z.width_mm
                 certificates[f] = _certificate(z, flat[f])
@@ -213,6 +215,55 @@ def face_statistics(
     return out[FACE_COLUMNS]
 
 
+#: Points kept per cell and side of the minimum zone's pools (minzone.CandidatePools); a cell
+#: whose pool outgrows it sends its face to full passes (~50 enter a cell of ~1300 points at σ,
+#: ~20 stay).
+_POOL_CAP = 128
+
+
+def _candidate_pools(todo, origin, axes, half, cells, cz, uv, pools_i, pools_r, npool, overflow, band):
+    """The grouped pass's pools as :class:`metrology.minzone.CandidatePools` (faces ``todo``)."""
+    nf, ncol = cells.shape
+    ncell = int(round(np.sqrt((ncol - 2) // 2)))
+    top, bot = cz[:, 0 : 2 * ncell * ncell : 2], cz[:, 1 : 2 * ncell * ncell : 2]
+    empty = cells[:, 0 : 2 * ncell * ncell : 2] < 0
+    cell_hi, cell_lo = np.where(empty, np.nan, top), np.where(empty, np.nan, bot)
+    # cell boxes: the grid lines u = half (2 j / ncell - 1), widened far above the rounding of the
+    # cell index; the outer cells reach the face's extreme coordinates
+    j = np.arange(ncell)
+    box_u = np.empty((nf, ncell, 2))
+    box_v = np.empty((nf, ncell, 2))
+    for box, h, ext in ((box_u, half[:, 0], uv[:, 0:2]), (box_v, half[:, 1], uv[:, 2:4])):
+        box[:, :, 0] = h[:, None] * (2.0 * j / ncell - 1.0) - 1e-9 * h[:, None]
+        box[:, :, 1] = h[:, None] * (2.0 * (j + 1) / ncell - 1.0) + 1e-9 * h[:, None]
+        box[:, 0, 0] = np.minimum(box[:, 0, 0], ext[:, 0])
+        box[:, -1, 1] = np.maximum(box[:, -1, 1], ext[:, 1])
+    # cell k = cu * ncell + cv
+    cell_u = np.repeat(box_u, ncell, axis=1)
+    cell_v = np.tile(box_v, (1, ncell, 1))
+    indices = {}
+    keep = np.arange(pools_i.shape[2])[None, :] < npool[:, :, None]  # (nf, sides, cap)
+    for f in todo:
+        kf = keep[f]
+        thr = np.where(np.arange(kf.shape[0]) % 2 == 0, cz[f, : kf.shape[0]] - band[f], cz[f, : kf.shape[0]] + band[f])
+        r = pools_r[f]
+        side_top = (np.arange(kf.shape[0]) % 2 == 0)[:, None]
+        near = kf & np.where(side_top, r >= thr[:, None], r <= thr[:, None])
+        ext = cells[f][cells[f] >= 0]
+        indices[int(f)] = np.unique(np.concatenate([pools_i[f][near], ext]))
+    return CandidatePools(
+        indices=indices,
+        origin=origin,
+        axes=axes,
+        cell_hi_mm=cell_hi,
+        cell_lo_mm=cell_lo,
+        cell_u_mm=cell_u,
+        cell_v_mm=cell_v,
+        band_mm=band,
+        usable=~overflow,
+    )
+
+
 def _flat_to_precision(lsq_mm: float, half_mm: np.ndarray, centre: np.ndarray) -> bool:
     """A face flat to working precision: the LP would only chase rounding noise."""
     return bool(lsq_mm <= 1e-12 * max(2.0 * float(np.max(half_mm)), float(np.abs(centre).max())))
@@ -231,165 +282,23 @@ def _certificate(zone, lsq_mm: float) -> dict:
 
 
 def _face_kernel():
-    """Lazily compiled numba kernel for the per-face statistics (None without numba).
+    """Lazily compiled numba kernels of the per-face statistics (None without numba).
 
-    Long because the compiled kernel is one function on purpose: its three passes over the cloud
-    share loop state and scratch arrays, and numba does not inline helper calls across them as
-    cheaply as one loop nest; splitting it would cost a pass over 5 M points.
+    Returns ``(moments, planes, grouped, order_stats)``: pass 1 (counts, a reference point per
+    face, first and second moments about it; the labelling pass usually supplies them), the
+    per-face TLS planes from those moments, one grouped pass (heights scattered per face, the
+    second pass of the mean, residual range to the plane, the minimum zone's first candidates)
+    and the per-face order statistics on the grouped heights.
     """
     if _KERNEL:
         return _KERNEL[0]
     try:
-        import numba
-    except ImportError:  # pragma: no cover
+        from . import _face_kernels as k
+    except ImportError:  # pragma: no cover - numba is optional
         _KERNEL.append(None)
         return None
-
-    @numba.njit(cache=True, nogil=True)
-    def kernel(p, zb, lab, nf, plate, min_points, want_order, counts, ref, sd, sz, have_pass1, want_cells):
-        """Long because it is the one compiled loop nest (see :func:`_face_kernel`)."""
-        # three sequential passes over the cloud (cache friendly whatever the point order) and
-        # per-face work on contiguous copies of the heights; pass 1 may come from the labelling
-        n_all = lab.shape[0]
-        for i in range(0 if have_pass1 else n_all):  # pass 1: counts, reference point, first moments
-            f = lab[i]
-            if f < 0:
-                continue
-            if counts[f] == 0:
-                ref[f, 0] = p[i, 0]
-                ref[f, 1] = p[i, 1]
-                ref[f, 2] = p[i, 2]
-            counts[f] += 1
-            sd[f, 0] += np.float64(p[i, 0]) - ref[f, 0]
-            sd[f, 1] += np.float64(p[i, 1]) - ref[f, 1]
-            sd[f, 2] += np.float64(p[i, 2]) - ref[f, 2]
-            sz[f] += zb[i]
-        starts = np.zeros(nf + 1, dtype=np.int64)
-        for f in range(nf):
-            starts[f + 1] = starts[f] + counts[f]
-        c = np.zeros((nf, 3))
-        zmean = np.zeros(nf)
-        for f in range(nf):
-            if counts[f] > 0:
-                c[f] = sd[f] / counts[f]
-                zmean[f] = sz[f] / counts[f]
-        cursor = starts[:-1].copy()
-        zg = np.empty(starts[nf])
-        order = np.empty(starts[nf] if want_order else 0, dtype=np.int64)
-        s = np.zeros((nf, 6))
-        dz = np.zeros(nf)
-        for i in range(n_all):  # pass 2: grouped heights, scatter matrices, second pass of the mean
-            f = lab[i]
-            if f < 0:
-                continue
-            zg[cursor[f]] = zb[i] - plate
-            if want_order:
-                order[cursor[f]] = i
-            cursor[f] += 1
-            d0 = np.float64(p[i, 0]) - ref[f, 0] - c[f, 0]
-            d1 = np.float64(p[i, 1]) - ref[f, 1] - c[f, 1]
-            d2 = np.float64(p[i, 2]) - ref[f, 2] - c[f, 2]
-            s[f, 0] += d0 * d0
-            s[f, 1] += d0 * d1
-            s[f, 2] += d0 * d2
-            s[f, 3] += d1 * d1
-            s[f, 4] += d1 * d2
-            s[f, 5] += d2 * d2
-            dz[f] += zb[i] - zmean[f]
-        nan = np.nan
-        mean = np.full(nf, nan)
-        std = np.full(nf, nan)
-        med = np.full(nf, nan)
-        mad = np.full(nf, nan)
-        mn = np.full(nf, nan)
-        mx = np.full(nf, nan)
-        flat = np.full(nf, nan)
-        normal = np.full((nf, 3), nan)
-        centre = np.full((nf, 3), nan)
-        collinear = np.zeros(nf, dtype=np.bool_)
-        axes = np.zeros((nf, 3, 3))
-        half = np.ones((nf, 2))
-        for f in range(nf):
-            m = counts[f]
-            if m == 0:
-                continue
-            z = zg[starts[f] : starts[f + 1]]
-            mu = zmean[f] + dz[f] / m - plate  # two-pass mean
-            mean[f] = mu
-            mn[f] = z.min()
-            mx[f] = z.max()
-            md = np.median(z)
-            med[f] = md
-            if m >= 2:
-                ss = 0.0
-                for k in range(m):
-                    ss += (z[k] - mu) ** 2
-                std[f] = np.sqrt(ss / (m - 1))  # seed 001 eq. (3.14), N - 1
-                mad[f] = np.median(np.abs(z - md))
-            if m >= min_points:
-                sm = np.empty((3, 3))
-                sm[0, 0] = s[f, 0]
-                sm[0, 1] = sm[1, 0] = s[f, 1]
-                sm[0, 2] = sm[2, 0] = s[f, 2]
-                sm[1, 1] = s[f, 3]
-                sm[1, 2] = sm[2, 1] = s[f, 4]
-                sm[2, 2] = s[f, 5]
-                w, v = np.linalg.eigh(sm)
-                if w[2] <= 0.0 or w[1] <= 1e-20 * w[2]:  # s2/s1 <= 1e-10: collinear, as planes.py
-                    collinear[f] = True
-                    continue
-                normal[f, 0] = v[0, 0]
-                normal[f, 1] = v[1, 0]
-                normal[f, 2] = v[2, 0]
-                centre[f] = ref[f] + c[f]
-                for k in range(3):  # rows: major and minor in-plane axes, the normal
-                    axes[f, 0, k] = v[k, 2]
-                    axes[f, 1, k] = v[k, 1]
-                    axes[f, 2, k] = v[k, 0]
-                half[f, 0] = np.sqrt(3.0 * w[2] / m)  # half side of a uniformly covered square
-                half[f, 1] = np.sqrt(3.0 * w[1] / m)
-        lo = np.full(nf, np.inf)
-        hi = np.full(nf, -np.inf)
-        # the minimum zone's first candidates, fused here: per face and cell of a 8 x 8 grid
-        # over its principal axes the highest and lowest residual (and the face's extremes)
-        ncell = 8
-        cells = np.full((nf, 2 * ncell * ncell + 2) if want_cells else (0, 0), -1, dtype=np.int64)
-        cz = np.zeros(cells.shape)
-        for i in range(n_all):  # pass 3: range of signed distances to each face's TLS plane
-            f = lab[i]
-            if f < 0 or np.isnan(normal[f, 0]):
-                continue
-            d0 = np.float64(p[i, 0]) - ref[f, 0] - c[f, 0]
-            d1 = np.float64(p[i, 1]) - ref[f, 1] - c[f, 1]
-            d2 = np.float64(p[i, 2]) - ref[f, 2] - c[f, 2]
-            r = d0 * normal[f, 0] + d1 * normal[f, 1] + d2 * normal[f, 2]
-            if r < lo[f]:
-                lo[f] = r
-                if want_cells:
-                    cells[f, 2 * ncell * ncell + 1] = i
-            if r > hi[f]:
-                hi[f] = r
-                if want_cells:
-                    cells[f, 2 * ncell * ncell] = i
-            if want_cells:
-                u = axes[f, 0, 0] * d0 + axes[f, 0, 1] * d1 + axes[f, 0, 2] * d2
-                v = axes[f, 1, 0] * d0 + axes[f, 1, 1] * d1 + axes[f, 1, 2] * d2
-                cu = min(max(int((u / half[f, 0] + 1.0) * 0.5 * ncell), 0), ncell - 1)
-                cv = min(max(int((v / half[f, 1] + 1.0) * 0.5 * ncell), 0), ncell - 1)
-                k = 2 * (cu * ncell + cv)
-                if cells[f, k] < 0 or r > cz[f, k]:
-                    cells[f, k] = i
-                    cz[f, k] = r
-                if cells[f, k + 1] < 0 or r < cz[f, k + 1]:
-                    cells[f, k + 1] = i
-                    cz[f, k + 1] = r
-        for f in range(nf):
-            if not np.isnan(normal[f, 0]):
-                flat[f] = hi[f] - lo[f]
-        return order, starts, counts, mean, std, med, mad, mn, mx, flat, normal, centre, collinear, axes, half, cells
-
-    _KERNEL.append(kernel)
-    return kernel
+    _KERNEL.append((k.moments_pass, k.planes_from_moments, k.grouped_pass, k.order_stats))
+    return _KERNEL[0]
 
 
 def _reference_index(faces: pd.DataFrame, status: np.ndarray, reference_face: str | None) -> int | None:

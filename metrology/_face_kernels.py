@@ -1,0 +1,378 @@
+"""Compiled (numba) kernels of the per-face statistics (:func:`metrology.stats.face_statistics`).
+
+Imported only when the statistics run, so that ``import metrology`` does not pay for numba; the
+numpy path in :mod:`metrology.stats` gives the same numbers without them.
+"""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+
+_jit = numba.njit(cache=True, nogil=True)
+
+
+@_jit
+def moments_pass(p, zb, lab, counts, ref, sd, sz, s2):
+    """Pass 1: counts, first point of each face (reference), sums of offsets from it, of their
+    products (xx, xy, xz, yy, yz, zz) and of the board z. Offsets from a point of the face keep
+    the one-pass second moments accurate (coordinates sit ~450 mm from the origin)."""
+    for i in range(lab.shape[0]):
+        f = lab[i]
+        if f < 0:
+            continue
+        if counts[f] == 0:
+            ref[f, 0] = p[i, 0]
+            ref[f, 1] = p[i, 1]
+            ref[f, 2] = p[i, 2]
+        counts[f] += 1
+        d0 = np.float64(p[i, 0]) - ref[f, 0]
+        d1 = np.float64(p[i, 1]) - ref[f, 1]
+        d2 = np.float64(p[i, 2]) - ref[f, 2]
+        sd[f, 0] += d0
+        sd[f, 1] += d1
+        sd[f, 2] += d2
+        sz[f] += zb[i]
+        s2[f, 0] += d0 * d0
+        s2[f, 1] += d0 * d1
+        s2[f, 2] += d0 * d2
+        s2[f, 3] += d1 * d1
+        s2[f, 4] += d1 * d2
+        s2[f, 5] += d2 * d2
+
+
+@_jit
+def planes_from_moments(counts, ref, sd, s2, min_points):
+    """Per-face centroid offset, TLS normal, centre, in-plane axes, half extents and rms residual
+    from the moments.
+
+    The scatter about the centroid is ``s2 - sd sd^T / m`` (offsets from the face's reference
+    point); a face is collinear when s2/s1 <= 1e-10 of its scatter, as :mod:`metrology.planes`.
+    """
+    nf = counts.shape[0]
+    nan = np.nan
+    c = np.zeros((nf, 3))
+    normal = np.full((nf, 3), nan)
+    centre = np.full((nf, 3), nan)
+    collinear = np.zeros(nf, dtype=np.bool_)
+    axes = np.zeros((nf, 3, 3))
+    half = np.ones((nf, 2))
+    sigma = np.zeros(nf)
+    sm = np.empty((3, 3))
+    for f in range(nf):
+        m = counts[f]
+        if m == 0:
+            continue
+        for k in range(3):
+            c[f, k] = sd[f, k] / m
+        if m < min_points:
+            continue
+        sm[0, 0] = s2[f, 0] - sd[f, 0] * c[f, 0]
+        sm[0, 1] = sm[1, 0] = s2[f, 1] - sd[f, 0] * c[f, 1]
+        sm[0, 2] = sm[2, 0] = s2[f, 2] - sd[f, 0] * c[f, 2]
+        sm[1, 1] = s2[f, 3] - sd[f, 1] * c[f, 1]
+        sm[1, 2] = sm[2, 1] = s2[f, 4] - sd[f, 1] * c[f, 2]
+        sm[2, 2] = s2[f, 5] - sd[f, 2] * c[f, 2]
+        w, v = np.linalg.eigh(sm)
+        if w[2] <= 0.0 or w[1] <= 1e-20 * w[2]:  # s2/s1 <= 1e-10: collinear, as planes.py
+            collinear[f] = True
+            continue
+        for k in range(3):  # rows of axes: major and minor in-plane axes, the normal
+            normal[f, k] = v[k, 0]
+            centre[f, k] = ref[f, k] + c[f, k]
+            axes[f, 0, k] = v[k, 2]
+            axes[f, 1, k] = v[k, 1]
+            axes[f, 2, k] = v[k, 0]
+        half[f, 0] = np.sqrt(3.0 * w[2] / m)  # half side of a uniformly covered square
+        half[f, 1] = np.sqrt(3.0 * w[1] / m)
+        sigma[f] = np.sqrt(max(w[0], 0.0) / m)  # rms residual to the plane
+    return c, normal, centre, collinear, axes, half, sigma
+
+
+@_jit
+def grouped_pass(p, zb, lab, plate, counts, ref, c, sz, normal, axes, half, want_cells, band, pool_cap):
+    """The one pass after the moments (long because it is one loop on purpose: a second pass over
+    5 M points costs more than the lines).
+
+    Per face: heights grouped (counting sort), the second pass of the mean, the range of signed
+    distances to its TLS plane. With ``want_cells`` also the minimum zone's inputs: per cell of an
+    8 x 8 grid over the face's principal axes the highest and lowest residual (point and value;
+    the face's two extremes in the last two columns), the extent of the in-plane coordinates and
+    the *pools*: the points within ``band`` of the running highest (lowest) residual, so within
+    ``band`` of the final one — every point that a zone tilted by less than about band / extent
+    can touch (:func:`metrology.minzone.minimum_zone_labelled` proves that for the zone it finds).
+    A pool that outgrows ``pool_cap`` is dropped (``overflow``; that face takes full passes).
+    """
+    nf = counts.shape[0]
+    starts = np.zeros(nf + 1, dtype=np.int64)
+    zmean = np.zeros(nf)
+    for f in range(nf):
+        starts[f + 1] = starts[f] + counts[f]
+        if counts[f] > 0:
+            zmean[f] = sz[f] / counts[f]
+    cursor = starts[:-1].copy()
+    zg = np.empty(starts[nf])
+    dz = np.zeros(nf)
+    lo = np.full(nf, np.inf)
+    hi = np.full(nf, -np.inf)
+    ncell = 8
+    top = 2 * ncell * ncell
+    shape = (nf, top + 2) if want_cells else (0, 0)
+    cells = np.full(shape, -1, dtype=np.int64)
+    cz = np.zeros(shape)
+    uv = np.empty((nf, 4))  # min u, max u, min v, max v
+    uv[:, 0::2] = np.inf
+    uv[:, 1::2] = -np.inf
+    cap = pool_cap if want_cells else 0
+    pools_i = np.empty((nf, top, cap), dtype=np.int64)  # per cell: its top pool, then its bottom pool
+    pools_r = np.empty((nf, top, cap))
+    npool = np.zeros((nf, top), dtype=np.int64)
+    overflow = np.zeros(nf, dtype=np.bool_)
+    inv_half = 1.0 / half
+    for i in range(lab.shape[0]):
+        f = lab[i]
+        if f < 0:
+            continue
+        zg[cursor[f]] = zb[i] - plate
+        cursor[f] += 1
+        dz[f] += zb[i] - zmean[f]
+        if np.isnan(normal[f, 0]):
+            continue
+        d0 = np.float64(p[i, 0]) - ref[f, 0] - c[f, 0]
+        d1 = np.float64(p[i, 1]) - ref[f, 1] - c[f, 1]
+        d2 = np.float64(p[i, 2]) - ref[f, 2] - c[f, 2]
+        r = d0 * normal[f, 0] + d1 * normal[f, 1] + d2 * normal[f, 2]
+        if r < lo[f]:
+            lo[f] = r
+            if want_cells:
+                cells[f, top + 1] = i
+        if r > hi[f]:
+            hi[f] = r
+            if want_cells:
+                cells[f, top] = i
+        if not want_cells:
+            continue
+        u = axes[f, 0, 0] * d0 + axes[f, 0, 1] * d1 + axes[f, 0, 2] * d2
+        v = axes[f, 1, 0] * d0 + axes[f, 1, 1] * d1 + axes[f, 1, 2] * d2
+        uv[f, 0] = min(uv[f, 0], u)
+        uv[f, 1] = max(uv[f, 1], u)
+        uv[f, 2] = min(uv[f, 2], v)
+        uv[f, 3] = max(uv[f, 3], v)
+        cu = min(max(int((u * inv_half[f, 0] + 1.0) * 0.5 * ncell), 0), ncell - 1)
+        cv = min(max(int((v * inv_half[f, 1] + 1.0) * 0.5 * ncell), 0), ncell - 1)
+        k = 2 * (cu * ncell + cv)
+        if cells[f, k] < 0 or r > cz[f, k]:
+            cells[f, k] = i
+            cz[f, k] = r
+        if cells[f, k + 1] < 0 or r < cz[f, k + 1]:
+            cells[f, k + 1] = i
+            cz[f, k + 1] = r
+        if overflow[f]:
+            continue
+        for s in range(k, k + 2):  # the cell's top pool (s = k), then its bottom pool
+            thr = cz[f, s] - band[f] if s == k else cz[f, s] + band[f]
+            if (r < thr) if s == k else (r > thr):
+                continue
+            if npool[f, s] == cap:  # drop what fell out of the band since; too many left: give up
+                kept = 0
+                for j in range(cap):
+                    rj = pools_r[f, s, j]
+                    if (rj >= thr) if s == k else (rj <= thr):
+                        pools_i[f, s, kept] = pools_i[f, s, j]
+                        pools_r[f, s, kept] = rj
+                        kept += 1
+                npool[f, s] = kept
+                if kept > cap - cap // 4:
+                    overflow[f] = True
+                    break
+            pools_i[f, s, npool[f, s]] = i
+            pools_r[f, s, npool[f, s]] = r
+            npool[f, s] += 1
+    return starts, zg, zmean, dz, lo, hi, cells, cz, uv, pools_i, pools_r, npool, overflow
+
+
+@_jit
+def select_pair(z, k, lo, hi, centre, absolute, hist, work):
+    """The order statistics of ranks k and k + 1 (0-based, the second clipped to n - 1) of
+    ``z`` (``absolute`` False) or of ``|z - centre|`` (True), whose values lie in [lo, hi].
+
+    Exact, without sorting everything: a histogram over [lo, hi] finds the bins holding the two
+    ranks, and only the values in those bins are sorted. The bin index is monotone in the value,
+    so the ranks inside the bins are the global ranks. Same values as ``np.median``'s selection.
+    """
+    n = z.shape[0]
+    nb = hist.shape[0]
+    span = hi - lo
+    scale = nb / span if span > 0.0 else 0.0
+    if not np.isfinite(scale):  # a span near the smallest float: one bin, plain sort
+        scale = 0.0
+    hist[:] = 0
+    for j in range(n):
+        v = abs(z[j] - centre) if absolute else z[j]
+        hist[min(int((v - lo) * scale), nb - 1)] += 1
+    cum = 0
+    b = 0
+    while cum + hist[b] <= k:
+        cum += hist[b]
+        b += 1
+    k2 = min(k + 1, n - 1)
+    b2 = b
+    if k2 - cum >= hist[b]:  # rank k + 1 opens the next non-empty bin
+        b2 = b + 1
+        while hist[b2] == 0:
+            b2 += 1
+    g = 0
+    for j in range(n):
+        v = abs(z[j] - centre) if absolute else z[j]
+        bb = min(int((v - lo) * scale), nb - 1)
+        if bb == b or bb == b2:
+            work[g] = v
+            g += 1
+    w = np.sort(work[:g])
+    return w[k - cum], w[k2 - cum]
+
+
+@_jit
+def median_of(z, lo, hi, centre, absolute, hist, work):
+    """Median of z (or |z - centre|) with numpy's convention: the mean of the two middle values."""
+    n = z.shape[0]
+    half = n >> 1
+    if n & 1:
+        a, _ = select_pair(z, half, lo, hi, centre, absolute, hist, work)
+        return a
+    a, b = select_pair(z, half - 1, lo, hi, centre, absolute, hist, work)
+    return (a + b) / 2
+
+
+@_jit
+def order_stats(zg, starts, zmean, dz, plate):
+    """Per-face mean (two-pass), std (N - 1), median, raw MAD, min and max of the grouped heights."""
+    nf = starts.shape[0] - 1
+    nan = np.nan
+    mean = np.full(nf, nan)
+    std = np.full(nf, nan)
+    med = np.full(nf, nan)
+    mad = np.full(nf, nan)
+    mn = np.full(nf, nan)
+    mx = np.full(nf, nan)
+    hist = np.zeros(4096, dtype=np.int64)
+    big = 0
+    for f in range(nf):
+        big = max(big, starts[f + 1] - starts[f])
+    work = np.empty(big)
+    for f in range(nf):
+        m = starts[f + 1] - starts[f]
+        if m == 0:
+            continue
+        z = zg[starts[f] : starts[f + 1]]
+        mu = zmean[f] + dz[f] / m - plate  # two-pass mean
+        mean[f] = mu
+        lo = z.min()
+        hi = z.max()
+        mn[f] = lo
+        mx[f] = hi
+        md = median_of(z, lo, hi, 0.0, False, hist, work)
+        med[f] = md
+        if m >= 2:
+            ss = 0.0
+            for k in range(m):
+                ss += (z[k] - mu) ** 2
+            std[f] = np.sqrt(ss / (m - 1))  # seed 001 eq. (3.14), N - 1
+            mad[f] = median_of(z, 0.0, max(hi - md, md - lo), md, True, hist, work)
+    return mean, std, med, mad, mn, mx
+
+
+@_jit
+def min_width_enumerated(points):
+    """:func:`metrology.minzone.exact_minimum_width` compiled: the smallest width of a small set
+    over every normal orthogonal to two of its difference vectors (a normal is dropped as soon as
+    its width reaches the best so far, which cannot change the minimum)."""
+    m = points.shape[0]
+    if m < 4:
+        return 0.0
+    q = points - points.sum(axis=0) / m
+    nd = m * (m - 1) // 2
+    d = np.empty((nd, 3))
+    k = 0
+    scale = 0.0
+    for i in range(m):
+        for j in range(i + 1, m):
+            for c in range(3):
+                d[k, c] = q[j, c] - q[i, c]
+            scale = max(scale, np.sqrt(d[k, 0] ** 2 + d[k, 1] ** 2 + d[k, 2] ** 2))
+            k += 1
+    best = np.inf
+    for a in range(nd):
+        for b in range(a + 1, nd):
+            n0 = d[a, 1] * d[b, 2] - d[a, 2] * d[b, 1]
+            n1 = d[a, 2] * d[b, 0] - d[a, 0] * d[b, 2]
+            n2 = d[a, 0] * d[b, 1] - d[a, 1] * d[b, 0]
+            nn = np.sqrt(n0 * n0 + n1 * n1 + n2 * n2)
+            if not nn > 1e-12 * scale * scale:
+                continue
+            n0 /= nn
+            n1 /= nn
+            n2 /= nn
+            zmin = np.inf
+            zmax = -np.inf
+            for i in range(m):
+                z = q[i, 0] * n0 + q[i, 1] * n1 + q[i, 2] * n2
+                zmin = min(zmin, z)
+                zmax = max(zmax, z)
+                if zmax - zmin >= best:
+                    break
+            best = min(best, zmax - zmin)
+    return max(0.0, best) if np.isfinite(best) else 0.0
+
+
+@_jit
+def pool_zone_pass(p, idx, starts, centres, normals, lo, hi, tolv, k_viol, k_near):
+    """The minimum zone's check of the pooled points of several faces (face g's points are
+    ``idx[starts[g]:starts[g + 1]]``, in point order): along each face's zone normal the extremes
+    (first of equals), the first ``k_viol`` points outside [lo - tolv, hi + tolv] and their
+    number, and the ``k_near`` highest and lowest points (equals in point order)."""
+    ng = starts.shape[0] - 1
+    zmin = np.full(ng, np.inf)
+    zmax = np.full(ng, -np.inf)
+    imin = np.full(ng, -1, dtype=np.int64)
+    imax = np.full(ng, -1, dtype=np.int64)
+    viol = np.full((ng, k_viol), -1, dtype=np.int64)
+    nviol = np.zeros(ng, dtype=np.int64)
+    up_i = np.full((ng, k_near), -1, dtype=np.int64)
+    up_z = np.full((ng, k_near), -np.inf)
+    lo_i = np.full((ng, k_near), -1, dtype=np.int64)
+    lo_z = np.full((ng, k_near), np.inf)
+    for g in range(ng):
+        for t in range(starts[g], starts[g + 1]):
+            i = idx[t]
+            d0 = np.float64(p[i, 0]) - centres[g, 0]
+            d1 = np.float64(p[i, 1]) - centres[g, 1]
+            d2 = np.float64(p[i, 2]) - centres[g, 2]
+            z = normals[g, 0] * d0 + normals[g, 1] * d1 + normals[g, 2] * d2
+            if z < zmin[g]:
+                zmin[g] = z
+                imin[g] = i
+            if z > zmax[g]:
+                zmax[g] = z
+                imax[g] = i
+            if z > hi[g] + tolv[g] or z < lo[g] - tolv[g]:
+                if nviol[g] < k_viol:
+                    viol[g, nviol[g]] = i
+                nviol[g] += 1
+            if z > up_z[g, k_near - 1]:  # keep the k_near highest, sorted descending
+                k = k_near - 1
+                while k > 0 and up_z[g, k - 1] < z:
+                    up_z[g, k] = up_z[g, k - 1]
+                    up_i[g, k] = up_i[g, k - 1]
+                    k -= 1
+                up_z[g, k] = z
+                up_i[g, k] = i
+            if z < lo_z[g, k_near - 1]:  # and the k_near lowest, sorted ascending
+                k = k_near - 1
+                while k > 0 and lo_z[g, k - 1] > z:
+                    lo_z[g, k] = lo_z[g, k - 1]
+                    lo_i[g, k] = lo_i[g, k - 1]
+                    k -= 1
+                lo_z[g, k] = z
+                lo_i[g, k] = i
+    return zmin, zmax, imin, imax, viol, nviol, up_i, up_z, lo_i, lo_z
