@@ -376,3 +376,86 @@ def pool_zone_pass(p, idx, starts, centres, normals, lo, hi, tolv, k_viol, k_nea
                 lo_z[g, k] = z
                 lo_i[g, k] = i
     return zmin, zmax, imin, imax, viol, nviol, up_i, up_z, lo_i, lo_z
+
+
+@_jit
+def count_nonfinite_rows(p):
+    """Rows of p (N, 3) holding a NaN or an infinity (one pass, no temporaries)."""
+    bad = 0
+    for i in range(p.shape[0]):
+        if not (np.isfinite(p[i, 0]) and np.isfinite(p[i, 1]) and np.isfinite(p[i, 2])):
+            bad += 1
+    return bad
+
+
+@_jit
+def face_centres_kernel(b, x0, y0, px, py, block, nr, nc, steps, face_z, half, need):
+    """:func:`metrology.align.face_centres_measured` compiled (same rules, same order statistics):
+    returns (face index (K,), centre (K, 2)) of the faces fully in view."""
+    n = b.shape[0]
+    nf = nr * nc
+    fid = np.full(n, -1, dtype=np.int64)
+    size = np.zeros(nf, dtype=np.int64)
+    for i in range(n):
+        x = b[i, 0]
+        y = b[i, 1]
+        col = np.rint((x - x0 - block / 2) / px)
+        row = np.rint((y - y0 - block / 2) / py)
+        if not (col >= 0 and col < nc and row >= 0 and row < nr):
+            continue
+        lx = x - x0 - col * px
+        ly = y - y0 - row * py
+        if not (np.abs(lx - block / 2) <= half and np.abs(ly - block / 2) <= half):
+            continue
+        f = int(row) * nc + int(col)
+        if np.abs(b[i, 2] - face_z[f]) <= 0.45 * steps[f]:
+            fid[i] = f
+            size[f] += 1
+    starts = np.zeros(nf + 1, dtype=np.int64)
+    for f in range(nf):
+        starts[f + 1] = starts[f] + size[f]
+    cursor = starts[:-1].copy()
+    xs = np.empty(starts[nf])
+    ys = np.empty(starts[nf])
+    for i in range(n):
+        f = fid[i]
+        if f >= 0:
+            xs[cursor[f]] = b[i, 0]
+            ys[cursor[f]] = b[i, 1]
+            cursor[f] += 1
+    faces = np.empty(nf, dtype=np.int64)
+    centres = np.empty((nf, 2))
+    k_out = 0
+    for f in range(nf):
+        m = size[f]
+        if m < 20:  # fewer than 20 points: its mid-range is biased
+            continue
+        kk = int(0.001 * m)  # trim 0.1 % at each end (order statistics, no interpolation)
+        gx = xs[starts[f] : starts[f + 1]]
+        gy = ys[starts[f] : starts[f + 1]]
+        if kk == 0:  # under 1000 points: the extremes
+            lo_x, hi_x, lo_y, hi_y = gx.min(), gx.max(), gy.min(), gy.max()
+        else:
+            lo_x, hi_x = np.partition(gx, kk)[kk], np.partition(gx, m - 1 - kk)[m - 1 - kk]
+            lo_y, hi_y = np.partition(gy, kk)[kk], np.partition(gy, m - 1 - kk)[m - 1 - kk]
+        if hi_x - lo_x >= need and hi_y - lo_y >= need:  # not clipped by the view (or a hole)
+            faces[k_out] = f
+            centres[k_out, 0] = 0.5 * (lo_x + hi_x)
+            centres[k_out, 1] = 0.5 * (lo_y + hi_y)
+            k_out += 1
+    return faces[:k_out], centres[:k_out]
+
+
+@_jit
+def transform_rows(t, p, out):
+    """``out = R p + t`` row by row, in the operation order of :func:`metrology.apply_transform`'s
+    numpy path (x r0 + r1 y + r2 z + t, rounded after each step), so both give the same bits."""
+    for i in range(p.shape[0]):
+        x = np.float64(p[i, 0])
+        y = np.float64(p[i, 1])
+        z = np.float64(p[i, 2])
+        for k in range(3):
+            v = x * t[k, 0]
+            v += t[k, 1] * y
+            v += t[k, 2] * z
+            out[i, k] = v + t[k, 3]

@@ -680,6 +680,24 @@ def face_centres_measured(points_board: np.ndarray, grid: FaceGrid, *, grow_mm: 
 
     Returns (face_index (K,), centres (K, 2)).
     """
+    b = np.asarray(points_board)
+    if b.dtype == np.float64 and b.flags.c_contiguous:
+        try:
+            from ._face_kernels import face_centres_kernel
+        except ImportError:  # pragma: no cover - numba is optional
+            pass
+        else:  # the same rules compiled (called ~25 times per assessment on the fit subsample)
+            half = max(grid.pitch_x_mm, grid.pitch_y_mm) / 2 + grow_mm
+            need = grid.block_mm - 1.0 - 4.0 * spacing_mm
+            return face_centres_kernel(
+                b, grid.x0_mm, grid.y0_mm, grid.pitch_x_mm, grid.pitch_y_mm, grid.block_mm, grid.n_rows,
+                grid.n_cols, _neighbour_min_step(grid).ravel(), grid.face_z_mm.ravel(), half, need,
+            )  # fmt: skip
+    return _face_centres_numpy(b, grid, grow_mm=grow_mm, spacing_mm=spacing_mm)
+
+
+def _face_centres_numpy(points_board: np.ndarray, grid: FaceGrid, *, grow_mm: float, spacing_mm: float):
+    """:func:`face_centres_measured` in numpy (without numba)."""
     x, y, z = points_board[:, 0], points_board[:, 1], points_board[:, 2]
     # nearest block of the grid (its Voronoi cell reaches half a gap beyond the footprint)
     col = np.rint((x - grid.x0_mm - grid.block_mm / 2) / grid.pitch_x_mm).astype(np.int64)

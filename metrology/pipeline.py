@@ -171,10 +171,7 @@ def check_cloud(points_mm) -> tuple[np.ndarray, int]:
         raise AssessmentError(f"points_mm: expected real numbers, got dtype {p.dtype}")
     if p.dtype not in (np.float32, np.float64):
         p = p.astype(np.float64)
-    # fast screen: a row sum is finite iff every entry is (barring overflow, re-checked exactly)
-    with np.errstate(over="ignore", invalid="ignore"):
-        row_ok = np.isfinite(p[:, 0] + p[:, 1] + p[:, 2])
-    n_bad = int(p.shape[0] - np.count_nonzero(row_ok))
+    n_bad = _count_nonfinite_rows(p)
     if n_bad:
         finite = np.isfinite(p).all(axis=1)
         n_bad = int(p.shape[0] - np.count_nonzero(finite))
@@ -186,6 +183,21 @@ def check_cloud(points_mm) -> tuple[np.ndarray, int]:
 
 
 _CHUNK = 1 << 20
+
+
+def _count_nonfinite_rows(p: np.ndarray) -> int:
+    """Rows with a NaN or inf: one compiled pass when numba is there, else a numpy screen."""
+    if p.flags.c_contiguous:
+        try:
+            from ._face_kernels import count_nonfinite_rows
+        except ImportError:  # pragma: no cover - numba is optional
+            pass
+        else:
+            return int(count_nonfinite_rows(p))
+    # a row sum is finite iff every entry is (barring overflow, which only over-counts: the
+    # caller re-checks exactly)
+    with np.errstate(over="ignore", invalid="ignore"):
+        return int(p.shape[0] - np.count_nonzero(np.isfinite(p[:, 0] + p[:, 1] + p[:, 2])))
 
 
 def _gate_centres(s: np.ndarray, t: np.ndarray, truth: BoardTruth, grid, margin: float, gate):

@@ -63,6 +63,14 @@ def apply_transform(transform: np.ndarray, points) -> np.ndarray:
     p = np.asarray(points)
     r, t = transform[:3, :3], transform[:3, 3]
     out = np.empty((p.shape[0], 3), dtype=np.float64)
+    if p.ndim == 2 and p.shape[1] == 3 and p.dtype in (np.float32, np.float64) and p.flags.c_contiguous:
+        try:
+            from ._face_kernels import transform_rows
+        except ImportError:  # pragma: no cover - numba is optional
+            pass
+        else:  # one pass over the rows, the same operations in the same order: the same bits
+            transform_rows(np.ascontiguousarray(transform, dtype=np.float64), p, out)
+            return out
     x, y, z = p[:, 0], p[:, 1], p[:, 2]
     for i in range(3):
         np.multiply(x, r[i, 0], out=out[:, i], casting="unsafe")
