@@ -90,7 +90,7 @@ def planes_from_moments(counts, ref, sd, s2, min_points):
 
 
 @_jit
-def grouped_pass(p, zb, lab, plate, counts, ref, c, sz, normal, axes, half, want_cells, band, pool_cap):
+def grouped_pass(p, zb, tz, lab, plate, counts, ref, c, sz, normal, axes, half, want_cells, band, pool_cap):
     """The one pass after the moments (long because it is one loop on purpose: a second pass over
     5 M points costs more than the lines).
 
@@ -98,11 +98,16 @@ def grouped_pass(p, zb, lab, plate, counts, ref, c, sz, normal, axes, half, want
     distances to its TLS plane. With ``want_cells`` also the minimum zone's inputs: per cell of an
     8 x 8 grid over the face's principal axes the highest and lowest residual (point and value;
     the face's two extremes in the last two columns), the extent of the in-plane coordinates and
-    the *pools*: the points within ``band`` of the running highest (lowest) residual, so within
-    ``band`` of the final one — every point that a zone tilted by less than about band / extent
-    can touch (:func:`metrology.minzone.minimum_zone_labelled` proves that for the zone it finds).
-    A pool that outgrows ``pool_cap`` is dropped (``overflow``; that face takes full passes).
+    per cell the *pools*: the points within ``band`` of the cell's running highest (lowest)
+    residual, so within ``band`` of its final one. Every other point of the cell lies ``band``
+    below (above) the cell's extreme, so a zone tilted by less than about band / cell size cannot
+    reach it (:func:`metrology.minzone.minimum_zone_labelled` proves that for the zone it finds).
+    A pool that outgrows ``pool_cap`` drops its face's pools (``overflow``: full passes instead).
+    The board z is ``zb[i]``, or when ``zb`` is empty ``tz[0] x + tz[1] y + tz[2] z + tz[3]`` then
+    ``+ tz[4]`` — the labelling pass's own expression and the datum shift, so the same bits without
+    storing a full-size array.
     """
+    recompute = zb.shape[0] == 0
     nf = counts.shape[0]
     starts = np.zeros(nf + 1, dtype=np.int64)
     zmean = np.zeros(nf)
@@ -133,9 +138,14 @@ def grouped_pass(p, zb, lab, plate, counts, ref, c, sz, normal, axes, half, want
         f = lab[i]
         if f < 0:
             continue
-        zg[cursor[f]] = zb[i] - plate
+        if recompute:
+            zi = tz[0] * np.float64(p[i, 0]) + tz[1] * np.float64(p[i, 1]) + tz[2] * np.float64(p[i, 2]) + tz[3]
+            zi = zi + tz[4]
+        else:
+            zi = zb[i]
+        zg[cursor[f]] = zi - plate
         cursor[f] += 1
-        dz[f] += zb[i] - zmean[f]
+        dz[f] += zi - zmean[f]
         if np.isnan(normal[f, 0]):
             continue
         d0 = np.float64(p[i, 0]) - ref[f, 0] - c[f, 0]
@@ -267,16 +277,18 @@ def order_stats(zg, starts, zmean, dz, plate):
         z = zg[starts[f] : starts[f + 1]]
         mu = zmean[f] + dz[f] / m - plate  # two-pass mean
         mean[f] = mu
-        lo = z.min()
-        hi = z.max()
+        lo = np.inf
+        hi = -np.inf
+        ss = 0.0
+        for k in range(m):  # one pass: range and the sum of squares about the mean
+            lo = min(lo, z[k])
+            hi = max(hi, z[k])
+            ss += (z[k] - mu) ** 2
         mn[f] = lo
         mx[f] = hi
         md = median_of(z, lo, hi, 0.0, False, hist, work)
         med[f] = md
         if m >= 2:
-            ss = 0.0
-            for k in range(m):
-                ss += (z[k] - mu) ** 2
             std[f] = np.sqrt(ss / (m - 1))  # seed 001 eq. (3.14), N - 1
             mad[f] = median_of(z, 0.0, max(hi - md, md - lo), md, True, hist, work)
     return mean, std, med, mad, mn, mx
@@ -459,3 +471,86 @@ def transform_rows(t, p, out):
             v += t[k, 1] * y
             v += t[k, 2] * z
             out[i, k] = v + t[k, 3]
+
+
+@_jit
+def label_range(
+    p, t, x0, y0, px, py, block, nr, nc, face_z, plate_z, plate_x, plate_y, margin, gate,
+    labels, zout, counts, ref, sd, sz, s2, plate_sz, lo, hi,
+):  # fmt: skip
+    """Rows lo..hi of the labelling pass: transform, footprint label and board z per point (z
+    stored when ``zout`` has a row per point; the face statistics can recompute it instead),
+    and the face statistics' first and second moments about each face's first point in the rows
+    (counts, ref, sd, sz, s2; plate count returned, plate z summed into plate_sz[0])."""
+    n_plate = 0
+    store_z = zout.shape[0] == p.shape[0]
+    for i in range(lo, hi):
+        a = np.float64(p[i, 0])
+        b = np.float64(p[i, 1])
+        c = np.float64(p[i, 2])
+        x = t[0, 0] * a + t[0, 1] * b + t[0, 2] * c + t[0, 3]
+        y = t[1, 0] * a + t[1, 1] * b + t[1, 2] * c + t[1, 3]
+        z = t[2, 0] * a + t[2, 1] * b + t[2, 2] * c + t[2, 3]
+        if store_z:
+            zout[i] = z
+        lab = -1
+        colf = np.floor((x - x0) / px)
+        rowf = np.floor((y - y0) / py)
+        lx = x - x0 - colf * px
+        ly = y - y0 - rowf * py
+        if colf >= 0 and colf < nc and rowf >= 0 and rowf < nr:
+            if lx >= margin and lx <= block - margin and ly >= margin and ly <= block - margin:
+                f = int(rowf) * nc + int(colf)
+                if abs(z - face_z[f]) <= gate:
+                    lab = f
+        if lab == -1:
+            cn = min(max(np.rint((x - x0 - block / 2) / px), 0.0), nc - 1.0)
+            rn = min(max(np.rint((y - y0 - block / 2) / py), 0.0), nr - 1.0)
+            dx = abs(x - (x0 + cn * px + block / 2)) - block / 2
+            dy = abs(y - (y0 + rn * py + block / 2)) - block / 2
+            if (
+                max(dx, dy) > margin
+                and x >= margin
+                and x <= plate_x - margin
+                and y >= margin
+                and y <= plate_y - margin
+                and abs(z - plate_z) <= gate
+            ):
+                lab = -2
+        labels[i] = lab
+        if lab >= 0:
+            if counts[lab] == 0:
+                ref[lab, 0] = a
+                ref[lab, 1] = b
+                ref[lab, 2] = c
+            counts[lab] += 1
+            d0 = a - ref[lab, 0]
+            d1 = b - ref[lab, 1]
+            d2 = c - ref[lab, 2]
+            sd[lab, 0] += d0
+            sd[lab, 1] += d1
+            sd[lab, 2] += d2
+            sz[lab] += z
+            s2[lab, 0] += d0 * d0
+            s2[lab, 1] += d0 * d1
+            s2[lab, 2] += d0 * d2
+            s2[lab, 3] += d1 * d1
+            s2[lab, 4] += d1 * d2
+            s2[lab, 5] += d2 * d2
+        elif lab == -2:
+            n_plate += 1
+            plate_sz[0] += z
+    return n_plate
+
+
+def label_footprint(
+    p, t, x0, y0, px, py, block, nr, nc, face_z, plate_z, plate_x, plate_y, margin, gate,
+    labels, zout, counts, ref, sd, sz, s2, plate_sz,
+):  # fmt: skip
+    """Transform + footprint label + board z of every point and the face statistics' moments
+    (:func:`metrology.faces.fused_footprint_kernel` documents the arguments). One thread: row
+    blocks on both cores of this shared machine measured slower than one (1.4x under load)."""
+    return label_range(
+        p, t, x0, y0, px, py, block, nr, nc, face_z, plate_z, plate_x, plate_y, margin, gate, labels, zout,
+        counts, ref, sd, sz, s2, plate_sz, 0, p.shape[0],
+    )  # fmt: skip

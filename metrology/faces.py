@@ -340,98 +340,10 @@ def fused_footprint_kernel():
     if _FUSED_KERNEL:
         return _FUSED_KERNEL[0]
     try:
-        import numba
+        from ._face_kernels import label_footprint as kernel
     except ImportError:  # pragma: no cover - numba is optional
         _FUSED_KERNEL.append(None)
         return None
-
-    @numba.njit(cache=True, nogil=True)
-    def kernel(
-        p,
-        t,
-        x0,
-        y0,
-        px,
-        py,
-        block,
-        nr,
-        nc,
-        face_z,
-        plate_z,
-        plate_x,
-        plate_y,
-        margin,
-        gate,
-        labels,
-        zout,
-        counts,
-        ref,
-        sd,
-        sz,
-        s2,
-        plate_sz,
-    ):
-        # also accumulates the first pass of the face statistics (counts, a reference point,
-        # sums of offsets from it, of their products and of z) so the statistics need not
-        # re-read the cloud for the planes
-        n = p.shape[0]
-        n_plate = 0
-        for i in range(n):
-            a = np.float64(p[i, 0])
-            b = np.float64(p[i, 1])
-            c = np.float64(p[i, 2])
-            x = t[0, 0] * a + t[0, 1] * b + t[0, 2] * c + t[0, 3]
-            y = t[1, 0] * a + t[1, 1] * b + t[1, 2] * c + t[1, 3]
-            z = t[2, 0] * a + t[2, 1] * b + t[2, 2] * c + t[2, 3]
-            zout[i] = z
-            lab = -1
-            colf = np.floor((x - x0) / px)
-            rowf = np.floor((y - y0) / py)
-            lx = x - x0 - colf * px
-            ly = y - y0 - rowf * py
-            if colf >= 0 and colf < nc and rowf >= 0 and rowf < nr:
-                if lx >= margin and lx <= block - margin and ly >= margin and ly <= block - margin:
-                    f = int(rowf) * nc + int(colf)
-                    if abs(z - face_z[f]) <= gate:
-                        lab = f
-            if lab == -1:
-                cn = min(max(np.rint((x - x0 - block / 2) / px), 0.0), nc - 1.0)
-                rn = min(max(np.rint((y - y0 - block / 2) / py), 0.0), nr - 1.0)
-                dx = abs(x - (x0 + cn * px + block / 2)) - block / 2
-                dy = abs(y - (y0 + rn * py + block / 2)) - block / 2
-                if (
-                    max(dx, dy) > margin
-                    and x >= margin
-                    and x <= plate_x - margin
-                    and y >= margin
-                    and y <= plate_y - margin
-                    and abs(z - plate_z) <= gate
-                ):
-                    lab = -2
-            labels[i] = lab
-            if lab >= 0:
-                if counts[lab] == 0:
-                    ref[lab, 0] = a
-                    ref[lab, 1] = b
-                    ref[lab, 2] = c
-                counts[lab] += 1
-                d0 = a - ref[lab, 0]
-                d1 = b - ref[lab, 1]
-                d2 = c - ref[lab, 2]
-                sd[lab, 0] += d0
-                sd[lab, 1] += d1
-                sd[lab, 2] += d2
-                sz[lab] += z
-                s2[lab, 0] += d0 * d0
-                s2[lab, 1] += d0 * d1
-                s2[lab, 2] += d0 * d2
-                s2[lab, 3] += d1 * d1
-                s2[lab, 4] += d1 * d2
-                s2[lab, 5] += d2 * d2
-            elif lab == -2:
-                n_plate += 1
-                plate_sz[0] += z
-        return n_plate
 
     _FUSED_KERNEL.append(kernel)
     return kernel

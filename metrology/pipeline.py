@@ -233,7 +233,19 @@ def _gate_centres(s: np.ndarray, t: np.ndarray, truth: BoardTruth, grid, margin:
 
 
 def label_cloud(
-    p, t, truth: BoardTruth, grid, selection, margin, gate, radius, use_numba=True, centres=None, plate_centre=None
+    p,
+    t,
+    truth: BoardTruth,
+    grid,
+    selection,
+    margin,
+    gate,
+    radius,
+    use_numba=True,
+    centres=None,
+    plate_centre=None,
+    *,
+    _board_z: bool = True,
 ):
     """Transform the full cloud into the board frame and label its points by face.
 
@@ -263,15 +275,17 @@ def label_cloud(
     labels : ndarray, shape (N,), int32
         Face index per point (order of ``truth.faces``), negative for none.
     z_board : ndarray, shape (N,), float64
-        Board-frame z of every point, mm.
+        Board-frame z of every point, mm (shape (0,) when the compiled pass ran with
+        ``_board_z=False``: :func:`assess` lets the statistics recompute it, same bits).
     info : dict
         Segmentation diagnostics.
     """
     _fused = fused_footprint_kernel() if use_numba else None
     n = p.shape[0]
     labels = np.empty(n, dtype=np.int32)
-    z = np.empty(n, dtype=np.float64)
-    if selection == "footprint" and _fused is not None:
+    fused = selection == "footprint" and _fused is not None
+    z = np.empty(n if (_board_z or not fused) else 0, dtype=np.float64)
+    if fused:
         g = DEFAULT_HEIGHT_GATE_MM if gate is None else float(gate)
         if not np.isfinite(g) or g <= 0:
             raise AssessmentError(f"height_gate_mm: expected a finite number > 0, got {gate!r}")
@@ -330,6 +344,16 @@ def label_cloud(
         z[a : a + _CHUNK] = bf[:, 2]
         info = {"height_gate_mm": seg.height_gate_mm, "radius_mm": seg.radius_mm}
     return labels, z, info
+
+
+def _footprint_labels(b: np.ndarray, truth: BoardTruth, grid: FaceGrid, margin_mm: float, gate_mm) -> np.ndarray:
+    """:func:`metrology.faces.segment_faces` labels (footprint, CAD gate centres) of board-frame
+    points: the compiled labelling pass with the identity transform (1·x + 0·y + 0·z + 0 is x
+    exactly), which gives segment_faces' labels; numpy's segment_faces without numba."""
+    if fused_footprint_kernel() is None:  # pragma: no cover - numba is optional
+        return segment_faces(b, truth, margin_mm=margin_mm, height_gate_mm=gate_mm, grid=grid).labels
+    labels, _, _ = label_cloud(b, np.eye(4), truth, grid, "footprint", margin_mm, gate_mm, None)
+    return labels
 
 
 def _face_means(b: np.ndarray, labels: np.ndarray, nf: int, min_points: int = 3):
@@ -542,20 +566,19 @@ def _plane_method_pose(
     to_c, from_c = rigid_transform(np.eye(3), -centre), rigid_transform(np.eye(3), centre)
     for _ in range(2):
         b = apply_transform(t, s)
-        seg = segment_faces(b, truth, margin_mm=margin_mm, height_gate_mm=height_gate_mm, grid=grid)
-        n_board = _method_normal(method, b, seg.labels, truth, diag, t)
+        n_board = _method_normal(method, b, _footprint_labels(b, truth, grid, margin_mm, height_gate_mm), truth, diag, t)
         r_fix = rotation_to_z(n_board)
         t = from_c @ rigid_transform(r_fix, [0, 0, 0]) @ to_c @ t
         t, info = refine_in_plane(s, truth, t, spacing_mm=spacing_mm)
         diag["n_faces_for_inplane"] = info["n_faces_for_inplane"]
         b = apply_transform(t, s)
-        seg = segment_faces(b, truth, margin_mm=margin_mm, height_gate_mm=height_gate_mm, grid=grid)
-        plate_pts = seg.labels == PLATE
+        labels = _footprint_labels(b, truth, grid, margin_mm, height_gate_mm)
+        plate_pts = labels == PLATE
         if np.count_nonzero(plate_pts) >= max(30, int(0.002 * s.shape[0])):
             dz = grid.plate_top_z_mm - float(b[plate_pts, 2].mean())
             diag["z_datum"] = "plate"
         else:
-            means, _, ok = _face_means(b, seg.labels, grid.n_faces)
+            means, _, ok = _face_means(b, labels, grid.n_faces)
             if not ok.any():
                 raise AssessmentError("no face has enough points to set the height datum")
             dz = -float(np.mean(means[ok, 2] - grid.face_z_mm.ravel()[ok]))
@@ -726,8 +749,9 @@ def assess(
     diag["t_pose_s"] = time.perf_counter() - t_start
     centres, plate_centre, gate_mm, sigma = _gate_centres(s, t, truth, grid, margin, height_gate_mm)
     diag.update(robust_sigma_mm=sigma, gate_centre="measured_median")
+    t_label = t
     labels, z_board, seg_info = label_cloud(
-        p, t, truth, grid, selection, margin, gate_mm, radius_mm, centres=centres, plate_centre=plate_centre
+        p, t, truth, grid, selection, margin, gate_mm, radius_mm, centres=centres, plate_centre=plate_centre, _board_z=False
     )
     diag.update(seg_info, selection=selection)
     pass1 = seg_info.pop("pass1", None)
@@ -738,6 +762,7 @@ def assess(
         counts = np.bincount(labels[labels >= 0], minlength=grid.n_faces)
         n_plate = int(np.count_nonzero(labels == PLATE))
         plate_sum = float(z_board[labels == PLATE].sum())
+    dz = 0.0
     if diag.get("z_datum") == "plate" and n_plate > 0:
         # the datum from every plate point (the fit subsample only estimated it): a pure z shift
         dz = grid.plate_top_z_mm - plate_sum / n_plate
@@ -748,8 +773,17 @@ def assess(
         diag["datum_correction_mm"] = dz
     n_unassigned = int(n - n_plate - counts.sum())
     # flatness is invariant under the rigid motion: it is computed from the input points per face
+    # without a stored board z (compiled pass) the statistics recompute it as the labelling did
+    z_from = None if z_board.shape[0] == n else np.append(t_label[2, :4], dz)
     faces = face_statistics(
-        p, labels, truth, reference_face=reference_face, minimum_zone=minimum_zone, _pass1=pass1, z_board_mm=z_board
+        p,
+        labels,
+        truth,
+        reference_face=reference_face,
+        minimum_zone=minimum_zone,
+        _pass1=pass1,
+        z_board_mm=z_board if z_from is None else None,
+        _board_z_from=z_from,
     )
     diag["reference_face"] = faces.attrs.get("reference_face")
     n_in_view = int(np.count_nonzero(counts >= 3))

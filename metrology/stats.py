@@ -93,6 +93,7 @@ def face_statistics(
     min_points: int = 3,
     z_board_mm: np.ndarray | None = None,
     _pass1: tuple | None = None,
+    _board_z_from: np.ndarray | None = None,
 ) -> pd.DataFrame:
     """Statistics of every CAD face for one acquisition.
 
@@ -123,8 +124,13 @@ def face_statistics(
     lab = np.asarray(labels)
     if p.ndim != 2 or p.shape[1] != 3 or lab.shape != (p.shape[0],):
         raise StatsError(f"points_board (N, 3) and labels (N,) expected, got {p.shape} and {lab.shape}")
-    zb = p[:, 2] if z_board_mm is None else np.asarray(z_board_mm)
-    if zb.shape != (p.shape[0],):
+    if _board_z_from is not None:
+        # the pipeline's hand-over: board z = tz[:3] . p + tz[3], then + tz[4] (its labelling pass's
+        # expression and datum shift), recomputed in the grouped pass instead of stored
+        zb = np.zeros(0)
+    else:
+        zb = p[:, 2] if z_board_mm is None else np.asarray(z_board_mm)
+    if _board_z_from is None and zb.shape != (p.shape[0],):
         raise StatsError(f"z_board_mm: expected shape ({p.shape[0]},), got {zb.shape}")
     if int(min_points) < 3:
         raise StatsError(f"min_points: must be >= 3 (a plane needs 3 points), got {min_points!r}")
@@ -136,10 +142,16 @@ def face_statistics(
     cols = {k: np.full(nf, np.nan) for k in FACE_COLUMNS if k.endswith("_mm")}
     kernel = _face_kernel() if _USE_NUMBA else None
     certificates: dict[int, dict] = {}
+    if _board_z_from is not None and (kernel is None or _pass1 is None or p.dtype not in (np.float32, np.float64)):
+        tz = np.asarray(_board_z_from, dtype=np.float64)  # the same expression in numpy: the same bits
+        x, y, z = (p[:, k].astype(np.float64) for k in range(3))
+        zb = (tz[0] * x + tz[1] * y + tz[2] * z + tz[3]) + tz[4]
+        _board_z_from = None
     if kernel is not None and p.dtype in (np.float32, np.float64) and zb.dtype == np.float64:
         moments, planes, grouped, order_stats = kernel
         pc = np.ascontiguousarray(p)
         zc = np.ascontiguousarray(zb, dtype=np.float64)
+        tz = np.zeros(5) if _board_z_from is None else np.asarray(_board_z_from, dtype=np.float64)
         lab32 = np.ascontiguousarray(lab, dtype=np.int32)
         if _pass1 is None:  # the moments not supplied by the labelling pass: compute them
             _pass1 = (np.zeros(nf, dtype=np.int64), np.zeros((nf, 3)), np.zeros((nf, 3)), np.zeros(nf), np.zeros((nf, 6)))
@@ -150,7 +162,7 @@ def face_statistics(
         # minzone.CandidatePools), floored far above rounding for a noise-free face
         band = sigma + 1e-9 * half.max(axis=1)
         starts, zg, zmean, dz, lo, hi, cells, cz, uv, pools_i, pools_r, npool, overflow = grouped(
-            pc, zc, lab32, plate, counts, ref, c, sz, normal, axes, half, bool(minimum_zone), band, _POOL_CAP
+            pc, zc, tz, lab32, plate, counts, ref, c, sz, normal, axes, half, bool(minimum_zone), band, _POOL_CAP
         )
         flat = np.where(np.isnan(normal[:, 0]), np.nan, hi - lo)
         mean, std, med, mad, mn, mx = order_stats(zg, starts, zmean, dz, plate)
