@@ -192,7 +192,7 @@ def grouped_pass(p, zb, tz, lab, plate, counts, ref, c, sz, normal, axes, half, 
                         pools_r[f, s, kept] = rj
                         kept += 1
                 npool[f, s] = kept
-                if kept > cap - cap // 4:
+                if kept >= cap - max(1, cap // 4):  # always leaves room for this point
                     overflow[f] = True
                     break
             pools_i[f, s, npool[f, s]] = i
