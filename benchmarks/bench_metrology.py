@@ -10,8 +10,12 @@ noise σ = 0.3 mm along every axis), all in the same run:
   ``minimum_zone=False``.
 
 Where the time goes: the plane, pose and segmentation parameters are fitted on a subsample
-(``max_fit_points``, default 40 000; the automatic coarse pose search a stratified ``pose_points`` subsample, default 20 000), then the full cloud is transformed and labelled in one
-fused pass and the per-face statistics come from one O(N) counting sort.
+(``max_fit_points``, default 40 000; the automatic coarse pose search a stratified ``pose_points``
+subsample, default 20 000), then the full cloud is transformed and labelled in one fused pass that
+also gathers each face's first and second moments, and the per-face statistics take one more
+grouped pass (heights per face, residual range to the face plane, and for the minimum zone the
+per-cell extremes and the candidate pools its LP rounds check instead of the cloud). The machine
+is shared: the load average is printed with the ratios.
 
 Speed vs accuracy (CSV ``benchmarks/results/metrology_tradeoff.csv``): per-face error against
 the CAD truth (the noise averages out, so the error is the shortcut's cost) and time for
@@ -24,6 +28,7 @@ is taken from Open3D's dominant plane instead of the TLS fit.
 from __future__ import annotations
 
 import csv
+import os
 import statistics
 import sys
 import time
@@ -96,8 +101,10 @@ def main() -> int:
             sums.append(ts)
         return statistics.median(times), statistics.median(ratios), statistics.median(sums), out
 
+    load_before = os.getloadavg()
     t_full, q_full, s1, a_full = interleaved(lambda: assess(cloud, truth, "tls"), 2)
     t_fast, q_fast, s2, a_fast = interleaved(lambda: assess(cloud, truth, "tls", minimum_zone=False), 5)
+    load_after = os.getloadavg()
     t_sum = statistics.median([s1, s2])
     _, peak_mz = peak_extra_bytes(lambda: assess(cloud, truth, "tls"))
     _, peak_fast = peak_extra_bytes(lambda: assess(cloud, truth, "tls", minimum_zone=False))
@@ -205,6 +212,10 @@ def main() -> int:
     tmp.replace(out)
 
     print(f"cloud: {N_POINTS:,} points, noise σ = {SIGMA_MM} mm; numpy sum pass {t_sum * 1e3:.1f} ms")
+    print(
+        "load average (1, 5, 15 min) before / after the timed runs: "
+        f"{' '.join(f'{x:.2f}' for x in load_before)} / {' '.join(f'{x:.2f}' for x in load_after)} (2 cores)"
+    )
 
     def verdict(q, goal):
         return f"goal <= {goal:g} × : {'met' if q <= goal else 'MISSED'}"

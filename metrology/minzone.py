@@ -724,15 +724,13 @@ def minimum_zone_labelled(
         # a zone measured on the pools is every point's only where the bounds prove it (else
         # redo the face with full passes, from its candidates so far); the least-squares zone
         # reported instead of a wider one is measured over every point already
-        redo = {
-            f: st
-            for f, st in states.items()
-            if st.result.width_mm <= st.lsq_mm and not _pools_cover(pools, f, st)
-        }
+        redo = {f: st for f, st in states.items() if st.result.width_mm <= st.lsq_mm and not _pools_cover(pools, f, st)}
         for st in redo.values():
             st.stuck = 0
         if redo:
-            _rounds(p, lab, redo, nf, inv_half, int(max_rounds) + max(st.rounds for st in redo.values()), cell_pass=False)
+            _rounds(
+                p, lab, redo, nf, inv_half, int(max_rounds) + max(st.rounds for st in redo.values()), cell_pass=False
+            )
     elif states:
         _rounds(p, lab, states, nf, inv_half, int(max_rounds), cell_pass=initial is None)
     return {f: st.result for f, st in states.items()}

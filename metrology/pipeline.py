@@ -566,7 +566,9 @@ def _plane_method_pose(
     to_c, from_c = rigid_transform(np.eye(3), -centre), rigid_transform(np.eye(3), centre)
     for _ in range(2):
         b = apply_transform(t, s)
-        n_board = _method_normal(method, b, _footprint_labels(b, truth, grid, margin_mm, height_gate_mm), truth, diag, t)
+        n_board = _method_normal(
+            method, b, _footprint_labels(b, truth, grid, margin_mm, height_gate_mm), truth, diag, t
+        )
         r_fix = rotation_to_z(n_board)
         t = from_c @ rigid_transform(r_fix, [0, 0, 0]) @ to_c @ t
         t, info = refine_in_plane(s, truth, t, spacing_mm=spacing_mm)
@@ -601,6 +603,62 @@ def _pose(p: np.ndarray, s: np.ndarray, truth: BoardTruth, pose_points: int, see
     except AlignmentError as exc:
         raise AssessmentError(str(exc)) from None
     return t, info
+
+
+def _label_and_measure(
+    p, s, t, truth, grid, selection, margin, height_gate_mm, radius_mm, reference_face, minimum_zone, diag
+):
+    """Label the whole cloud at the final pose, set the datum from every plate point, and compute
+    the per-face statistics; returns (board_from_camera, labels, counts, n_plate, faces)."""
+    n = p.shape[0]
+    centres, plate_centre, gate_mm, sigma = _gate_centres(s, t, truth, grid, margin, height_gate_mm)
+    diag.update(robust_sigma_mm=sigma, gate_centre="measured_median")
+    t_label = t
+    labels, z_board, seg_info = label_cloud(
+        p,
+        t,
+        truth,
+        grid,
+        selection,
+        margin,
+        gate_mm,
+        radius_mm,
+        centres=centres,
+        plate_centre=plate_centre,
+        _board_z=False,
+    )
+    diag.update(seg_info, selection=selection)
+    pass1 = seg_info.pop("pass1", None)
+    plate_sum = seg_info.pop("plate_sum_z", None)
+    if pass1 is not None:
+        counts, n_plate = pass1[0], seg_info.pop("n_plate")
+    else:
+        counts = np.bincount(labels[labels >= 0], minlength=grid.n_faces)
+        n_plate = int(np.count_nonzero(labels == PLATE))
+        plate_sum = float(z_board[labels == PLATE].sum())
+    dz = 0.0
+    if diag.get("z_datum") == "plate" and n_plate > 0:
+        # the datum from every plate point (the fit subsample only estimated it): a pure z shift
+        dz = grid.plate_top_z_mm - plate_sum / n_plate
+        t = rigid_transform(np.eye(3), [0, 0, dz]) @ t
+        z_board += dz
+        if pass1 is not None:
+            pass1[3][:] += counts * dz
+        diag["datum_correction_mm"] = dz
+    # flatness is invariant under the rigid motion: it is computed from the input points per face
+    # without a stored board z (compiled pass) the statistics recompute it as the labelling did
+    z_from = None if z_board.shape[0] == n else np.append(t_label[2, :4], dz)
+    faces = face_statistics(
+        p,
+        labels,
+        truth,
+        reference_face=reference_face,
+        minimum_zone=minimum_zone,
+        _pass1=pass1,
+        z_board_mm=z_board if z_from is None else None,
+        _board_z_from=z_from,
+    )
+    return t, labels, counts, n_plate, faces
 
 
 def initial_pose(
@@ -747,44 +805,10 @@ def assess(
         t = t.copy()
         t[:3, :3] = rot_z(gamma) @ r_el
     diag["t_pose_s"] = time.perf_counter() - t_start
-    centres, plate_centre, gate_mm, sigma = _gate_centres(s, t, truth, grid, margin, height_gate_mm)
-    diag.update(robust_sigma_mm=sigma, gate_centre="measured_median")
-    t_label = t
-    labels, z_board, seg_info = label_cloud(
-        p, t, truth, grid, selection, margin, gate_mm, radius_mm, centres=centres, plate_centre=plate_centre, _board_z=False
+    t, labels, counts, n_plate, faces = _label_and_measure(
+        p, s, t, truth, grid, selection, margin, height_gate_mm, radius_mm, reference_face, minimum_zone, diag
     )
-    diag.update(seg_info, selection=selection)
-    pass1 = seg_info.pop("pass1", None)
-    plate_sum = seg_info.pop("plate_sum_z", None)
-    if pass1 is not None:
-        counts, n_plate = pass1[0], seg_info.pop("n_plate")
-    else:
-        counts = np.bincount(labels[labels >= 0], minlength=grid.n_faces)
-        n_plate = int(np.count_nonzero(labels == PLATE))
-        plate_sum = float(z_board[labels == PLATE].sum())
-    dz = 0.0
-    if diag.get("z_datum") == "plate" and n_plate > 0:
-        # the datum from every plate point (the fit subsample only estimated it): a pure z shift
-        dz = grid.plate_top_z_mm - plate_sum / n_plate
-        t = rigid_transform(np.eye(3), [0, 0, dz]) @ t
-        z_board += dz
-        if pass1 is not None:
-            pass1[3][:] += counts * dz
-        diag["datum_correction_mm"] = dz
     n_unassigned = int(n - n_plate - counts.sum())
-    # flatness is invariant under the rigid motion: it is computed from the input points per face
-    # without a stored board z (compiled pass) the statistics recompute it as the labelling did
-    z_from = None if z_board.shape[0] == n else np.append(t_label[2, :4], dz)
-    faces = face_statistics(
-        p,
-        labels,
-        truth,
-        reference_face=reference_face,
-        minimum_zone=minimum_zone,
-        _pass1=pass1,
-        z_board_mm=z_board if z_from is None else None,
-        _board_z_from=z_from,
-    )
     diag["reference_face"] = faces.attrs.get("reference_face")
     n_in_view = int(np.count_nonzero(counts >= 3))
     frac = float(counts.sum() + n_plate) / max(n, 1)

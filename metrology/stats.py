@@ -23,9 +23,8 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from .minzone import CandidatePools
+from .minzone import CandidatePools, minimum_zone_labelled
 from .minzone import minimum_zone as certified_minimum_zone
-from .minzone import minimum_zone_labelled
 from .planes import PlaneFitError, flatness
 from .truth import BoardTruth
 
@@ -154,7 +153,13 @@ def face_statistics(
         tz = np.zeros(5) if _board_z_from is None else np.asarray(_board_z_from, dtype=np.float64)
         lab32 = np.ascontiguousarray(lab, dtype=np.int32)
         if _pass1 is None:  # the moments not supplied by the labelling pass: compute them
-            _pass1 = (np.zeros(nf, dtype=np.int64), np.zeros((nf, 3)), np.zeros((nf, 3)), np.zeros(nf), np.zeros((nf, 6)))
+            _pass1 = (
+                np.zeros(nf, dtype=np.int64),
+                np.zeros((nf, 3)),
+                np.zeros((nf, 3)),
+                np.zeros(nf),
+                np.zeros((nf, 6)),
+            )
             moments(pc, zc, lab32, *_pass1)
         counts, ref, sd, sz, s2 = _pass1
         c, normal, centre, collinear, axes, half, sigma = planes(counts, ref, sd, s2, int(min_points))
