@@ -8,9 +8,11 @@ face and one on the other, or two and two), so only extreme points matter. The s
    grid over the face in the frame of a prior (least-squares) plane;
 2. solves the linear program ``min t  s.t.  c <= z_i - a x_i - b y_i <= c + t`` on the
    candidates only (scipy HiGHS; every face of a board in **one** block-diagonal LP call);
-3. makes one pass over **all** points (numba) in the direction of that zone: the true width in
-   that direction (so the returned zone holds every point by construction), the points that
-   violate the candidates' zone, and the 8 highest and 8 lowest points;
+3. checks the points in the direction of that zone — one pass over **all** points (numba), or,
+   given the statistics' :class:`CandidatePools`, only the points the pools hold, with a proof
+   afterwards that every other point stays inside the final zone (else the face takes full
+   passes): the true width in that direction (so the returned zone holds every point), the
+   points that violate the candidates' zone, and the 8 highest and 8 lowest points;
 4. adds the violators (and rotates the frame to the zone's normal) and repeats until no point
    violates — then the LP over the candidates, whose every added constraint is satisfied, is
    optimal for the full set: a relaxation (fewer constraints) has an optimum ≤ the full
@@ -86,7 +88,8 @@ class MinimumZone:
     normal : ndarray, shape (3,)
         Unit normal of the zone, in the coordinates of the input.
     rounds : int
-        Passes over all points (each after one LP on the candidates).
+        LP rounds, each followed by a check of the points (a pass over all of them, or over the
+        candidate pools of :func:`minimum_zone_labelled`).
     n_candidates : int
         Points the last LP was solved on.
     """
