@@ -44,7 +44,7 @@ from _memory import peak_extra_bytes  # noqa: E402
 
 from metrology.align import apply_transform, rigid_transform, rot_x, rot_y, rot_z, rotation_to_z  # noqa: E402
 from metrology.faces import sample_board_surface, segment_faces  # noqa: E402
-from metrology.pipeline import assess  # noqa: E402
+from metrology.pipeline import AssessmentError, assess  # noqa: E402
 from metrology.stats import face_statistics  # noqa: E402
 from targets import board_truth  # noqa: E402
 
@@ -120,7 +120,7 @@ def main() -> int:
 
     rows = []
 
-    def row(knob, value, t, faces=None, n=None, normal_err=None, a=None):
+    def row(knob, value, t, faces=None, n=None, normal_err=None, a=None, failure=""):
         mx, rms, nok = _errors(faces) if faces is not None else (np.nan, np.nan, 0)
         rows.append(
             {
@@ -135,8 +135,19 @@ def main() -> int:
                 "normal_error_urad": normal_err,
                 "pose_warning": bool(a is not None and "pose_warning" in a.diagnostics),
                 "pose_s": round(a.diagnostics["t_pose_s"], 4) if a is not None else None,
+                "failure": failure,
             }
         )
+
+    def knob_row(knob, value, fn, n):
+        # a knob value can cost the assessment itself (pose_points=5000: no pose): a row saying so
+        t0 = time.perf_counter()
+        try:
+            a = fn()
+        except AssessmentError as exc:
+            row(knob, value, time.perf_counter() - t0, None, n, None, None, failure=str(exc))
+            return
+        row(knob, value, time.perf_counter() - t0, a.faces, n, normal_err(a), a)
 
     def normal_err(a):
         n_cam = a.board_from_camera[2, :3]
@@ -153,19 +164,18 @@ def main() -> int:
 
     # fitting subsample (the statistics still use every point)
     for m in (5_000, 20_000, 60_000, 200_000):
-        t, a = _timed(lambda: assess(cloud, truth, "tls", minimum_zone=False, max_fit_points=m), 1)
-        row("max_fit_points", m, t, a.faces, N_POINTS, normal_err(a), a)
+        knob_row(
+            "max_fit_points", m, lambda: assess(cloud, truth, "tls", minimum_zone=False, max_fit_points=m), N_POINTS
+        )
     # the coarse pose search's stratified subsample (the refinement keeps max_fit_points)
     for m in (5_000, 10_000, 20_000, 60_000):
-        t, a = _timed(lambda: assess(cloud, truth, "tls", minimum_zone=False, pose_points=m), 1)
-        row("pose_points", m, t, a.faces, N_POINTS, normal_err(a), a)
+        knob_row("pose_points", m, lambda: assess(cloud, truth, "tls", minimum_zone=False, pose_points=m), N_POINTS)
 
     # subsampling the whole cloud
     for frac in (0.5, 0.2, 0.05, 0.01, 0.002):
         idx = np.sort(rng.choice(N_POINTS, int(frac * N_POINTS), replace=False))
         sub = cloud[idx]
-        t, a = _timed(lambda: assess(sub, truth, "tls", minimum_zone=False), 1)
-        row("subsample_fraction", frac, t, a.faces, len(sub), normal_err(a), a)
+        knob_row("subsample_fraction", frac, lambda: assess(sub, truth, "tls", minimum_zone=False), len(sub))
 
     # voxel down-sampling (Open3D) before the assessment; time includes the down-sampling
     for voxel in (0.5, 1.0, 2.0, 4.0):
@@ -261,7 +271,7 @@ def main() -> int:
         print(
             f"{r_['knob']:26s} {str(r_['value']):>28s} {r_['time_s']:8.3f} {r_['ratio_to_numpy_sum']:7.1f} "
             f"{r_['max_abs_error_mm'] * 1e3:11.2f} {r_['normal_error_urad'] if r_['normal_error_urad'] is not None else float('nan'):12.1f}"
-            f" {'POSE WARNING' if r_['pose_warning'] else ''}"
+            f" {'POSE WARNING' if r_['pose_warning'] else ''}{'FAILED: ' + r_['failure'] if r_['failure'] else ''}"
         )
     print(f"wrote {out}")
     return 0
