@@ -42,7 +42,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from .faces import FaceGrid, face_grid
+from .faces import FaceGrid, face_grid, unique_keys
 from .planes import PlaneFitError, check_points, local_frame
 from .transforms import (  # noqa: F401 - re-exported
     AlignmentError,
@@ -126,7 +126,7 @@ def stratified_subsample(points, max_points: int, rng=0, *, cell_mm: float | Non
         cell_mm = float(np.sqrt(area / max(1.0, max_points / 8.0)))
     ij = np.floor((uv - lo) / cell_mm).astype(np.int64)
     key = ij[:, 0] * (int(ij[:, 1].max()) + 1) + ij[:, 1]
-    _, inv, cnt = np.unique(key, return_inverse=True, return_counts=True)
+    _, inv, cnt = unique_keys(key)
     # the per-cell quota that fills max_points: water-filling over the sorted cell counts
     c = np.sort(cnt)
     before = np.concatenate([[0], np.cumsum(c)[:-1]])
@@ -141,7 +141,7 @@ def stratified_subsample(points, max_points: int, rng=0, *, cell_mm: float | Non
 def _cell_moments(q: np.ndarray, cell_mm: float):
     ij = np.floor((q[:, :2] - q[:, :2].min(axis=0)) / cell_mm).astype(np.int64)
     key = ij[:, 0] * (int(ij[:, 1].max()) + 1) + ij[:, 1]
-    _, inv, cnt = np.unique(key, return_inverse=True, return_counts=True)
+    _, inv, cnt = unique_keys(key)
     k = cnt.size
     s = np.stack([np.bincount(inv, weights=q[:, j], minlength=k) for j in range(3)], axis=1)
     mean = s / cnt[:, None]
@@ -251,7 +251,7 @@ def _level_normal(q0: np.ndarray, normal: np.ndarray, rng, cell_mm: float = 6.0)
         ij = np.floor((q[:, :2] - lo) / cell).astype(np.int64)
         ny = int(ij[:, 1].max()) + 1
         key = ij[:, 0] * ny + ij[:, 1]
-        ukey, inv, cnt = np.unique(key, return_inverse=True, return_counts=True)
+        ukey, inv, cnt = unique_keys(key)
         k = cnt.size
         mean = np.stack([np.bincount(inv, weights=q[:, j], minlength=k) for j in range(3)], axis=1) / cnt[:, None]
         d = q - mean[inv]

@@ -153,6 +153,23 @@ class Segmentation:
     selection: str
 
 
+def unique_keys(key: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``np.unique(key, return_inverse=True, return_counts=True)`` for cell keys >= 0 (int64).
+
+    Raster cell keys are dense (a few per point at most): one bincount then gives the sorted
+    keys, each point's index among them and the counts, without unique's sort — the same arrays.
+    Sparse or negative keys go to np.unique.
+    """
+    key = np.asarray(key)
+    if key.size and key.dtype.kind in "iu" and int(key.min()) >= 0 and int(key.max()) < 4 * key.size + 4096:
+        cnt_all = np.bincount(key)
+        present = cnt_all > 0
+        ukey = np.flatnonzero(present).astype(key.dtype)
+        rank = np.cumsum(present) - 1
+        return ukey, rank[key], cnt_all[present]
+    return np.unique(key, return_inverse=True, return_counts=True)
+
+
 def point_spacing_mm(xy: np.ndarray, cell_mm: float = 1.0) -> float:
     """Mean point spacing in the (x, y) plane, mm: sqrt(occupied area / N) on a raster."""
     xy = np.asarray(xy, dtype=np.float64)
@@ -160,7 +177,7 @@ def point_spacing_mm(xy: np.ndarray, cell_mm: float = 1.0) -> float:
         raise SegmentationError(f"xy: expected at least 2 points of shape (N, 2+), got {xy.shape}")
     ij = np.floor((xy[:, :2] - xy[:, :2].min(axis=0)) / cell_mm).astype(np.int64)
     key = ij[:, 0] * (int(ij[:, 1].max()) + 1) + ij[:, 1]
-    occupied = np.unique(key).size
+    occupied = unique_keys(key)[0].size
     return float(np.sqrt(occupied * cell_mm**2 / xy.shape[0]))
 
 

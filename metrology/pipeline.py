@@ -207,10 +207,9 @@ def _gate_centres(s: np.ndarray, t: np.ndarray, truth: BoardTruth, grid, margin:
     """
     b = apply_transform(t, s)
     wide = max(DEFAULT_HEIGHT_GATE_MM, 2.0 * float(gate)) if gate is not None else 2.0 * DEFAULT_HEIGHT_GATE_MM
-    seg = segment_faces(b, truth, margin_mm=margin, height_gate_mm=wide, grid=grid)
+    lab = _footprint_labels(b, truth, grid, margin, wide)
     centres = grid.face_z_mm.ravel().copy()
     dev = []
-    lab = seg.labels
     order = np.argsort(lab, kind="stable")
     bounds = np.searchsorted(lab[order], np.arange(-2, grid.n_faces + 1))
     plate_centre = grid.plate_top_z_mm
