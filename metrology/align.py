@@ -42,7 +42,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from .faces import FaceGrid, face_grid
+from .faces import FaceGrid, face_grid, unique_keys
 from .planes import PlaneFitError, check_points, local_frame
 from .transforms import (  # noqa: F401 - re-exported
     AlignmentError,
@@ -126,7 +126,7 @@ def stratified_subsample(points, max_points: int, rng=0, *, cell_mm: float | Non
         cell_mm = float(np.sqrt(area / max(1.0, max_points / 8.0)))
     ij = np.floor((uv - lo) / cell_mm).astype(np.int64)
     key = ij[:, 0] * (int(ij[:, 1].max()) + 1) + ij[:, 1]
-    _, inv, cnt = np.unique(key, return_inverse=True, return_counts=True)
+    _, inv, cnt = unique_keys(key)
     # the per-cell quota that fills max_points: water-filling over the sorted cell counts
     c = np.sort(cnt)
     before = np.concatenate([[0], np.cumsum(c)[:-1]])
@@ -141,7 +141,7 @@ def stratified_subsample(points, max_points: int, rng=0, *, cell_mm: float | Non
 def _cell_moments(q: np.ndarray, cell_mm: float):
     ij = np.floor((q[:, :2] - q[:, :2].min(axis=0)) / cell_mm).astype(np.int64)
     key = ij[:, 0] * (int(ij[:, 1].max()) + 1) + ij[:, 1]
-    _, inv, cnt = np.unique(key, return_inverse=True, return_counts=True)
+    _, inv, cnt = unique_keys(key)
     k = cnt.size
     s = np.stack([np.bincount(inv, weights=q[:, j], minlength=k) for j in range(3)], axis=1)
     mean = s / cnt[:, None]
@@ -251,7 +251,7 @@ def _level_normal(q0: np.ndarray, normal: np.ndarray, rng, cell_mm: float = 6.0)
         ij = np.floor((q[:, :2] - lo) / cell).astype(np.int64)
         ny = int(ij[:, 1].max()) + 1
         key = ij[:, 0] * ny + ij[:, 1]
-        ukey, inv, cnt = np.unique(key, return_inverse=True, return_counts=True)
+        ukey, inv, cnt = unique_keys(key)
         k = cnt.size
         mean = np.stack([np.bincount(inv, weights=q[:, j], minlength=k) for j in range(3)], axis=1) / cnt[:, None]
         d = q - mean[inv]
@@ -707,6 +707,24 @@ def face_centres_measured(points_board: np.ndarray, grid: FaceGrid, *, grow_mm: 
 
     Returns (face_index (K,), centres (K, 2)).
     """
+    b = np.asarray(points_board)
+    if b.dtype == np.float64 and b.flags.c_contiguous:
+        try:
+            from ._face_kernels import face_centres_kernel
+        except ImportError:  # pragma: no cover - numba is optional
+            pass
+        else:  # the same rules compiled (called ~25 times per assessment on the fit subsample)
+            half = max(grid.pitch_x_mm, grid.pitch_y_mm) / 2 + grow_mm
+            need = grid.block_mm - 1.0 - 4.0 * spacing_mm
+            return face_centres_kernel(
+                b, grid.x0_mm, grid.y0_mm, grid.pitch_x_mm, grid.pitch_y_mm, grid.block_mm, grid.n_rows,
+                grid.n_cols, _neighbour_min_step(grid).ravel(), grid.face_z_mm.ravel(), half, need,
+            )  # fmt: skip
+    return _face_centres_numpy(b, grid, grow_mm=grow_mm, spacing_mm=spacing_mm)
+
+
+def _face_centres_numpy(points_board: np.ndarray, grid: FaceGrid, *, grow_mm: float, spacing_mm: float):
+    """:func:`face_centres_measured` in numpy (without numba)."""
     x, y, z = points_board[:, 0], points_board[:, 1], points_board[:, 2]
     # nearest block of the grid (its Voronoi cell reaches half a gap beyond the footprint)
     col = np.rint((x - grid.x0_mm - grid.block_mm / 2) / grid.pitch_x_mm).astype(np.int64)

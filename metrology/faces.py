@@ -153,6 +153,23 @@ class Segmentation:
     selection: str
 
 
+def unique_keys(key: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``np.unique(key, return_inverse=True, return_counts=True)`` for cell keys >= 0 (int64).
+
+    Raster cell keys are dense (a few per point at most): one bincount then gives the sorted
+    keys, each point's index among them and the counts, without unique's sort — the same arrays.
+    Sparse or negative keys go to np.unique.
+    """
+    key = np.asarray(key)
+    if key.size and key.dtype.kind in "iu" and int(key.min()) >= 0 and int(key.max()) < 4 * key.size + 4096:
+        cnt_all = np.bincount(key)
+        present = cnt_all > 0
+        ukey = np.flatnonzero(present).astype(key.dtype)
+        rank = np.cumsum(present) - 1
+        return ukey, rank[key], cnt_all[present]
+    return np.unique(key, return_inverse=True, return_counts=True)
+
+
 def point_spacing_mm(xy: np.ndarray, cell_mm: float = 1.0) -> float:
     """Mean point spacing in the (x, y) plane, mm: sqrt(occupied area / N) on a raster."""
     xy = np.asarray(xy, dtype=np.float64)
@@ -160,7 +177,7 @@ def point_spacing_mm(xy: np.ndarray, cell_mm: float = 1.0) -> float:
         raise SegmentationError(f"xy: expected at least 2 points of shape (N, 2+), got {xy.shape}")
     ij = np.floor((xy[:, :2] - xy[:, :2].min(axis=0)) / cell_mm).astype(np.int64)
     key = ij[:, 0] * (int(ij[:, 1].max()) + 1) + ij[:, 1]
-    occupied = np.unique(key).size
+    occupied = unique_keys(key)[0].size
     return float(np.sqrt(occupied * cell_mm**2 / xy.shape[0]))
 
 
@@ -330,96 +347,20 @@ def fused_footprint_kernel():
 
     ``kernel(points (N,3) f4/f8, board_from_camera (4,4), x0, y0, pitch_x, pitch_y, block,
     n_rows, n_cols, face_z (F,), plate_z, plate_x, plate_y, margin, gate, labels_out (N,) i4,
-    z_out (N,) f8, counts (F,) i8, ref (F,3), sd (F,3), sz (F,), plate_sz (1,)) -> n_plate`` —
-    the same rules
-    as :func:`segment_faces` with ``selection="footprint"``; the last four outputs (zeroed by the
-    caller) are the first moments the face statistics start from.
+    z_out (N,) f8, counts (F,) i8, ref (F,3), sd (F,3), sz (F,), s2 (F,6), plate_sz (1,)) -> n_plate``
+    — the same rules as :func:`segment_faces` with ``selection="footprint"``; the outputs after
+    ``z_out`` (zeroed by the caller) are the first and second moments the face statistics start
+    from (:func:`metrology.stats.face_statistics`: counts, the first point of each face, sums of
+    offsets from it, of board z, of the offsets' products xx, xy, xz, yy, yz, zz; plate z sum).
     numba is optional: without it the pipeline uses the chunked numpy path (same result).
     """
     if _FUSED_KERNEL:
         return _FUSED_KERNEL[0]
     try:
-        import numba
+        from ._face_kernels import label_footprint as kernel
     except ImportError:  # pragma: no cover - numba is optional
         _FUSED_KERNEL.append(None)
         return None
-
-    @numba.njit(cache=True, nogil=True)
-    def kernel(
-        p,
-        t,
-        x0,
-        y0,
-        px,
-        py,
-        block,
-        nr,
-        nc,
-        face_z,
-        plate_z,
-        plate_x,
-        plate_y,
-        margin,
-        gate,
-        labels,
-        zout,
-        counts,
-        ref,
-        sd,
-        sz,
-        plate_sz,
-    ):
-        # also accumulates the first pass of the face statistics (counts, a reference point,
-        # sums of offsets from it and of z) so the statistics need not re-read the cloud for it
-        n = p.shape[0]
-        n_plate = 0
-        for i in range(n):
-            a = np.float64(p[i, 0])
-            b = np.float64(p[i, 1])
-            c = np.float64(p[i, 2])
-            x = t[0, 0] * a + t[0, 1] * b + t[0, 2] * c + t[0, 3]
-            y = t[1, 0] * a + t[1, 1] * b + t[1, 2] * c + t[1, 3]
-            z = t[2, 0] * a + t[2, 1] * b + t[2, 2] * c + t[2, 3]
-            zout[i] = z
-            lab = -1
-            colf = np.floor((x - x0) / px)
-            rowf = np.floor((y - y0) / py)
-            lx = x - x0 - colf * px
-            ly = y - y0 - rowf * py
-            if colf >= 0 and colf < nc and rowf >= 0 and rowf < nr:
-                if lx >= margin and lx <= block - margin and ly >= margin and ly <= block - margin:
-                    f = int(rowf) * nc + int(colf)
-                    if abs(z - face_z[f]) <= gate:
-                        lab = f
-            if lab == -1:
-                cn = min(max(np.rint((x - x0 - block / 2) / px), 0.0), nc - 1.0)
-                rn = min(max(np.rint((y - y0 - block / 2) / py), 0.0), nr - 1.0)
-                dx = abs(x - (x0 + cn * px + block / 2)) - block / 2
-                dy = abs(y - (y0 + rn * py + block / 2)) - block / 2
-                if (
-                    max(dx, dy) > margin
-                    and x >= margin
-                    and x <= plate_x - margin
-                    and y >= margin
-                    and y <= plate_y - margin
-                    and abs(z - plate_z) <= gate
-                ):
-                    lab = -2
-            labels[i] = lab
-            if lab >= 0:
-                if counts[lab] == 0:
-                    ref[lab, 0] = a
-                    ref[lab, 1] = b
-                    ref[lab, 2] = c
-                counts[lab] += 1
-                sd[lab, 0] += a - ref[lab, 0]
-                sd[lab, 1] += b - ref[lab, 1]
-                sd[lab, 2] += c - ref[lab, 2]
-                sz[lab] += z
-            elif lab == -2:
-                n_plate += 1
-                plate_sz[0] += z
-        return n_plate
 
     _FUSED_KERNEL.append(kernel)
     return kernel
