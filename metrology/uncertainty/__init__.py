@@ -13,7 +13,7 @@ What it may import: numpy, scipy, pandas and ``_plenometry`` only — no sibling
 needs of the camera comes in as arrays or a callback typed by :class:`PointsFromParameters`.
 """
 
-from .acquisition import CALIBRATION_MODES, AcquisitionBudget, CalibrationInput, acquisition_budget
+from .acquisition import CALIBRATION_MODES, AcquisitionBudget, CalibrationInput, acquisition_budget, noise_sample
 from .artefact import THERMAL_EXPANSION_PER_K, artefact_uncertainty, check_truth_table
 from .budget import BUDGET_TERMS, budget_table, combine, run_budget
 from .correlation import (
@@ -36,7 +36,7 @@ from .montecarlo import (
     numerical_tolerance,
     validate_gum,
 )
-from .noise import face_noise, face_residuals, observation_xy
+from .noise import face_noise, face_residuals, observation_xy, pooled_correlation
 from .registration import REGISTRATION_METHODS, datum_covariance
 from .types import Measurand, PointsFromParameters, UncertaintyError
 
@@ -57,6 +57,7 @@ __all__ = [
     "PointsFromParameters",
     "UncertaintyError",
     "acquisition_budget",
+    "noise_sample",
     "adaptive_monte_carlo",
     "artefact_uncertainty",
     "budget_table",
@@ -80,6 +81,7 @@ __all__ = [
     "monte_carlo",
     "numerical_tolerance",
     "observation_xy",
+    "pooled_correlation",
     "parameter_table",
     "relative_matrix",
     "run_budget",

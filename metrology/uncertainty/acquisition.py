@@ -32,7 +32,7 @@ from .noise import face_noise, observation_xy
 from .registration import datum_covariance
 from .types import UncertaintyError
 
-__all__ = ["CALIBRATION_MODES", "AcquisitionBudget", "CalibrationInput", "acquisition_budget"]
+__all__ = ["CALIBRATION_MODES", "AcquisitionBudget", "CalibrationInput", "acquisition_budget", "noise_sample"]
 
 
 @dataclass(frozen=True)
@@ -202,6 +202,29 @@ def _budget_frames(ids, rel, h, truth, counts, noise, k, cal, reg, art, u_noise_
     return out, relative, terms
 
 
+def noise_sample(points_mm, labels, board_from_camera, *, max_points_per_face: int = 1000, rng=0) -> tuple:
+    """The budget's noise subsample of one acquisition, in the board frame.
+
+    ``(points_board_mm (M, 3), labels (M,), camera_centre_board_mm (3,))``: at most
+    ``max_points_per_face`` random points of every label ≥ 0, what :func:`acquisition_budget`
+    estimates the noise from and :func:`.noise.pooled_correlation` pools.
+
+    Parameters
+    ----------
+    points_mm : array_like (N, 3)
+        Camera-frame cloud, mm.
+    labels : array_like of int (N,) or LabelIndex
+    board_from_camera : ndarray (4, 4)
+    max_points_per_face : int
+    rng : Generator or int
+    """
+    index = label_index(labels)
+    sub, lab_sub = index.draw(max_points_per_face, rng=rng)
+    t = np.asarray(board_from_camera, dtype=np.float64)
+    b = np.asarray(np.asarray(points_mm)[sub], dtype=np.float64) @ t[:3, :3].T + t[:3, 3]
+    return b, lab_sub, t[:3, 3].copy()
+
+
 def acquisition_budget(
     points_mm,
     labels,
@@ -315,9 +338,8 @@ def acquisition_budget(
     if index.offsets.size - 1 + index.low > nf:
         raise UncertaintyError(f"labels: expected face labels < {nf}, got {index.offsets.size - 2 + index.low}")
     counts = index.face_counts(nf)
-    sub, lab_sub = index.draw(max_points_per_face, rng=gen)
+    b, lab_sub, _ = noise_sample(p_all, index, board_from_camera, max_points_per_face=max_points_per_face, rng=gen)
     t = np.asarray(board_from_camera, dtype=np.float64)
-    b = np.asarray(p_all[sub], dtype=np.float64) @ t[:3, :3].T + t[:3, 3]
     b_plate = np.empty((0, 3))
     if n_plate >= 10:
         plate = index.members(plate_label)

@@ -30,7 +30,7 @@ from _plenometry import as_generator
 from .correlation import CorrelationModel, effective_numbers, empirical_variogram, fit_variogram
 from .types import UncertaintyError
 
-__all__ = ["NOISE_COLUMNS", "face_noise", "face_residuals", "observation_xy"]
+__all__ = ["NOISE_COLUMNS", "face_noise", "face_residuals", "observation_xy", "pooled_correlation"]
 
 NOISE_COLUMNS = [
     "face_index",
@@ -170,13 +170,8 @@ def face_noise(
         # noise-free data (every face exactly planar): no correlation to fit, the noise term is 0
         correlation = CorrelationModel(model, float("nan"), 0.0, 0.0)
     if correlation is None:
-        sel = (lab >= 0) & np.isfinite(res)
-        sel &= ok_face[np.where(lab >= 0, lab, 0)]
-        norm = res[sel] / sigma_data[lab[sel]]
         vg = empirical_variogram(
-            xy[sel],
-            norm,
-            lab[sel],
+            *_normalised(xy, res, sigma_data, lab),
             max_points=max_points_per_face,
             n_random_pairs=n_random_pairs,
             k_neighbours=k_neighbours,
@@ -218,6 +213,64 @@ def face_noise(
         }
     )
     return out[NOISE_COLUMNS], correlation
+
+
+def _normalised(xy: np.ndarray, res: np.ndarray, sigma: np.ndarray, lab: np.ndarray):
+    """(positions, residuals / their face's σ, face) of the points on faces with σ > 0."""
+    ok_face = np.isfinite(sigma) & (sigma > 0)
+    sel = (lab >= 0) & np.isfinite(res)
+    sel &= ok_face[np.where(lab >= 0, lab, 0)]
+    return xy[sel], res[sel] / sigma[lab[sel]], lab[sel]
+
+
+def pooled_correlation(
+    acquisitions,
+    n_faces: int,
+    *,
+    model: str = "gaussian",
+    max_points_per_face: int = 400,
+    n_random_pairs: int = 4000,
+    k_neighbours: int = 8,
+    rng=0,
+) -> CorrelationModel:
+    """One correlation model fitted to the pooled variogram of several acquisitions of one set-up.
+
+    Pairs stay within a face of one acquisition; every face of every acquisition contributes as
+    :func:`face_noise` lets one acquisition's faces contribute. One camera at one distance on one
+    board is one noise process, and a single acquisition's fit scatters (at 750 mm the fitted
+    ℓ of one demo acquisition spans 1.7–8.8 mm over subsample seeds): K acquisitions give K times
+    the pairs.
+
+    Parameters
+    ----------
+    acquisitions : sequence of (points_board_mm (N, 3), labels (N,), camera_centre_board_mm (3,) or None)
+        Board-frame points (e.g. the budget's per-face subsample), face labels (negative: none).
+    n_faces : int
+    model : str
+        Correlation model (``"gaussian"`` or ``"exponential"``).
+    max_points_per_face, n_random_pairs, k_neighbours : int
+        The variogram's pair design per face (:func:`face_noise`).
+    rng : Generator or int
+    """
+    parts = []
+    for k, (p, lab, centre) in enumerate(acquisitions):
+        p = np.asarray(p, dtype=np.float64)
+        lab = np.asarray(lab)
+        res, sigma = face_residuals(p, lab, n_faces)
+        xy, norm, face = _normalised(observation_xy(p, lab, centre), res, sigma, lab)
+        parts.append((xy, norm, face + k * int(n_faces)))
+    if not parts or not any(x.shape[0] for x, _, _ in parts):
+        raise UncertaintyError("acquisitions: no face with noise in any acquisition; no correlation can be fitted")
+    vg = empirical_variogram(
+        np.concatenate([x for x, _, _ in parts]),
+        np.concatenate([r for _, r, _ in parts]),
+        np.concatenate([g for _, _, g in parts]),
+        max_points=max_points_per_face,
+        n_random_pairs=n_random_pairs,
+        k_neighbours=k_neighbours,
+        rng=rng,
+    )
+    return fit_variogram(vg, model)
 
 
 def observation_xy(points_board_mm, groups, camera_centre_board_mm) -> np.ndarray:

@@ -199,6 +199,37 @@ def face_labels(points_mm: np.ndarray, truth: Any, board_from_camera: np.ndarray
     return labels
 
 
+#: Acquisitions of a run whose residuals are pooled into its one noise-correlation fit.
+POOLED_ACQUISITIONS = 3
+
+
+def _prepared(batch: Any, acq: pd.DataFrame, r: Any, truth: Any) -> tuple:
+    """(finite points (N, 3), pose, LabelIndex) of one budgeted acquisition row."""
+    from metrology import label_index, read_cloud
+
+    pts = read_cloud(r.path).points_mm
+    pts = pts[np.isfinite(pts).all(axis=1)]
+    pose = batch.board_from_camera(r.acquisition, r.method)
+    diag = {k[5:]: getattr(r, k) for k in acq.columns if k.startswith("diag_")}
+    return pts, pose, label_index(face_labels(pts, truth, pose, diag))  # grouped once for every subsample
+
+
+def _pooled_correlation(prepared: list, n_faces: int, rng: int) -> Any:
+    """The run's noise correlation from its first acquisitions' budget subsamples, or None (each then fits its own).
+
+    Each subsample is the one the acquisition's own budget draws (same seed ``rng + i``).
+    """
+    from metrology.uncertainty import UncertaintyError, noise_sample, pooled_correlation
+
+    try:
+        c = pooled_correlation(
+            [noise_sample(pts, labels, pose, rng=rng + j) for j, (pts, pose, labels) in prepared], n_faces, rng=rng
+        )
+    except UncertaintyError:
+        return None
+    return c if np.isfinite(c.length_mm) and c.sill_mm2 > 0 else None
+
+
 @dataclass(frozen=True)
 class RunUncertainty:
     """The budget of a run: per acquisition × method × face, per face over the run, long table."""
@@ -235,9 +266,10 @@ def run_uncertainty(
     terms of one set-up differ little between acquisitions. ``calibration_for(row)`` (a row of
     ``batch.acquisitions``) may return ``(model, (names, values, covariance))`` per acquisition —
     the demo's calibrations differ per distance; it overrides ``camera``/``covariance``. The
-    noise correlation (the variogram fit) is fitted on the first budgeted acquisition of each run
-    (method × distance × run) and reused for its other acquisitions: one camera, distance and
-    board make one noise process, and the fit is the largest part of a budget's cost.
+    noise correlation (the variogram fit) of each run (method × distance × run) is fitted once, on
+    the residuals of its first :data:`POOLED_ACQUISITIONS` budgeted acquisitions pooled, and used
+    for all of them: one camera, distance and board make one noise process, one acquisition's
+    fit scatters, and the fit is the largest part of a budget's cost.
 
     Parameters
     ----------
@@ -256,7 +288,7 @@ def run_uncertainty(
     calibration_for : callable(row) -> (model, covariance) or None, optional
     rng : int
     """
-    from metrology import acquisition_budget, en_number, label_index, read_cloud, run_budget
+    from metrology import acquisition_budget, en_number, run_budget
 
     if mode not in UNCERTAINTY_MODES:
         raise ValueError(f"--uncertainty: expected one of {UNCERTAINTY_MODES}, got {mode!r}")
@@ -279,15 +311,18 @@ def run_uncertainty(
             f"(the first {int(max_acquisitions)} of each method and distance); faces.csv has u/U/En only for those"
         )
     run_keys = ["method"] + [c for c in ("distance_mm", "run") if c in acq.columns]
-    run_correlation: dict = {}  # the noise correlation of each run, fitted on its first budgeted acquisition
-    for i, r in enumerate(acq.itertuples(index=False)):
-        run_key = tuple(getattr(r, c) for c in run_keys)
-        cloud = read_cloud(r.path)
-        pts = cloud.points_mm
-        pts = pts[np.isfinite(pts).all(axis=1)]
-        pose = batch.board_from_camera(r.acquisition, r.method)
-        diag = {k[5:]: getattr(r, k) for k in acq.columns if k.startswith("diag_")}
-        labels = label_index(face_labels(pts, truth, pose, diag))  # grouped once for every subsample
+    order = list(acq.itertuples(index=False))
+    key_of = [tuple(getattr(r, c) for c in run_keys) for r in order]
+    run_correlation: dict = {}  # per run: the noise correlation pooled over its first budgeted acquisitions
+    prepared: dict = {}
+    for i, r in enumerate(order):
+        run_key = key_of[i]
+        if run_key not in run_correlation:
+            first = [j for j, k in enumerate(key_of) if k == run_key][:POOLED_ACQUISITIONS]
+            for j in first:
+                prepared.setdefault(j, _prepared(batch, acq, order[j], truth))
+            run_correlation[run_key] = _pooled_correlation([(j, prepared[j]) for j in first], len(faces_ids), rng)
+        pts, pose, labels = prepared.pop(i) if i in prepared else _prepared(batch, acq, r, truth)
         sel = (batch.faces["acquisition"] == r.acquisition) & (batch.faces["method"] == r.method)
         f = batch.faces[sel].set_index("face").reindex(faces_ids)
         cal, this_mode = None, cal_mode
@@ -311,15 +346,12 @@ def run_uncertainty(
                 height_mm=f["mean_mm"].to_numpy(dtype=np.float64),
                 truth_table=truth_table,
                 n_draws=n_draws,
-                correlation=run_correlation.get(run_key),
+                correlation=run_correlation[run_key],
                 rng=rng + i,
             )
         except ValueError as exc:  # a budget the data cannot support is noted, not fatal
             notes.append(f"{r.acquisition} ({r.method}): uncertainty budget not computed: {exc}")
             continue
-        c = b.correlation
-        if run_key not in run_correlation and np.isfinite(c.length_mm) and c.sill_mm2 > 0:
-            run_correlation[run_key] = c
         for df, out in ((b.faces, rows), (b.relative, rel_rows), (b.table, tables)):
             d = df.copy()
             d.insert(0, "acquisition", r.acquisition)
@@ -334,10 +366,12 @@ def run_uncertainty(
         if progress is not None:
             progress(i + 1, len(acq))
     for key, c in run_correlation.items():
-        notes.append(
-            f"noise correlation of run {' · '.join(map(str, key))} fitted on its first budgeted acquisition and "
-            f"reused for the others: {c.model}, length {c.length_mm:.2f} mm, correlated share {c.correlated_fraction:.2f}"
-        )
+        if c is not None:
+            n = min(key_of.count(key), POOLED_ACQUISITIONS)
+            notes.append(
+                f"noise correlation of run {' · '.join(map(str, key))} fitted once, pooled over its first {n} budgeted "
+                f"acquisition(s): {c.model}, length {c.length_mm:.2f} mm, correlated share {c.correlated_fraction:.2f}"
+            )
     if not rows:
         empty = pd.DataFrame(columns=["acquisition", "method", "face", *FACE_UNCERTAINTY_COLUMNS, "status"])
         return RunUncertainty(empty, empty.copy(), pd.DataFrame(), pd.DataFrame(), pd.DataFrame(), notes)

@@ -77,46 +77,55 @@ def test_assess_with_budget_adds_the_columns(noisy_export, tmp_path):
     assert set(run["face"]) == set(ok["face"]) and (run["n_acquisitions"] == 2).all()
 
 
-def test_a_run_fits_its_noise_correlation_once_and_reuses_it(noisy_export):
+def test_a_run_fits_its_noise_correlation_once_pooled_over_its_acquisitions(noisy_export):
     from metrology import acquisition_budget, assess_files, read_cloud
+    from metrology.uncertainty import label_index, noise_sample, pooled_correlation
     from reports.workflows.uncertainty import face_labels, run_uncertainty
     from targets import board_truth
 
     truth = board_truth()
     batch = assess_files([str(noisy_export / "*.pcd")], truth, methods="tls", workers=1)
     unc = run_uncertainty(batch, truth, mode="none", rng=0)
-    assert any("fitted on its first budgeted acquisition" in n for n in unc.notes)
+    assert any("pooled over its first 2 budgeted acquisition(s)" in n for n in unc.notes)
     faces_ids = truth.faces["face"].astype(str).tolist()
 
-    def budget(i, correlation):  # acquisition i as run_uncertainty budgets it (its rng is rng + i)
+    def inputs(i):  # acquisition i as run_uncertainty reads it
         r = batch.acquisitions.iloc[i]
         pts = read_cloud(r.path).points_mm
         pts = pts[np.isfinite(pts).all(axis=1)]
         pose = batch.board_from_camera(r.acquisition, r.method)
         diag = {k[5:]: r[k] for k in batch.acquisitions.columns if k.startswith("diag_")}
-        f = batch.faces[batch.faces["acquisition"] == r.acquisition].set_index("face").reindex(faces_ids)
-        return r.acquisition, acquisition_budget(
-            pts,
-            face_labels(pts, truth, pose, diag),
-            faces_ids,
-            truth.faces["height_mm"],
-            pose,
-            plate_top_z_mm=float(truth.plate_top_z_mm),
-            mode="none",
-            height_mm=f["mean_mm"].to_numpy(),
-            correlation=correlation,
-            rng=i,
-        )
+        return r.acquisition, pts, pose, label_index(face_labels(pts, truth, pose, diag))
 
-    _, first = budget(0, None)
-    name, reused = budget(1, first.correlation)
-    _, own = budget(1, None)
-    run = unc.faces[unc.faces["acquisition"] == name].set_index("face").reindex(faces_ids)
-    ok = (run["status"] == "ok").to_numpy()
-    # the run's second acquisition is budgeted with the first one's model, not its own variogram
-    np.testing.assert_allclose(run["u_noise_mm"][ok], reused.faces["u_noise_mm"][ok], rtol=1e-12)
-    assert np.abs(own.faces["u_noise_mm"][ok].to_numpy() - run["u_noise_mm"][ok].to_numpy()).max() > 1e-9
-    assert own.correlation.length_mm != first.correlation.length_mm
+    acqs = [inputs(i) for i in range(2)]
+    pooled = pooled_correlation([noise_sample(p, lab, pose, rng=i) for i, (_, p, pose, lab) in enumerate(acqs)], 49)
+    own = []
+    for i, (name, pts, pose, labels) in enumerate(acqs):
+        f = batch.faces[batch.faces["acquisition"] == name].set_index("face").reindex(faces_ids)
+
+        def budget(correlation, pts=pts, pose=pose, labels=labels, f=f, i=i):  # rng + i, as the run
+            return acquisition_budget(
+                pts,
+                labels,
+                faces_ids,
+                truth.faces["height_mm"],
+                pose,
+                plate_top_z_mm=float(truth.plate_top_z_mm),
+                mode="none",
+                height_mm=f["mean_mm"].to_numpy(),
+                correlation=correlation,
+                rng=i,
+            )
+
+        run = unc.faces[unc.faces["acquisition"] == name].set_index("face").reindex(faces_ids)
+        ok = (run["status"] == "ok").to_numpy()
+        # every acquisition of the run is budgeted with the one pooled model, not its own variogram
+        np.testing.assert_allclose(run["u_noise_mm"][ok], budget(pooled).faces["u_noise_mm"][ok], rtol=1e-12)
+        alone = budget(None)
+        assert np.abs(alone.faces["u_noise_mm"][ok].to_numpy() - run["u_noise_mm"][ok].to_numpy()).max() > 1e-9
+        own.append(alone.correlation)
+    # the pooled fit has the pairs of both acquisitions
+    assert pooled.n_pairs > max(c.n_pairs for c in own)
 
 
 def test_assess_refuses_an_unknown_uncertainty_mode_before_work(noisy_export, tmp_path):

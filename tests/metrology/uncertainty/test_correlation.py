@@ -202,3 +202,30 @@ def test_variogram_pairs_are_the_k_nearest_neighbours_of_a_k_d_tree():
 def test_variogram_refuses_no_neighbours():
     with pytest.raises(UncertaintyError, match="k_neighbours"):
         empirical_variogram(grid_xy(10, 1.0), np.zeros(100), k_neighbours=0)
+
+
+def test_pooled_correlation_over_acquisitions_recovers_the_covariance_and_scatters_less():
+    from metrology.uncertainty import pooled_correlation
+
+    model = CorrelationModel("gaussian", 1.5, 0.3, 0.7)
+    xy = grid_xy(60, 0.25)  # a 15 mm face
+
+    def acquisition(seed):  # two faces side by side, board frame, no camera centre (positions as given)
+        z = [5.0 + gaussian_random_field((60, 60), 0.25, model, rng=seed * 2 + f).ravel() for f in range(2)]
+        pts = np.concatenate([np.column_stack([xy + [20.0 * f, 0.0], z[f]]) for f in range(2)])
+        return pts, np.repeat([0, 1], 3600), None
+
+    single, pooled = [], []
+    for s in range(8):
+        acqs = [acquisition(3 * s + k) for k in range(3)]
+        single.append(pooled_correlation(acqs[:1], 2, rng=s))
+        pooled.append(pooled_correlation(acqs, 2, rng=s))
+    lengths = np.array([c.length_mm for c in pooled])
+    # three acquisitions of two 15 mm faces: the pooled length scatters by ~8 % (sd over seeds), so
+    # within 20 %; the share within 0.1
+    assert np.all(np.abs(lengths / 1.5 - 1) < 0.2)
+    assert np.all([abs(c.correlated_fraction - 0.7) < 0.1 for c in pooled])
+    assert np.std(lengths) < np.std([c.length_mm for c in single])  # three times the pairs scatter less
+    assert all(p.n_pairs > 2.5 * s.n_pairs for p, s in zip(pooled, single))
+    with pytest.raises(UncertaintyError, match="acquisitions"):
+        pooled_correlation([], 2)
