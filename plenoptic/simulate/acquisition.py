@@ -309,6 +309,7 @@ def acquire(
     rng: np.random.Generator | int | None = 0,
     *,
     texture_seed: int = 12345,
+    seed: int | None = None,
 ) -> Acquisition:
     """One acquisition from a cached :class:`TrueView` (steps 2–4 in :mod:`plenoptic.simulate`).
 
@@ -319,17 +320,21 @@ def acquire(
     calibration : CameraCalibration or ProjectionModel
         The model the camera converts with.
     rng : Generator or int
-        This acquisition's noise.
+        This acquisition's noise: one integer is drawn from it, the acquisition's own seed.
     texture_seed : int
         Seed of the board's contrast field (fixed per scene: the same print, the same light).
+    seed : int, optional
+        That seed, drawn beforehand (``int(rng.integers(0, 2**31 - 1))``); ``rng`` is then not
+        used. Drawing the seeds of a run first lets its acquisitions be made in any order, or
+        in parallel, and equal the sequential ones.
 
     Returns
     -------
     Acquisition
     """
-    gen = _rng(rng)
-    seed = int(gen.integers(0, 2**31 - 1))
-    g = np.random.default_rng(seed)
+    if seed is None:
+        seed = int(_rng(rng).integers(0, 2**31 - 1))
+    g = np.random.default_rng(int(seed))
     conv = calibration.model if isinstance(calibration, CameraCalibration) else calibration
     v = view.v
     n_hits = int(v.size)

@@ -213,6 +213,7 @@ def _simulate_files(
         camera, truth, spec, sc, acq_dir.parent, distances_mm=config.distances_mm, acquisitions=config.acquisitions,
         seed=int(config.seed), calibration_sigma_px=lambda d: calibration_sigma_px(d, sc["calibration_sigma_px"]),
         conditions=lambda d: _run_conditions(config, d), progress=prog, calibration_mode=config.calibration,
+        workers=config.workers,
     )  # fmt: skip
     sim = _Simulated(files=res.files, calibrations=res.calibrations, seeds=res.seeds)
     if len(res.detection):

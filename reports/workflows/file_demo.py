@@ -24,7 +24,9 @@ Layout (``out_dir``)::
 
 from __future__ import annotations
 
+import contextlib
 import json
+import tempfile
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -357,33 +359,82 @@ def _total_focus(camera: Any, view: Any, texture_seed: int) -> np.ndarray:
     return np.rint(np.repeat(np.repeat(small, k, axis=0), k, axis=1)[:h, :w] * 255)
 
 
-def _acquisition_maps(camera, truth, pose, dist, count, gen, texture_seed, maps_dir, progress):
-    """Capture ``count`` acquisitions through the TRUE optics and write what the camera hands
-    over: per acquisition the virtual-depth map (``dDmm_NNN.tif``) and the total-focus image."""
-    from plenoptic import acquire, depth_map_from_points, iter_capture, render_truth, write_depth_map, write_image
+def _draw_seeds(gen: np.random.Generator, count: int) -> list[int]:
+    """The seeds :func:`plenoptic.acquire` draws from ``gen``, one per acquisition, in order: drawn
+    first, the acquisitions can be made in any order (in parallel) and equal the sequential ones."""
+    return [int(gen.integers(0, 2**31 - 1)) for _ in range(int(count))]
 
-    prefix = f"d{float(dist):g}mm"
-    jitter = camera.pose_jitter_mm > 0 or camera.pose_jitter_rad > 0
-    view = render_truth(camera, truth, pose)
-    # the same draws as iter_capture (one nominal view when the board does not move)
-    acqs = (
-        iter_capture(camera, truth, pose, count=count, calibration=camera.model, rng=gen, texture_seed=texture_seed)
-        if jitter
-        else (acquire(camera, view, camera.model, gen, texture_seed=texture_seed) for _ in range(count))
-    )
-    tf = _total_focus(camera, view, texture_seed)
+
+#: The array fields of a :class:`plenoptic.TrueView`, as saved for the worker processes
+_VIEW_ARRAYS = ("board_from_camera", "points_mm", "x_px", "y_px", "v", "surface_xy_mm", "ray_dirs")
+#: Views loaded by this (worker) process, by folder: each is read once, not once per task
+_VIEWS: dict[str, Any] = {}
+
+
+def _save_view(view: Any, folder: Path) -> Path:
+    """A ray-cast view as ``.npy`` files (exact float64): rendered once, read by every worker."""
+    folder.mkdir(parents=True, exist_ok=True)
+    for name in _VIEW_ARRAYS:
+        np.save(folder / f"{name}.npy", np.asarray(getattr(view, name)))
+    counts = {"n_rays": int(view.n_rays), "n_unmappable": int(view.n_unmappable)}
+    (folder / "counts.json").write_text(json.dumps(counts))
+    return folder
+
+
+def _load_view(folder: Path) -> Any:
+    from plenoptic.simulate import TrueView
+
+    key = str(folder)
+    if key not in _VIEWS:
+        arrays = {name: np.load(folder / f"{name}.npy") for name in _VIEW_ARRAYS}
+        _VIEWS[key] = TrueView(**arrays, **json.loads((folder / "counts.json").read_text()))
+    return _VIEWS[key]
+
+
+def _write_total_focus(camera: Any, view: Any, texture_seed: int, names: Sequence[Path]) -> None:
+    """The total-focus image of each acquisition: the board does not move and the print does not
+    change, so it is one image; encoded once, its bytes written to every name."""
+    from _plenometry import atomic_write_bytes
+    from plenoptic import write_image
+
+    if not names:
+        return
+    first = write_image(names[0], _total_focus(camera, view, texture_seed), bit_depth=8, overwrite=True)
+    data = first.read_bytes()
+    for name in names[1:]:
+        atomic_write_bytes(name, data, overwrite=True)
+
+
+def _acquisition_chunk(
+    camera: Any, view_dir: Path, prefix: str, items: Sequence[tuple[int, int]], texture_seed: int,
+    maps_dir: Path, acq_dir: Path, camera_toml: Path,
+) -> tuple[list[Path], list[dict], list[dict]]:  # fmt: skip
+    """Acquisitions ``(index, seed)`` of one distance through the TRUE optics: each one's
+    virtual-depth map (``dDmm_NNN.tif``), then ``plenometry project`` of those maps with the
+    distance's calibration (``camera.toml``); runs in a worker process.
+
+    Returns (maps, manifest entries, projection rows with the PCD's ``sha256``).
+    """
+    from _plenometry import sha256_file
+    from plenoptic import ProjectionModel, acquire, depth_map_from_points, write_depth_map
+    from reports.workflows.project import project_maps
+
+    view = _load_view(view_dir)
     maps, entries = [], []
-    for i, acq in enumerate(acqs):
-        name = f"{prefix}_{i + 1:03d}"
+    for i, seed in items:
+        acq = acquire(camera, view, camera.model, seed=seed, texture_seed=texture_seed)
         vmap, n_dropped = depth_map_from_points(camera.model, acq.points_mm)
-        maps.append(write_depth_map(maps_dir / f"{name}.tif", vmap, overwrite=True))
-        write_image(maps_dir / f"{name}_total_focus.png", tf, bit_depth=8, overwrite=True)
+        maps.append(write_depth_map(maps_dir / f"{prefix}_{i + 1:03d}.tif", vmap, overwrite=True))
         entries.append(
             {"board_from_camera": np.asarray(acq.board_from_camera).tolist(), "seed": acq.seed,
              "counts": {**acq.counts, "n_not_on_map": n_dropped}}
         )  # fmt: skip
-        progress(f"simulate {float(dist):g} mm", i + 1, count)
-    return maps, entries
+    proj = project_maps(maps, ProjectionModel.from_toml(camera_toml), acq_dir,
+                        pixel_stride=int(camera.pixel_stride), overwrite=True)  # fmt: skip
+    rows = proj.table.to_dict("records")
+    for row in rows:  # hashed here, in the worker, while the file is in the page cache
+        row["sha256"] = sha256_file(row["pcd"]) if row["status"] == "ok" else ""
+    return maps, entries, rows
 
 
 def _write_manifest(acq_dir: Path, entries: list[dict], runs: dict, board_spec: Any) -> Path:
@@ -392,8 +443,9 @@ def _write_manifest(acq_dir: Path, entries: list[dict], runs: dict, board_spec: 
 
     from _plenometry import atomic_write_bytes, jsonable
 
-    for e in entries:
-        e["sha256"] = hashlib.sha256((acq_dir / e["file"]).read_bytes()).hexdigest()
+    for e in entries:  # a hash the writer took of the written file stands
+        if not e.get("sha256"):
+            e["sha256"] = hashlib.sha256((acq_dir / e["file"]).read_bytes()).hexdigest()
     manifest = {
         "format": "plenometry-simulation/1",
         "units": "mm",
@@ -422,6 +474,7 @@ def demo_files(
     progress: Callable[[str, int, int], None] | None = None,
     texture_seed: int = 12345,
     calibration_mode: str = "calibrated",
+    workers: int | None = None,
 ) -> DemoFiles:
     """The demo's camera files and the commands a user runs on them, per distance.
 
@@ -463,6 +516,11 @@ def demo_files(
     calibration_mode : {"calibrated", "true", "perturbed"}, default "calibrated"
         ``calibrated``: steps 1–2. Otherwise no shots: ``camera.toml`` holds the true (or
         perturbed, :func:`plenoptic.camera_calibration`) model, and step 4 projects with it.
+    workers : int, optional
+        Processes the work is spread over (default one per core; 1: all in this process): the
+        distances' calibrations side by side (while this process ray-casts the board), then the
+        acquisitions in chunks. Each acquisition's seed is drawn first, in order, so the files
+        are those of the sequential run whatever the number of workers.
 
     Returns
     -------
@@ -470,8 +528,7 @@ def demo_files(
     """
     import pandas as pd
 
-    from plenoptic import ProjectionModel, board_pose
-    from reports.workflows.project import project_maps
+    from plenoptic import board_pose
     from targets import CircleGridSpec
 
     grid = CircleGridSpec()
@@ -483,50 +540,126 @@ def demo_files(
     result = DemoFiles(files=[], calibrations={}, seeds={"root": int(seed), "texture_seed": texture_seed},
                        overlays={}, depth_maps=[], detection=None)  # fmt: skip
     tilt = (float(scene["tilt_x_rad"]), float(scene["tilt_y_rad"]))
+    dists = [float(d) for d in distances_mm]
+    n_acq = int(acquisitions)
     entries, runs, tables = [], {}, []
-    for k, dist in enumerate(float(d) for d in distances_mm):
-        prefix = f"d{dist:g}mm"
-        cdir = out / "calibration" / prefix
-        cdir.mkdir(parents=True, exist_ok=True)
-        prog("calibrate", k, len(distances_mm))
-        if calibration_mode == "calibrated":
-            cal, overlays, table = _calibrate_from_images(
-                camera, grid, scene, dist, calibration_sigma_px(dist), cdir,
-                np.random.default_rng(streams[2 * k]), prog,
-            )  # fmt: skip
-            tables.append(table)
-        else:  # the camera file a user would be handed: the true (or a perturbed) model
-            from plenoptic import camera_calibration
+    with _simulation_pool(workers) as pool, tempfile.TemporaryDirectory(prefix="plenometry-views-") as tmp:
+        # 1. each distance's calibration, in the workers; meanwhile this process ray-casts the board
+        cals = {}
+        for k, dist in enumerate(dists):
+            cdir = out / "calibration" / f"d{dist:g}mm"
+            cdir.mkdir(parents=True, exist_ok=True)
+            if calibration_mode == "calibrated":
+                gen = np.random.default_rng(streams[2 * k])
+                cals[k] = pool.submit(_calibrate_from_images, camera, grid, scene, dist, calibration_sigma_px(dist),
+                                      cdir, gen, _no_progress)  # fmt: skip
+            else:  # the camera file a user would be handed: the true (or a perturbed) model
+                from plenoptic import camera_calibration
 
-            cal, overlays = camera_calibration(camera, mode=calibration_mode), []
-            cal.model.to_toml(cdir / "camera.toml", overwrite=True)
-        result.calibrations[dist], result.overlays[dist] = cal, overlays
-        cap = streams[2 * k + 1]
-        result.seeds[prefix] = {"capture_entropy": str(cap.entropy), "capture_spawn_key": list(cap.spawn_key)}
-        pose = board_pose(truth, dist, tilt_x_rad=tilt[0], tilt_y_rad=tilt[1])
-        maps, acq_entries = _acquisition_maps(
-            camera, truth, pose, dist, int(acquisitions), np.random.default_rng(cap), texture_seed, maps_dir, prog
-        )
-        prog("project", 0, len(maps))
-        proj = project_maps(maps, ProjectionModel.from_toml(cdir / "camera.toml"), acq_dir,
-                            pixel_stride=int(camera.pixel_stride), overwrite=True)  # fmt: skip
-        prog("project", len(maps), len(maps))
-        for m, e, row in zip(maps, acq_entries, proj.table.itertuples(index=False)):
-            if row.status != "ok":  # reported by project_maps; its cloud is not assessed
-                continue
-            name = Path(row.pcd).name
-            counts = {
-                c: int(getattr(row, c)) for c in ("ok", "no_depth", "below_v_min", "behind_lens", "outside_sensor")
-            }
-            e.update(file=name, distance_mm=dist, run=prefix, depth_map=str(m), conditions=conditions(dist))
-            e["counts"] = {**e["counts"], "projection": counts}
-            entries.append(e)
-            result.files.append(acq_dir / name)
-        result.depth_maps += maps
-        runs[prefix] = {"distance_mm": dist, "camera": camera.to_dict(), "calibration": cal.to_dict(),
-                        "seeds": result.seeds[prefix], "conditions": conditions(dist), "board_tilt_rad": list(tilt),
-                        "path": "files: detect -> calibrate -> project"}  # fmt: skip
-    prog("calibrate", len(distances_mm), len(distances_mm))
+                cal = camera_calibration(camera, mode=calibration_mode)
+                cal.model.to_toml(cdir / "camera.toml", overwrite=True)
+                cals[k] = _done((cal, [], None))
+        views, seeds = {}, {}
+        for k, dist in enumerate(dists):
+            from plenoptic import render_truth
+
+            cap = streams[2 * k + 1]
+            result.seeds[f"d{dist:g}mm"] = {"capture_entropy": str(cap.entropy), "capture_spawn_key": list(cap.spawn_key)}
+            view = render_truth(camera, truth, board_pose(truth, dist, tilt_x_rad=tilt[0], tilt_y_rad=tilt[1]))
+            views[k] = _save_view(view, Path(tmp) / f"view{k}")
+            names = [maps_dir / f"d{dist:g}mm_{i + 1:03d}_total_focus.png" for i in range(n_acq)]
+            _write_total_focus(camera, view, texture_seed, names)
+            seeds[k] = _draw_seeds(np.random.default_rng(cap), n_acq)  # as acquire draws them, in order
+            del view
+        # 2. per distance, once calibrated: acquisitions -> depth maps -> project, in chunks over the workers
+        chunks = {}
+        for k, dist in enumerate(dists):
+            prog("calibrate", k, len(dists))
+            cal, overlays, table = cals[k].result()
+            if table is not None:
+                tables.append(table)
+            result.calibrations[dist], result.overlays[dist] = cal, overlays
+            items = list(enumerate(seeds[k]))
+            step = max(1, -(-n_acq // (4 * max(1, pool.n_workers))))  # ~4 chunks per worker and distance
+            chunks[k] = [
+                pool.submit(_acquisition_chunk, camera, views[k], f"d{dist:g}mm", items[a : a + step], texture_seed,
+                            maps_dir, acq_dir, out / "calibration" / f"d{dist:g}mm" / "camera.toml")
+                for a in range(0, n_acq, step)
+            ]  # fmt: skip
+        prog("calibrate", len(dists), len(dists))
+        done = 0
+        for k, dist in enumerate(dists):
+            prefix, stage = f"d{dist:g}mm", f"simulate {dist:g} mm"
+            prog(stage, 0, n_acq)
+            for fut in chunks[k]:  # in order, so the files' order is the sequential one
+                maps, acq_entries, rows = fut.result()
+                entries += _ok_entries(maps, acq_entries, rows, dist, prefix, conditions(dist), acq_dir, result)
+                result.depth_maps += maps
+                done += len(maps)
+                prog(stage, int(maps[-1].stem.rsplit("_", 1)[1]), n_acq)
+                prog("project", done, len(dists) * n_acq)
+            cal = result.calibrations[dist]
+            runs[prefix] = {"distance_mm": dist, "camera": camera.to_dict(), "calibration": cal.to_dict(),
+                            "seeds": result.seeds[prefix], "conditions": conditions(dist), "board_tilt_rad": list(tilt),
+                            "path": "files: detect -> calibrate -> project"}  # fmt: skip
     _write_manifest(acq_dir, entries, runs, board_spec)
     result.detection = pd.concat(tables, ignore_index=True) if tables else pd.DataFrame()
     return result
+
+
+def _ok_entries(maps, acq_entries, rows, dist, prefix, conditions, acq_dir, result) -> list[dict]:
+    """The manifest entries of one chunk's projected clouds (a map ``project`` skipped is left out:
+    it is reported in the projection table and its cloud is not assessed)."""
+    out = []
+    for m, e, row in zip(maps, acq_entries, rows):
+        if row["status"] != "ok":
+            continue
+        name = Path(row["pcd"]).name
+        counts = {c: int(row[c]) for c in ("ok", "no_depth", "below_v_min", "behind_lens", "outside_sensor")}
+        e.update(file=name, distance_mm=dist, run=prefix, depth_map=str(m), conditions=conditions,
+                 sha256=row["sha256"])  # fmt: skip
+        e["counts"] = {**e["counts"], "projection": counts}
+        out.append(e)
+        result.files.append(acq_dir / name)
+    return out
+
+
+def _no_progress(*_: Any) -> None:
+    """The progress of work done in a worker process (reported by the caller when it returns)."""
+
+
+def _done(value: Any) -> Any:
+    from concurrent.futures import Future
+
+    fut: Future = Future()
+    fut.set_result(value)
+    return fut
+
+
+class _InlinePool:
+    """The pool's interface, running each task at once in this process (one worker)."""
+
+    n_workers = 1
+
+    def submit(self, fn: Callable, *args: Any) -> Any:
+        return _done(fn(*args))
+
+
+@contextlib.contextmanager
+def _simulation_pool(workers: int | None):
+    """Worker processes for the simulation (default one per core), or this process for one.
+
+    Spawned, not forked: this process ray-casts with open3d (TBB threads) and numba runs its
+    kernels on OpenMP threads, and neither survives a fork in the child.
+    """
+    import multiprocessing as mp
+    import os
+    from concurrent.futures import ProcessPoolExecutor
+
+    n = int(workers) if workers is not None else max(1, os.cpu_count() or 1)
+    if n <= 1:
+        yield _InlinePool()
+        return
+    with ProcessPoolExecutor(max_workers=n, mp_context=mp.get_context("spawn")) as pool:
+        pool.n_workers = n  # type: ignore[attr-defined]
+        yield pool
