@@ -178,7 +178,9 @@ def _forest_panel(ax: Any, t: pd.DataFrame, title: str, alpha: float, labels: bo
             ax.hlines(y[mask], lo[mask], hi[mask], color=colour, lw=1)
             ax.plot(d[mask], y[mask], "o", ms=2.0, color=colour, label=lab)
     ax.axvline(0.0, color="#555", lw=0.7)
-    ax.set_yticks(y, t["item"].astype(str).tolist() if labels else [""] * len(t), fontsize=4.5)
+    # the face names on the first panel of a row only; the others get no y ticks at all (their
+    # ticks have no length and no label, and 45 empty ticks a panel were half the figure's time)
+    ax.set_yticks(y, t["item"].astype(str).tolist(), fontsize=4.5) if labels else ax.set_yticks([])
     ax.set_ylim(-1, len(t))
     ax.tick_params(axis="x", labelsize=6)
     ax.tick_params(axis="y", length=0)

@@ -37,6 +37,10 @@ def render_figure(fig_fn: Callable[[], Any]) -> tuple[bytes, bytes]:
         try:
             # the charts use constrained layout, so no tight-bbox pass; metadata pinned for identical files
             fig.savefig(png, format="png", dpi=110, metadata={"Software": None})
+            # the SVG keeps the layout the PNG's draw computed: solving it again (at the SVG's 72 dpi,
+            # the same positions but for pixel rounding) was up to a third of a many-panel figure's time
+            if fig.get_layout_engine() is not None:
+                fig.set_layout_engine("none")
             fig.savefig(svg, format="svg", metadata={"Date": None})
         finally:
             plt.close(fig)
