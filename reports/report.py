@@ -295,12 +295,14 @@ def _deviation_figure(deviation: dict, truth: Any) -> tuple[Any, str]:
     return fig, how
 
 
-def _input_rows(protected: list[Path]) -> list[dict]:
-    """Each input file with its SHA-256 and size (an unreadable one with its error)."""
+def _input_rows(protected: list[Path], known: Mapping[str, str] | None = None) -> list[dict]:
+    """Each input file with its SHA-256 and size (an unreadable one with its error); ``known``: the
+    hashes the assessment took of the bytes it read (path -> hex), not read a second time."""
     rows = []
     for p in protected:
         try:
-            rows.append({"path": str(p), "sha256": sha256_file(p), "bytes": p.stat().st_size})
+            size = p.stat().st_size
+            rows.append({"path": str(p), "sha256": (known or {}).get(str(p)) or sha256_file(p), "bytes": size})
         except OSError as exc:
             rows.append({"path": str(p), "sha256": "", "bytes": None, "error": str(exc)})
     return rows
@@ -465,7 +467,8 @@ def write_report(
     parameters, seeds : dict, optional
         Provenance (JSON-serialisable).
     inputs : sequence of paths
-        Input files: listed with SHA-256 and never overwritten.
+        Input files: listed with SHA-256 (an assessed cloud's from ``acquisitions["sha256"]``,
+        the hash of the bytes its assessment read) and never overwritten.
     title : str
         The page title.
     sections : sequence of ReportSection
@@ -499,7 +502,10 @@ def write_report(
         **(optics_tables or {}),
         **(tables or {}),
     }
-    input_rows = _input_rows(protected)
+    known = None  # the acquisitions table holds each cloud's hash, taken as it was read and assessed
+    if acquisitions is not None and {"path", "sha256"} <= set(acquisitions.columns):
+        known = dict(zip(acquisitions["path"].astype(str), acquisitions["sha256"].astype(str)))
+    input_rows = _input_rows(protected, known)
     named["inputs"] = pd.DataFrame(input_rows, columns=["path", "sha256", "bytes"])
     written = write_table(faces, out / "faces", protected=protected) + write_table(
         summary, out / "summary", protected=protected

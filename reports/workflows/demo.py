@@ -146,9 +146,11 @@ def _run_conditions(config: DemoConfig, distance_mm: float) -> dict[str, str]:
 
 
 def _simulate(
-    camera: Any, truth: Any, spec: Any, sc: dict, config: DemoConfig, acq_dir: Path, prog: ProgressFn
+    camera: Any, truth: Any, spec: Any, sc: dict, config: DemoConfig, acq_dir: Path, prog: ProgressFn, pool: Any = None
 ) -> _Simulated:
-    """Calibrate and capture at every distance; two seed streams per distance (calibration, capture)."""
+    """Calibrate and capture at every distance; two seed streams per distance (calibration, capture).
+
+    In this process (``pool`` is not used: the shortcut is for tests)."""
     from plenoptic import board_pose, camera_calibration, iter_capture, write_acquisitions
 
     n_dist = len(config.distances_mm)
@@ -202,7 +204,7 @@ def _simulate(
 
 
 def _simulate_files(
-    camera: Any, truth: Any, spec: Any, sc: dict, config: DemoConfig, acq_dir: Path, prog: ProgressFn
+    camera: Any, truth: Any, spec: Any, sc: dict, config: DemoConfig, acq_dir: Path, prog: ProgressFn, pool: Any = None
 ) -> _Simulated:
     """The camera's files and the user's commands on them (:func:`reports.workflows.file_demo.demo_files`):
     circle-grid shots → ``detect`` → ``calibrate``; virtual-depth maps → ``project`` → the PCDs assessed."""
@@ -213,7 +215,7 @@ def _simulate_files(
         camera, truth, spec, sc, acq_dir.parent, distances_mm=config.distances_mm, acquisitions=config.acquisitions,
         seed=int(config.seed), calibration_sigma_px=lambda d: calibration_sigma_px(d, sc["calibration_sigma_px"]),
         conditions=lambda d: _run_conditions(config, d), progress=prog, calibration_mode=config.calibration,
-        workers=config.workers,
+        workers=config.workers, pool=pool,
     )  # fmt: skip
     sim = _Simulated(files=res.files, calibrations=res.calibrations, seeds=res.seeds)
     if len(res.detection):
@@ -332,6 +334,7 @@ def _write_demo_report(
     unc: Any = None,
     raw_sections: Any = (),
     recal: dict | None = None,
+    comparison: tuple[dict, list[str]] | None = None,
 ) -> Path:
     """The report of the run (HTML and PDF): σ curve, refocus and calibration tables, deviation map,
     the comparison's tables."""
@@ -352,10 +355,10 @@ def _write_demo_report(
 
         cfg = parameters["config"]
         notes.insert(0, raw_fidelity_note(cfg["pixel_stride"], cfg["calibration"]))
-    compared = batch.faces
-    if fidelity == "raw":  # raw clouds leave faces empty (holes, refused registrations): compare the measured ones
-        compared = compared[np.isfinite(compared["error_mm"])]
-    tables = _comparison_tables(compared, camera, notes)
+    if comparison is None:
+        comparison = comparison_job(batch.faces, camera, fidelity)
+    tables = dict(comparison[0])
+    notes.extend(comparison[1])
     tables.update((recal or {}).get("tables", {}))
     notes.extend((recal or {}).get("notes", []))
     faces = batch.faces
@@ -469,6 +472,7 @@ def _run_demo(
 ) -> DemoResult:
     from plenoptic import thesis_camera
     from reports.report import summarize
+    from reports.workflows.pool import worker_pool
     from targets import BoardSpec, board_truth
 
     sc = _scene(config)
@@ -489,21 +493,31 @@ def _run_demo(
             truth, spec, sc, config, acq_dir, prog, calibration_sigma_px
         )
         sim = _Simulated(files, cals, seeds)
-    else:  # analytic: the camera's files (default) or the simulator's shortcut
-        sim = _SIMULATORS[via](camera, truth, spec, sc, config, acq_dir, prog)
+    else:  # analytic: the camera's files (default) or the simulator's shortcut, on worker processes
+        with worker_pool(config.workers) as pool:
+            sim = _SIMULATORS[via](camera, truth, spec, sc, config, acq_dir, prog, pool)
     timings["simulate_s"] = time.perf_counter() - t0
 
+    # the assessment's workers are its own, fresh ones (metrology.assess_files): a worker that ran
+    # numba's parallel kernels first registers with Open3D's threaded ICP 1e-7 mm apart
     t0 = time.perf_counter()
     batch = _assess(sim.files, truth, config, prog)
     timings["assess_s"] = time.perf_counter() - t0
 
+    # the re-calibrated runs (their own simulation and assessment) need nothing of the batch: in a
+    # worker process, while this one computes the uncertainty budget and the runs' comparison
     t0 = time.perf_counter()
-    unc = _demo_uncertainty(batch, sim, camera, truth, sc, config, prog)
-    timings["uncertainty_s"] = time.perf_counter() - t0
+    with worker_pool(config.workers, at_most=1) as pool:
+        recal_job = _recalibrated_job(pool, config, sc, prog)
+        unc = _demo_uncertainty(batch, sim, camera, truth, sc, config, prog)
+        comparison = comparison_job(batch.faces, camera, config.fidelity)
+        timings["uncertainty_s"] = time.perf_counter() - t0
 
-    t0 = time.perf_counter()
-    recal = _recalibrated_tables(config, sc, prog)  # [validity] ISO 5725 runs; none in --quick
-    timings["recalibrated_runs_s"] = time.perf_counter() - t0
+        t0 = time.perf_counter()  # what the re-calibrated runs took beyond the budget and the comparison
+        recal = recal_job.result() if recal_job is not None else {}
+        if recal_job is not None:
+            prog("recalibrated runs", 1, 1)
+        timings["recalibrated_runs_s"] = time.perf_counter() - t0
 
     t0 = time.perf_counter()
     prog("report", 0, 1)
@@ -516,7 +530,9 @@ def _run_demo(
     }
     if benchmark_dir is None:
         benchmark_dir = _default_benchmark_dir()
-    report = _write_demo_report(out, batch, sim, camera, truth, parameters, benchmark_dir, unc, raw_sections, recal)
+    report = _write_demo_report(
+        out, batch, sim, camera, truth, parameters, benchmark_dir, unc, raw_sections, recal, comparison
+    )
     timings["report_s"] = time.perf_counter() - t0
     timings["total_s"] = time.perf_counter() - t_start
     prog("report", 1, 1)
@@ -621,6 +637,15 @@ class _Predictor:
         return expected_sigma_mm(self.camera, distance_mm)
 
 
+def comparison_job(faces: pd.DataFrame, camera: Any, fidelity: str = "analytic") -> tuple[dict, list[str]]:
+    """The report's comparison tables and their notes (:func:`_comparison_tables`), as one job a
+    worker process can run: its inputs and outputs pickle."""
+    if fidelity == "raw":  # raw clouds leave faces empty (holes, refused registrations): compare the measured ones
+        faces = faces[np.isfinite(faces["error_mm"])]
+    notes: list[str] = []
+    return _comparison_tables(faces, camera, notes), notes
+
+
 def _comparison_tables(faces: pd.DataFrame, camera: Any, notes: list[str]) -> dict[str, pd.DataFrame]:
     """The runs (distance × method) compared statistically (metrology.compare_runs), as the report's
     ``comparison_pairwise`` and ``comparison_prediction`` tables."""
@@ -646,13 +671,13 @@ def _comparison_tables(faces: pd.DataFrame, camera: Any, notes: list[str]) -> di
     }
 
 
-def _recalibrated_tables(config: DemoConfig, sc: dict, prog: ProgressFn) -> dict:
-    """ISO 5725 across re-calibrated runs at the first distance (``config.recalibrated_runs``)."""
+def _recalibrated_job(pool: Any, config: DemoConfig, sc: dict, prog: ProgressFn) -> Any:
+    """ISO 5725 across re-calibrated runs at the first distance (``config.recalibrated_runs``), as a
+    job on ``pool``; None when the config has none (``--quick``)."""
     from reports.workflows.validity_runs import recalibrated_table
 
     if not config.recalibrated_runs:
-        return {}
+        return None
     prog("recalibrated runs", 0, 1)
-    out = recalibrated_table(sc, float(config.distances_mm[0]), int(config.recalibrated_runs), seed=int(config.seed))
-    prog("recalibrated runs", 1, 1)
-    return out
+    dist, runs = float(config.distances_mm[0]), int(config.recalibrated_runs)
+    return pool.submit(recalibrated_table, sc, dist, runs, seed=int(config.seed))

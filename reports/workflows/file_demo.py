@@ -475,6 +475,7 @@ def demo_files(
     texture_seed: int = 12345,
     calibration_mode: str = "calibrated",
     workers: int | None = None,
+    pool: Any = None,
 ) -> DemoFiles:
     """The demo's camera files and the commands a user runs on them, per distance.
 
@@ -521,6 +522,9 @@ def demo_files(
         distances' calibrations side by side (while this process ray-casts the board), then the
         acquisitions in chunks. Each acquisition's seed is drawn first, in order, so the files
         are those of the sequential run whatever the number of workers.
+    pool : executor, optional
+        A running pool (:func:`reports.workflows.pool.worker_pool`) to use instead of starting
+        ``workers`` processes.
 
     Returns
     -------
@@ -529,6 +533,7 @@ def demo_files(
     import pandas as pd
 
     from plenoptic import board_pose
+    from reports.workflows.pool import done_future, worker_pool
     from targets import CircleGridSpec
 
     grid = CircleGridSpec()
@@ -543,7 +548,8 @@ def demo_files(
     dists = [float(d) for d in distances_mm]
     n_acq = int(acquisitions)
     entries, runs, tables = [], {}, []
-    with _simulation_pool(workers) as pool, tempfile.TemporaryDirectory(prefix="plenometry-views-") as tmp:
+    own = contextlib.nullcontext(pool) if pool is not None else worker_pool(workers)
+    with own as pool, tempfile.TemporaryDirectory(prefix="plenometry-views-") as tmp:
         # 1. each distance's calibration, in the workers; meanwhile this process ray-casts the board
         cals = {}
         for k, dist in enumerate(dists):
@@ -558,13 +564,16 @@ def demo_files(
 
                 cal = camera_calibration(camera, mode=calibration_mode)
                 cal.model.to_toml(cdir / "camera.toml", overwrite=True)
-                cals[k] = _done((cal, [], None))
+                cals[k] = done_future((cal, [], None))
         views, seeds = {}, {}
         for k, dist in enumerate(dists):
             from plenoptic import render_truth
 
             cap = streams[2 * k + 1]
-            result.seeds[f"d{dist:g}mm"] = {"capture_entropy": str(cap.entropy), "capture_spawn_key": list(cap.spawn_key)}
+            result.seeds[f"d{dist:g}mm"] = {
+                "capture_entropy": str(cap.entropy),
+                "capture_spawn_key": list(cap.spawn_key),
+            }
             view = render_truth(camera, truth, board_pose(truth, dist, tilt_x_rad=tilt[0], tilt_y_rad=tilt[1]))
             views[k] = _save_view(view, Path(tmp) / f"view{k}")
             names = [maps_dir / f"d{dist:g}mm_{i + 1:03d}_total_focus.png" for i in range(n_acq)]
@@ -626,40 +635,3 @@ def _ok_entries(maps, acq_entries, rows, dist, prefix, conditions, acq_dir, resu
 
 def _no_progress(*_: Any) -> None:
     """The progress of work done in a worker process (reported by the caller when it returns)."""
-
-
-def _done(value: Any) -> Any:
-    from concurrent.futures import Future
-
-    fut: Future = Future()
-    fut.set_result(value)
-    return fut
-
-
-class _InlinePool:
-    """The pool's interface, running each task at once in this process (one worker)."""
-
-    n_workers = 1
-
-    def submit(self, fn: Callable, *args: Any) -> Any:
-        return _done(fn(*args))
-
-
-@contextlib.contextmanager
-def _simulation_pool(workers: int | None):
-    """Worker processes for the simulation (default one per core), or this process for one.
-
-    Spawned, not forked: this process ray-casts with open3d (TBB threads) and numba runs its
-    kernels on OpenMP threads, and neither survives a fork in the child.
-    """
-    import multiprocessing as mp
-    import os
-    from concurrent.futures import ProcessPoolExecutor
-
-    n = int(workers) if workers is not None else max(1, os.cpu_count() or 1)
-    if n <= 1:
-        yield _InlinePool()
-        return
-    with ProcessPoolExecutor(max_workers=n, mp_context=mp.get_context("spawn")) as pool:
-        pool.n_workers = n  # type: ignore[attr-defined]
-        yield pool

@@ -324,3 +324,22 @@ def test_expected_sigma_refuses_a_distance_inside_the_focal_length():
     # 20 mm < f_L = 25 mm: no real image, a clear error instead of a NaN
     with pytest.raises(DepthError, match="object_distance_mm"):
         expected_sigma_mm(thesis_camera(), [20.0, 450.0])
+
+
+def test_an_acquisition_from_its_drawn_seed_is_the_one_its_generator_gives(truth):
+    from plenoptic import thesis_camera
+    from plenoptic.simulate import acquire
+
+    # the demo draws every acquisition's seed first and makes them in worker processes
+    cam = thesis_camera(pixel_stride=8)
+    view = render_truth(cam, truth, board_pose(truth, 600.0))
+    gen, twin = np.random.default_rng(5), np.random.default_rng(5)
+    for _ in range(2):  # the second acquisition too: the generator advanced by exactly one draw
+        from_gen = acquire(cam, view, cam.model, gen)
+        from_seed = acquire(cam, view, cam.model, rng=None, seed=int(twin.integers(0, 2**31 - 1)))
+        assert from_seed.seed == from_gen.seed
+        np.testing.assert_array_equal(from_seed.points_mm, from_gen.points_mm)  # bit for bit
+        assert from_seed.counts == from_gen.counts
+    # and a different seed is a different acquisition (the noise is drawn from it)
+    other = acquire(cam, view, cam.model, seed=from_gen.seed + 1)
+    assert not np.array_equal(other.points_mm, from_gen.points_mm)

@@ -24,10 +24,16 @@ def run(tmp_path_factory):
     spec = BoardSpec()
     scene = {**THESIS_SCENE, "calibration_poses": 5}
     res = demo_files(
-        camera, board_truth(spec), spec, scene, out, distances_mm=(450.0,), acquisitions=2, seed=7,
-        calibration_sigma_px=lambda d: SIGMA_PX, conditions=lambda d: {"setup_id": f"s{d:g}"},
+        camera, board_truth(spec), spec, scene, out, **_RUN, workers=2,
     )  # fmt: skip
     return out, res, camera
+
+
+#: the module's run: one distance, two acquisitions (split over two worker processes)
+_RUN = dict(
+    distances_mm=(450.0,), acquisitions=2, seed=7, calibration_sigma_px=lambda d: SIGMA_PX,
+    conditions=lambda d: {"setup_id": f"s{d:g}"},
+)  # fmt: skip
 
 
 def test_every_file_a_user_would_have_is_written(run):
@@ -103,3 +109,23 @@ def test_a_true_calibration_skips_the_shots_and_projects_with_the_true_model(tmp
     assert not list((tmp_path / "calibration" / "d600mm").glob("shot_*")) and res.detection.empty
     assert ProjectionModel.from_toml(tmp_path / "calibration" / "d600mm" / "camera.toml") == camera.model
     assert res.calibrations[600.0].mode == "true" and len(res.files) == 1
+
+
+def test_the_files_are_those_of_the_run_in_one_process(run, tmp_path):
+    from plenoptic import THESIS_SCENE
+    from reports.workflows.file_demo import demo_files
+    from targets import BoardSpec, board_truth
+
+    out, res, camera = run
+    spec = BoardSpec()
+    scene = {**THESIS_SCENE, "calibration_poses": 5}
+    alone = demo_files(camera, board_truth(spec), spec, scene, tmp_path, **_RUN, workers=1)
+    assert [p.name for p in alone.files] == [p.name for p in res.files]
+    written = sorted(p.relative_to(out) for p in out.rglob("*") if p.is_file())
+    assert written == sorted(p.relative_to(tmp_path) for p in tmp_path.rglob("*") if p.is_file())
+    # every file byte for byte; the two that name their folder, once that path is replaced
+    for rel in written:
+        a, b = (out / rel).read_bytes(), (tmp_path / rel).read_bytes()
+        if rel.name in ("manifest.json", "camera.toml"):
+            a, b = a.replace(str(out).encode(), b"OUT"), b.replace(str(tmp_path).encode(), b"OUT")
+        assert a == b, rel

@@ -1,0 +1,57 @@
+"""One pool of worker processes for a whole workflow run (the demo: simulate, assess, side tables).
+
+Starting a spawned worker (a fresh interpreter importing numpy, scipy, open3d and the suite) costs
+a few seconds, so the demo starts its workers once and hands the same pool to every stage. The
+workers are *spawned*, not forked: the parent ray-casts with open3d (TBB threads) and numba runs
+its kernels on OpenMP threads, and neither survives a fork in the child. With one worker the
+"pool" runs each task at once in this process, so a run with ``workers=1`` uses no process at all.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+from collections.abc import Callable, Iterator
+from concurrent.futures import Future
+from typing import Any
+
+__all__ = ["InlinePool", "done_future", "worker_pool"]
+
+
+def done_future(value: Any) -> Future:
+    """A future that holds ``value`` already (for work done in this process)."""
+    fut: Future = Future()
+    fut.set_result(value)
+    return fut
+
+
+class InlinePool:
+    """The pool's interface for one worker: each task runs at once, in this process."""
+
+    n_workers = 1
+    is_process_pool = False
+
+    def submit(self, fn: Callable, *args: Any, **kwargs: Any) -> Future:
+        return done_future(fn(*args, **kwargs))
+
+
+@contextlib.contextmanager
+def worker_pool(workers: int | None, *, at_most: int | None = None) -> Iterator[Any]:
+    """Spawned worker processes (default: one per core; ``at_most`` of them), or an
+    :class:`InlinePool` when the run has one worker (``workers=1``, or a single core).
+
+    Yields an executor with ``submit`` and two attributes: ``n_workers`` and
+    ``is_process_pool`` (False for the inline pool). Processes start at the first ``submit``.
+    """
+    import multiprocessing as mp
+    from concurrent.futures import ProcessPoolExecutor
+
+    n = int(workers) if workers is not None else max(1, os.cpu_count() or 1)
+    if n <= 1:
+        yield InlinePool()
+        return
+    n = min(n, at_most) if at_most is not None else n
+    with ProcessPoolExecutor(max_workers=n, mp_context=mp.get_context("spawn")) as pool:
+        pool.n_workers = n  # type: ignore[attr-defined]
+        pool.is_process_pool = True  # type: ignore[attr-defined]
+        yield pool
