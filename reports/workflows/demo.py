@@ -484,30 +484,29 @@ def _run_demo(
     truth = board_truth(spec)
     camera = thesis_camera(sc, pixel_stride=int(config.pixel_stride))
 
-    t0 = time.perf_counter()
-    raw_sections: list = []
-    if config.fidelity == "raw":  # rendered micro images, estimated depth (reports.workflows.demo_raw)
-        from reports.workflows.demo_raw import simulate_raw_demo
+    with worker_pool(config.workers) as pool:  # the simulation's workers, and then the re-calibrated runs'
+        t0 = time.perf_counter()
+        raw_sections: list = []
+        if config.fidelity == "raw":  # rendered micro images, estimated depth (reports.workflows.demo_raw)
+            from reports.workflows.demo_raw import simulate_raw_demo
 
-        files, cals, seeds, camera, raw_sections = simulate_raw_demo(
-            truth, spec, sc, config, acq_dir, prog, calibration_sigma_px
-        )
-        sim = _Simulated(files, cals, seeds)
-    else:  # analytic: the camera's files (default) or the simulator's shortcut, on worker processes
-        with worker_pool(config.workers) as pool:
+            files, cals, seeds, camera, raw_sections = simulate_raw_demo(
+                truth, spec, sc, config, acq_dir, prog, calibration_sigma_px
+            )
+            sim = _Simulated(files, cals, seeds)
+        else:  # analytic: the camera's files (default) or the simulator's shortcut
             sim = _SIMULATORS[via](camera, truth, spec, sc, config, acq_dir, prog, pool)
-    timings["simulate_s"] = time.perf_counter() - t0
+        timings["simulate_s"] = time.perf_counter() - t0
 
-    # the assessment's workers are its own, fresh ones (metrology.assess_files): a worker that ran
-    # numba's parallel kernels first registers with Open3D's threaded ICP 1e-7 mm apart
-    t0 = time.perf_counter()
-    batch = _assess(sim.files, truth, config, prog)
-    timings["assess_s"] = time.perf_counter() - t0
+        # the assessment's workers are its own, fresh ones (metrology.assess_files), as before: a
+        # worker that ran numba's parallel kernels first registers with Open3D's threaded ICP 1e-7 mm apart
+        t0 = time.perf_counter()
+        batch = _assess(sim.files, truth, config, prog)
+        timings["assess_s"] = time.perf_counter() - t0
 
-    # the re-calibrated runs (their own simulation and assessment) need nothing of the batch: in a
-    # worker process, while this one computes the uncertainty budget and the runs' comparison
-    t0 = time.perf_counter()
-    with worker_pool(config.workers, at_most=1) as pool:
+        # the re-calibrated runs (their own simulation and assessment) need nothing of the batch: in a
+        # worker, while this process computes the uncertainty budget and the runs' comparison
+        t0 = time.perf_counter()
         recal_job = _recalibrated_job(pool, config, sc, prog)
         unc = _demo_uncertainty(batch, sim, camera, truth, sc, config, prog)
         comparison = comparison_job(batch.faces, camera, config.fidelity)

@@ -367,7 +367,7 @@ def _draw_seeds(gen: np.random.Generator, count: int) -> list[int]:
 
 #: The array fields of a :class:`plenoptic.TrueView`, as saved for the worker processes
 _VIEW_ARRAYS = ("board_from_camera", "points_mm", "x_px", "y_px", "v", "surface_xy_mm", "ray_dirs")
-#: Views loaded by this (worker) process, by folder: each is read once, not once per task
+#: The view loaded by this (worker) process, by folder: read once per distance, not once per task
 _VIEWS: dict[str, Any] = {}
 
 
@@ -386,6 +386,7 @@ def _load_view(folder: Path) -> Any:
 
     key = str(folder)
     if key not in _VIEWS:
+        _VIEWS.clear()  # one view at a time: the chunks come a distance after the other
         arrays = {name: np.load(folder / f"{name}.npy") for name in _VIEW_ARRAYS}
         _VIEWS[key] = TrueView(**arrays, **json.loads((folder / "counts.json").read_text()))
     return _VIEWS[key]

@@ -36,9 +36,9 @@ class InlinePool:
 
 
 @contextlib.contextmanager
-def worker_pool(workers: int | None, *, at_most: int | None = None) -> Iterator[Any]:
-    """Spawned worker processes (default: one per core; ``at_most`` of them), or an
-    :class:`InlinePool` when the run has one worker (``workers=1``, or a single core).
+def worker_pool(workers: int | None) -> Iterator[Any]:
+    """Spawned worker processes (default: one per core), or an :class:`InlinePool` when the run has
+    one worker (``workers=1``, or a single core).
 
     Yields an executor with ``submit`` and two attributes: ``n_workers`` and
     ``is_process_pool`` (False for the inline pool). Processes start at the first ``submit``.
@@ -50,7 +50,6 @@ def worker_pool(workers: int | None, *, at_most: int | None = None) -> Iterator[
     if n <= 1:
         yield InlinePool()
         return
-    n = min(n, at_most) if at_most is not None else n
     with ProcessPoolExecutor(max_workers=n, mp_context=mp.get_context("spawn")) as pool:
         pool.n_workers = n  # type: ignore[attr-defined]
         pool.is_process_pool = True  # type: ignore[attr-defined]
