@@ -334,7 +334,6 @@ def _write_demo_report(
     unc: Any = None,
     raw_sections: Any = (),
     recal: dict | None = None,
-    comparison: tuple[dict, list[str]] | None = None,
 ) -> Path:
     """The report of the run (HTML and PDF): σ curve, refocus and calibration tables, deviation map,
     the comparison's tables."""
@@ -355,10 +354,10 @@ def _write_demo_report(
 
         cfg = parameters["config"]
         notes.insert(0, raw_fidelity_note(cfg["pixel_stride"], cfg["calibration"]))
-    if comparison is None:
-        comparison = comparison_job(batch.faces, camera, fidelity)
-    tables = dict(comparison[0])
-    notes.extend(comparison[1])
+    compared = batch.faces
+    if fidelity == "raw":  # raw clouds leave faces empty (holes, refused registrations): compare the measured ones
+        compared = compared[np.isfinite(compared["error_mm"])]
+    tables = _comparison_tables(compared, camera, notes)
     tables.update((recal or {}).get("tables", {}))
     notes.extend((recal or {}).get("notes", []))
     faces = batch.faces
@@ -484,39 +483,35 @@ def _run_demo(
     truth = board_truth(spec)
     camera = thesis_camera(sc, pixel_stride=int(config.pixel_stride))
 
-    with worker_pool(config.workers) as pool:  # the simulation's workers, and then the re-calibrated runs'
-        t0 = time.perf_counter()
-        raw_sections: list = []
-        if config.fidelity == "raw":  # rendered micro images, estimated depth (reports.workflows.demo_raw)
-            from reports.workflows.demo_raw import simulate_raw_demo
+    t0 = time.perf_counter()
+    raw_sections: list = []
+    if config.fidelity == "raw":  # rendered micro images, estimated depth (reports.workflows.demo_raw)
+        from reports.workflows.demo_raw import simulate_raw_demo
 
-            files, cals, seeds, camera, raw_sections = simulate_raw_demo(
-                truth, spec, sc, config, acq_dir, prog, calibration_sigma_px
-            )
-            sim = _Simulated(files, cals, seeds)
-        else:  # analytic: the camera's files (default) or the simulator's shortcut
+        files, cals, seeds, camera, raw_sections = simulate_raw_demo(
+            truth, spec, sc, config, acq_dir, prog, calibration_sigma_px
+        )
+        sim = _Simulated(files, cals, seeds)
+    else:  # analytic: the camera's files (default) or the simulator's shortcut, on worker processes
+        with worker_pool(config.workers) as pool:
             sim = _SIMULATORS[via](camera, truth, spec, sc, config, acq_dir, prog, pool)
-        timings["simulate_s"] = time.perf_counter() - t0
+    timings["simulate_s"] = time.perf_counter() - t0
 
-        # the assessment's workers are its own, fresh ones (metrology.assess_files), as before: a
-        # worker that ran numba's parallel kernels first registers with Open3D's threaded ICP 1e-7 mm apart
-        t0 = time.perf_counter()
-        batch = _assess(sim.files, truth, config, prog)
-        timings["assess_s"] = time.perf_counter() - t0
+    # the assessment's workers are its own, fresh ones (metrology.assess_files), as before: a worker
+    # that ran numba's parallel kernels first registers with Open3D's threaded ICP 1e-7 mm apart
+    t0 = time.perf_counter()
+    batch = _assess(sim.files, truth, config, prog)
+    timings["assess_s"] = time.perf_counter() - t0
 
-        # the re-calibrated runs (their own simulation and assessment) need nothing of the batch: in a
-        # worker, while this process computes the uncertainty budget and the runs' comparison
-        t0 = time.perf_counter()
-        recal_job = _recalibrated_job(pool, config, sc, prog)
-        unc = _demo_uncertainty(batch, sim, camera, truth, sc, config, prog)
-        comparison = comparison_job(batch.faces, camera, config.fidelity)
-        timings["uncertainty_s"] = time.perf_counter() - t0
+    # in this process, one after the other: run beside the budget in a worker, the re-calibrated
+    # runs took 3-5 x longer on this 2-core machine (26 s against 5 s), the budget too
+    t0 = time.perf_counter()
+    unc = _demo_uncertainty(batch, sim, camera, truth, sc, config, prog)
+    timings["uncertainty_s"] = time.perf_counter() - t0
 
-        t0 = time.perf_counter()  # what the re-calibrated runs took beyond the budget and the comparison
-        recal = recal_job.result() if recal_job is not None else {}
-        if recal_job is not None:
-            prog("recalibrated runs", 1, 1)
-        timings["recalibrated_runs_s"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    recal = _recalibrated_tables(config, sc, prog)  # [validity] ISO 5725 runs; none in --quick
+    timings["recalibrated_runs_s"] = time.perf_counter() - t0
 
     t0 = time.perf_counter()
     prog("report", 0, 1)
@@ -529,9 +524,7 @@ def _run_demo(
     }
     if benchmark_dir is None:
         benchmark_dir = _default_benchmark_dir()
-    report = _write_demo_report(
-        out, batch, sim, camera, truth, parameters, benchmark_dir, unc, raw_sections, recal, comparison
-    )
+    report = _write_demo_report(out, batch, sim, camera, truth, parameters, benchmark_dir, unc, raw_sections, recal)
     timings["report_s"] = time.perf_counter() - t0
     timings["total_s"] = time.perf_counter() - t_start
     prog("report", 1, 1)
@@ -636,15 +629,6 @@ class _Predictor:
         return expected_sigma_mm(self.camera, distance_mm)
 
 
-def comparison_job(faces: pd.DataFrame, camera: Any, fidelity: str = "analytic") -> tuple[dict, list[str]]:
-    """The report's comparison tables and their notes (:func:`_comparison_tables`), as one job a
-    worker process can run: its inputs and outputs pickle."""
-    if fidelity == "raw":  # raw clouds leave faces empty (holes, refused registrations): compare the measured ones
-        faces = faces[np.isfinite(faces["error_mm"])]
-    notes: list[str] = []
-    return _comparison_tables(faces, camera, notes), notes
-
-
 def _comparison_tables(faces: pd.DataFrame, camera: Any, notes: list[str]) -> dict[str, pd.DataFrame]:
     """The runs (distance × method) compared statistically (metrology.compare_runs), as the report's
     ``comparison_pairwise`` and ``comparison_prediction`` tables."""
@@ -670,13 +654,13 @@ def _comparison_tables(faces: pd.DataFrame, camera: Any, notes: list[str]) -> di
     }
 
 
-def _recalibrated_job(pool: Any, config: DemoConfig, sc: dict, prog: ProgressFn) -> Any:
-    """ISO 5725 across re-calibrated runs at the first distance (``config.recalibrated_runs``), as a
-    job on ``pool``; None when the config has none (``--quick``)."""
+def _recalibrated_tables(config: DemoConfig, sc: dict, prog: ProgressFn) -> dict:
+    """ISO 5725 across re-calibrated runs at the first distance (``config.recalibrated_runs``)."""
     from reports.workflows.validity_runs import recalibrated_table
 
     if not config.recalibrated_runs:
-        return None
+        return {}
     prog("recalibrated runs", 0, 1)
-    dist, runs = float(config.distances_mm[0]), int(config.recalibrated_runs)
-    return pool.submit(recalibrated_table, sc, dist, runs, seed=int(config.seed))
+    out = recalibrated_table(sc, float(config.distances_mm[0]), int(config.recalibrated_runs), seed=int(config.seed))
+    prog("recalibrated runs", 1, 1)
+    return out
