@@ -28,7 +28,9 @@ def demo_cmd(
         help="analytic (exact virtual depth + the theory's noise) or raw (rendered raw micro images, virtual depth "
         "estimated from them; slow: use with --quick). The report says which, and at raw shows the raw views.",
     ),
-    workers: int | None = typer.Option(None, "--workers", help="Assessment worker processes (default: one per core)."),
+    workers: int | None = typer.Option(
+        None, "--workers", help="Simulation and assessment worker processes (default: one per core)."
+    ),
     calibration: str = typer.Option(
         "calibrated", "--calibration", help="calibrated (circle-grid calibration per distance) | true | perturbed."
     ),

@@ -81,7 +81,7 @@ class DemoConfig:
     pixel_stride : int
         Simulation resolution: one ray every ``pixel_stride`` pixels.
     workers : int or None
-        Local assessment processes (default: one per core).
+        Local worker processes of the simulation and of the assessment (default: one per core).
     calibration : {"calibrated", "true", "perturbed"}
         How the camera gets its model (see :func:`plenoptic.camera_calibration`).
     scene : dict
@@ -194,7 +194,7 @@ _DEMO_DOCS: dict[str, tuple[str, Any]] = {
     ),
     "seed": ("root seed; every random stream of the run derives from it", 2021),
     "pixel_stride": ("simulation resolution: one ray every N pixels (1 = every pixel; --quick: 3)", 1),
-    "workers": ("local assessment processes; leave out for one per core", 2),
+    "workers": ("local simulation and assessment processes; leave out for one per core", 2),
     "calibration": (
         "how the camera gets its model: calibrated (circle-grid calibration per distance), true or perturbed",
         "calibrated",
