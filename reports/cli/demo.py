@@ -28,7 +28,9 @@ def demo_cmd(
         help="analytic (exact virtual depth + the theory's noise) or raw (rendered raw micro images, virtual depth "
         "estimated from them; slow: use with --quick). The report says which, and at raw shows the raw views.",
     ),
-    workers: int | None = typer.Option(None, "--workers", help="Assessment worker processes (default: one per core)."),
+    workers: int | None = typer.Option(
+        None, "--workers", help="Simulation and assessment worker processes (default: one per core)."
+    ),
     calibration: str = typer.Option(
         "calibrated", "--calibration", help="calibrated (circle-grid calibration per distance) | true | perturbed."
     ),
@@ -118,8 +120,9 @@ def demo_cmd(
             )
         t = result.timings_s
         typer.echo(
-            f"simulate {t['simulate_s']:.1f} s, assess {t['assess_s']:.1f} s, report {t['report_s']:.1f} s, "
-            f"total {t['total_s']:.1f} s; {len(result.failures)} input(s) skipped"
+            f"simulate {t['simulate_s']:.1f} s, assess {t['assess_s']:.1f} s, "
+            f"uncertainty and re-calibrated runs {t['uncertainty_s'] + t['recalibrated_runs_s']:.1f} s, "
+            f"report {t['report_s']:.1f} s, total {t['total_s']:.1f} s; {len(result.failures)} input(s) skipped"
         )
     typer.echo(str(result.report_path))
 

@@ -146,9 +146,11 @@ def _run_conditions(config: DemoConfig, distance_mm: float) -> dict[str, str]:
 
 
 def _simulate(
-    camera: Any, truth: Any, spec: Any, sc: dict, config: DemoConfig, acq_dir: Path, prog: ProgressFn
+    camera: Any, truth: Any, spec: Any, sc: dict, config: DemoConfig, acq_dir: Path, prog: ProgressFn, pool: Any = None
 ) -> _Simulated:
-    """Calibrate and capture at every distance; two seed streams per distance (calibration, capture)."""
+    """Calibrate and capture at every distance; two seed streams per distance (calibration, capture).
+
+    In this process (``pool`` is not used: the shortcut is for tests)."""
     from plenoptic import board_pose, camera_calibration, iter_capture, write_acquisitions
 
     n_dist = len(config.distances_mm)
@@ -202,7 +204,7 @@ def _simulate(
 
 
 def _simulate_files(
-    camera: Any, truth: Any, spec: Any, sc: dict, config: DemoConfig, acq_dir: Path, prog: ProgressFn
+    camera: Any, truth: Any, spec: Any, sc: dict, config: DemoConfig, acq_dir: Path, prog: ProgressFn, pool: Any = None
 ) -> _Simulated:
     """The camera's files and the user's commands on them (:func:`reports.workflows.file_demo.demo_files`):
     circle-grid shots → ``detect`` → ``calibrate``; virtual-depth maps → ``project`` → the PCDs assessed."""
@@ -213,6 +215,7 @@ def _simulate_files(
         camera, truth, spec, sc, acq_dir.parent, distances_mm=config.distances_mm, acquisitions=config.acquisitions,
         seed=int(config.seed), calibration_sigma_px=lambda d: calibration_sigma_px(d, sc["calibration_sigma_px"]),
         conditions=lambda d: _run_conditions(config, d), progress=prog, calibration_mode=config.calibration,
+        workers=config.workers, pool=pool,
     )  # fmt: skip
     sim = _Simulated(files=res.files, calibrations=res.calibrations, seeds=res.seeds)
     if len(res.detection):
@@ -468,6 +471,7 @@ def _run_demo(
 ) -> DemoResult:
     from plenoptic import thesis_camera
     from reports.report import summarize
+    from reports.workflows.pool import worker_pool
     from targets import BoardSpec, board_truth
 
     sc = _scene(config)
@@ -488,14 +492,19 @@ def _run_demo(
             truth, spec, sc, config, acq_dir, prog, calibration_sigma_px
         )
         sim = _Simulated(files, cals, seeds)
-    else:  # analytic: the camera's files (default) or the simulator's shortcut
-        sim = _SIMULATORS[via](camera, truth, spec, sc, config, acq_dir, prog)
+    else:  # analytic: the camera's files (default) or the simulator's shortcut, on worker processes
+        with worker_pool(config.workers) as pool:
+            sim = _SIMULATORS[via](camera, truth, spec, sc, config, acq_dir, prog, pool)
     timings["simulate_s"] = time.perf_counter() - t0
 
+    # the assessment's workers are its own, fresh ones (metrology.assess_files), as before: a worker
+    # that ran numba's parallel kernels first registers with Open3D's threaded ICP 1e-7 mm apart
     t0 = time.perf_counter()
     batch = _assess(sim.files, truth, config, prog)
     timings["assess_s"] = time.perf_counter() - t0
 
+    # in this process, one after the other: run beside the budget in a worker, the re-calibrated
+    # runs took 3-5 x longer on this 2-core machine (26 s against 5 s), the budget too
     t0 = time.perf_counter()
     unc = _demo_uncertainty(batch, sim, camera, truth, sc, config, prog)
     timings["uncertainty_s"] = time.perf_counter() - t0
