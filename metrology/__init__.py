@@ -68,6 +68,8 @@ from .uncertainty import (
     en_number,
     is_difference,
     label_index,
+    noise_sample,
+    pooled_correlation,
     run_budget,
     subsample_by_label,
 )
@@ -84,6 +86,8 @@ __all__ = [
     "en_number",
     "is_difference",
     "label_index",
+    "noise_sample",
+    "pooled_correlation",
     "run_budget",
     "subsample_by_label",
     "ASSESS_METHODS",

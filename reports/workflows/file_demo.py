@@ -382,7 +382,7 @@ def _save_view(view: Any, folder: Path) -> Path:
 
 
 def _load_view(folder: Path) -> Any:
-    from plenoptic.simulate import TrueView
+    from plenoptic import TrueView
 
     key = str(folder)
     if key not in _VIEWS:

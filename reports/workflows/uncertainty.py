@@ -219,7 +219,7 @@ def _pooled_correlation(prepared: list, n_faces: int, rng: int) -> Any:
 
     Each subsample is the one the acquisition's own budget draws (same seed ``rng + i``).
     """
-    from metrology.uncertainty import UncertaintyError, noise_sample, pooled_correlation
+    from metrology import UncertaintyError, noise_sample, pooled_correlation
 
     try:
         c = pooled_correlation(
