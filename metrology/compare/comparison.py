@@ -24,6 +24,7 @@ from .prediction import SigmaModel, SigmaPredictor, predicted_vs_measured
 from .repeated import (
     friedman_table,
     mixed_model_table,
+    partial_overlap_notes,
     repeated_limits_of_agreement,
     reproducibility_refusal,
     shared_acquisition_groups,
@@ -277,7 +278,7 @@ def compare_runs(
     prediction, dependence = predicted_vs_measured(runs, predictor, distances_mm, skipped=skipped)
     shared = shared_acquisition_groups(runs) if paired is not False else []
     design, omnibus, mixed, friedman = _repeated(runs, shared, values, board, alias, alpha, metric, confidence, skipped)
-    notes += _design_notes(design, shared)
+    notes += _design_notes(design, shared) + (partial_overlap_notes(runs) if paired is not False else [])
     refusal = reproducibility_refusal(runs)
     if refusal:
         notes.append(f"ISO 5725 reproducibility not computed: {refusal}")

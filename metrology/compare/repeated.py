@@ -36,6 +36,7 @@ __all__ = [
     "mixed_model_table",
     "repeated_limits_of_agreement",
     "reproducibility_refusal",
+    "partial_overlap_notes",
     "shared_acquisition_groups",
 ]
 
@@ -72,6 +73,35 @@ def shared_acquisition_groups(runs: Sequence[Run]) -> list[list[Run]]:
         key = (r.source, r.distance_mm, frozenset(r.acquisitions))
         groups.setdefault(key, []).append(r)
     return [g for g in groups.values() if len(g) >= 2 and len({r.method for r in g}) == len(g)]
+
+
+def partial_overlap_notes(runs: Sequence[Run]) -> list[str]:
+    """Notes for runs of one source and distance by different methods that share only some acquisitions.
+
+    :func:`shared_acquisition_groups` needs the same acquisitions in every run of a set; runs that
+    differ by a few (one method refused an acquisition the other kept) get no repeated-measures
+    analysis, and without a note the empty tables would look like a finding.
+
+    Parameters
+    ----------
+    runs : sequence of Run
+    """
+    by_setup: dict[tuple, list[Run]] = {}
+    for r in runs:
+        if r.source != "<DataFrame>":
+            by_setup.setdefault((r.source, r.distance_mm), []).append(r)
+    notes = []
+    for g in by_setup.values():
+        if len(g) < 2 or len({r.method for r in g}) != len(g) or len({frozenset(r.acquisitions) for r in g}) == 1:
+            continue
+        common = set.intersection(*(set(r.acquisitions) for r in g))
+        every = set.union(*(set(r.acquisitions) for r in g))
+        notes.append(
+            f"runs [{' | '.join(r.label for r in g)}] hold the same source's acquisitions by different methods but "
+            f"share only {len(common)} of {len(every)}: no repeated-measures analysis (it needs the same "
+            "acquisitions in every run); they are compared as independent groups"
+        )
+    return notes
 
 
 def _long(group: Sequence[Run], metric: str) -> pd.DataFrame:

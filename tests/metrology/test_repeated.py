@@ -148,3 +148,14 @@ def test_reproducibility_refused_for_same_conditions_and_computed_for_different(
     assert res.reproducibility.empty and any("same recorded conditions" in n for n in res.notes)
     res = compare_runs(diff, n_resamples=99)
     assert len(res.reproducibility) == 1
+
+
+def test_runs_sharing_all_but_one_acquisition_are_named_not_silently_dropped():
+    runs = _design(n_acq=12, n_face=4)
+    full = compare_runs(runs, n_resamples=99)
+    assert not any("share only" in n for n in full.notes) and len(full.mixed_model)
+    # one method refused the last acquisition: no shared set, and a note says why
+    b = load_run(runs[1].faces[runs[1].faces["acquisition"] != "a11"].assign(method="m1"), "m1", source_name="shots")
+    res = compare_runs([runs[0], b], n_resamples=99)
+    assert shared_acquisition_groups([runs[0], b]) == [] and res.mixed_model.empty
+    assert any("share only 11 of 12" in n for n in res.notes)
