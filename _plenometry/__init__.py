@@ -10,6 +10,14 @@ of the suite imports into it. The leading underscore marks it as internal: its n
 between versions without notice.
 """
 
+import os
+
+# numba picks its threading layer at the first parallel kernel: TBB first, and the TBB that
+# open3d bundles is too old, so every process that loaded open3d printed a NumbaWarning before
+# falling back to OpenMP. Ask for OpenMP first (read when numba is imported; a user's own
+# setting wins).
+os.environ.setdefault("NUMBA_THREADING_LAYER_PRIORITY", "omp tbb workqueue")
+
 from _plenometry.files import EmptyOutputError, atomic_output, atomic_write_bytes, sha256_file
 from _plenometry.jsonable import jsonable
 from _plenometry.pcd import pcd_bytes, pcd_header

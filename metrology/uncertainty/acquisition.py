@@ -22,7 +22,7 @@ import pandas as pd
 from _plenometry import as_generator
 
 from .artefact import artefact_uncertainty
-from .budget import budget_table, combine
+from .budget import budget_table, combine_columns
 from .correlation import CorrelationModel
 from .grouping import LabelIndex, label_index
 from .gum import gum_propagate, linear_map, parameter_table, sensitivity_coefficients
@@ -176,30 +176,42 @@ def _budget_frames(ids, rel, h, truth, counts, noise, k, cal, reg, art, u_noise_
         "artefact": (u_art, -np.ones(nf)),
     }
     error = h - truth
-    out = combine(ids, terms, error_mm=error, k=k)
     empty = counts < 4
-    out.insert(1, "height_mm", h)
-    out.insert(2, "truth_mm", truth)
-    out.insert(3, "n", counts)
-    out["n_eff"] = noise["n_eff"].to_numpy()
-    out["sigma_mm"] = noise["sigma_mm"].to_numpy()
+    noise_cols = {c: noise[c].to_numpy() for c in ("n_eff", "sigma_mm")}
+    wide = combine_columns(ids, terms, error_mm=error, k=k)
+    out = {"face": wide.pop("face"), "height_mm": h, "truth_mm": truth, "n": counts, **wide, **noise_cols}
     rel_terms = {
         "calibration": (u_cal_rel, np.ones(nf)),
         "noise": (u_noise_rel, np.ones(nf)),
         "registration": (u_reg_rel, -np.ones(nf)),
         "artefact": (u_art_rel, -np.ones(nf)),
     }
-    rel_err = rel @ error
-    relative = combine(ids, rel_terms, error_mm=rel_err, k=k)
-    relative.insert(1, "relative_mm", rel @ h)
-    relative.insert(2, "relative_truth_mm", rel @ truth)
-    for df in (out, relative):
-        if empty.any():  # column by column: pandas' masked .loc assignment costs more than the budget's maths
-            for c in df.select_dtypes("number").columns.drop(["n"], errors="ignore"):
-                df[c] = np.where(empty, np.nan, df[c].to_numpy(dtype=np.float64))
-            df["dominant"] = np.where(empty, "none", df["dominant"].to_numpy(dtype=object))
-        df["status"] = np.where(empty, "too_few", "ok")
+    wide = combine_columns(ids, rel_terms, error_mm=rel @ error, k=k)
+    relative = {"face": wide.pop("face"), "relative_mm": rel @ h, "relative_truth_mm": rel @ truth, **wide}
+    frames = []
+    for cols in (out, relative):  # masked as arrays, then one frame each (pandas' .loc costs more than the maths)
+        if empty.any():
+            for c, v in list(cols.items()):
+                if c not in ("face", "n", "dominant"):
+                    cols[c] = np.where(empty, np.nan, np.asarray(v, dtype=np.float64))
+            cols["dominant"] = np.where(empty, "none", np.asarray(cols["dominant"], dtype=object))
+        cols["status"] = np.where(empty, "too_few", "ok")
+        frames.append(pd.DataFrame(cols))
+    out, relative = frames
     return out, relative, terms
+
+
+def _to_board(points_mm, rows: np.ndarray, board_from_camera: np.ndarray) -> np.ndarray:
+    """Board-frame float64 copies of ``points_mm[rows]`` (M, 3).
+
+    ``np.take`` and a product with a contiguous rotation: fancy indexing and ``@ R.T`` took
+    3x as long on the budget's 50 000-point subsamples.
+    """
+    t = np.asarray(board_from_camera, dtype=np.float64)
+    q = np.take(np.asarray(points_mm), rows, axis=0).astype(np.float64, copy=False)
+    out = q.dot(np.ascontiguousarray(t[:3, :3].T))
+    out += t[:3, 3]
+    return out
 
 
 def noise_sample(points_mm, labels, board_from_camera, *, max_points_per_face: int = 1000, rng=0) -> tuple:
@@ -221,8 +233,7 @@ def noise_sample(points_mm, labels, board_from_camera, *, max_points_per_face: i
     index = label_index(labels)
     sub, lab_sub = index.draw(max_points_per_face, rng=rng)
     t = np.asarray(board_from_camera, dtype=np.float64)
-    b = np.asarray(np.asarray(points_mm)[sub], dtype=np.float64) @ t[:3, :3].T + t[:3, 3]
-    return b, lab_sub, t[:3, 3].copy()
+    return _to_board(points_mm, sub, t), lab_sub, t[:3, 3].copy()
 
 
 def acquisition_budget(
@@ -345,7 +356,7 @@ def acquisition_budget(
         plate = index.members(plate_label)
         if plate.size > max_plate_points:
             plate = np.sort(plate[gen.choice(plate.size, size=int(max_plate_points), replace=False)])
-        b_plate = np.asarray(p_all[plate], dtype=np.float64) @ t[:3, :3].T + t[:3, 3]
+        b_plate = _to_board(p_all, plate, t)
     art = artefact_uncertainty(
         ids,
         nominal_height_mm,

@@ -24,7 +24,7 @@ import pandas as pd
 from .decision import en_number
 from .types import UncertaintyError
 
-__all__ = ["BUDGET_TERMS", "budget_table", "combine", "run_budget"]
+__all__ = ["BUDGET_TERMS", "budget_table", "combine", "combine_columns", "run_budget"]
 
 #: The budget's terms, in report order; the last is the reference's (artefact's).
 BUDGET_TERMS = ("calibration", "noise", "registration", "artefact")
@@ -32,7 +32,17 @@ _MEASUREMENT = BUDGET_TERMS[:3]
 
 
 def combine(faces, terms: dict, *, error_mm=None, k: float = 2.0) -> pd.DataFrame:
-    """Per-face budget from the terms.
+    """Per-face budget from the terms (:func:`combine_columns` as a frame).
+
+    Parameters
+    ----------
+    faces, terms, error_mm, k : see :func:`combine_columns`.
+    """
+    return pd.DataFrame(combine_columns(faces, terms, error_mm=error_mm, k=k))
+
+
+def combine_columns(faces, terms: dict, *, error_mm=None, k: float = 2.0) -> dict:
+    """Per-face budget from the terms, as ``{column: array (F,)}`` (a frame costs more than the maths).
 
     Parameters
     ----------
@@ -48,7 +58,7 @@ def combine(faces, terms: dict, *, error_mm=None, k: float = 2.0) -> pd.DataFram
 
     Returns
     -------
-    pandas.DataFrame: ``face, u_calibration_mm, u_noise_mm, u_registration_mm, u_artefact_mm,
+    dict of the columns ``face, u_calibration_mm, u_noise_mm, u_registration_mm, u_artefact_mm,
     u_mm, U_mm, U_ref_mm, u_error_mm, share_calibration, share_noise, share_registration,
     share_artefact, dominant, error_mm, En``.
     """
@@ -81,8 +91,7 @@ def combine(faces, terms: dict, *, error_mm=None, k: float = 2.0) -> pd.DataFram
     e = np.full(f, np.nan) if error_mm is None else np.broadcast_to(np.asarray(error_mm, dtype=np.float64), (f,))
     cols["error_mm"] = e
     cols["En"] = en_number(e, k * meas, cols["U_ref_mm"])
-    out = pd.DataFrame(cols)
-    return out
+    return cols
 
 
 def budget_table(faces, terms: dict, inputs: dict | None = None) -> pd.DataFrame:
@@ -110,8 +119,8 @@ def budget_table(faces, terms: dict, inputs: dict | None = None) -> pd.DataFrame
     present = [t for t in BUDGET_TERMS if t in terms]
     if not present:
         raise UncertaintyError("terms: expected at least one term, got none")
-    wide = combine(faces, terms)
-    f = len(wide)
+    wide = combine_columns(faces, terms)
+    f = len(wide["face"])
     u_in, c = (
         np.concatenate([np.broadcast_to(np.asarray(terms[t][j], dtype=np.float64), (f,)) for t in present])
         for j in (0, 1)
@@ -119,13 +128,13 @@ def budget_table(faces, terms: dict, inputs: dict | None = None) -> pd.DataFrame
     # one frame, term-major (all faces of the first term, then the next), not one per term
     return pd.DataFrame(
         {
-            "face": np.tile(wide["face"].to_numpy(dtype=object), len(present)),
+            "face": np.tile(np.asarray(wide["face"], dtype=object), len(present)),
             "term": np.repeat(present, f),
             "input": np.repeat([names[t] for t in present], f),
             "u_input": u_in,
             "sensitivity": c,
-            "u_mm": np.concatenate([wide[f"u_{t}_mm"].to_numpy() for t in present]),
-            "share": np.concatenate([wide[f"share_{t}"].to_numpy() for t in present]),
+            "u_mm": np.concatenate([wide[f"u_{t}_mm"] for t in present]),
+            "share": np.concatenate([wide[f"share_{t}"] for t in present]),
         }
     )
 

@@ -32,6 +32,7 @@ import pandas as pd
 
 from _plenometry import as_generator
 
+from .grouping import grouped_subsample, label_index
 from .types import UncertaintyError
 
 __all__ = [
@@ -103,14 +104,6 @@ def _check_xy(xy, name: str = "xy") -> np.ndarray:
     return a
 
 
-def _random_pairs(n: int, n_random: int, gen: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
-    """``n_random`` uniform index pairs of range(n), the self-pairs dropped (local indices)."""
-    i_r = gen.integers(0, n, size=int(n_random))
-    j_r = gen.integers(0, n, size=int(n_random))
-    keep = i_r != j_r
-    return i_r[keep], j_r[keep]
-
-
 def empirical_variogram(
     xy_mm,
     residuals_mm,
@@ -163,46 +156,38 @@ def empirical_variogram(
             f"k_neighbours, n_random_pairs: expected >= 1 and >= 0, got {k_neighbours!r}, {n_random_pairs!r}"
         )
     gen = as_generator(rng, error=UncertaintyError)
-    if np.issubdtype(g.dtype, np.integer):  # labels: a shift and a count (np.unique hashes, slowly)
-        inverse = g - g.min(initial=0)
-        sizes = np.bincount(inverse)
+    if np.issubdtype(g.dtype, np.integer):  # labels: a shift (np.unique hashes, slowly)
+        index = label_index(np.ascontiguousarray(g - g.min(initial=0)))
     else:
-        _, inverse, sizes = np.unique(g, return_inverse=True, return_counts=True)
-    order = np.argsort(inverse.ravel(), kind="stable")
-    bounds = np.concatenate([[0], np.cumsum(sizes)])
+        index = label_index(np.unique(g, return_inverse=True)[1].ravel())
+    sizes = np.diff(index.offsets)
     use = np.flatnonzero(sizes >= 4)
     if max_groups is not None and use.size > int(max_groups):
         use = np.sort(gen.choice(use, size=int(max_groups), replace=False))
-    from ._pair_kernels import lag_bins, pair_lags
-
-    subsets, randoms = [], []
-    for gi in use:
-        idx = order[bounds[gi] : bounds[gi + 1]]
-        if idx.size > int(max_points):
-            idx = gen.choice(idx, size=int(max_points), replace=False)
-        subsets.append(idx)
-        randoms.append(_random_pairs(idx.size, n_random_pairs, gen))
-    if not subsets:
+    if use.size == 0:
         raise UncertaintyError("xy_mm: no group has >= 4 points; no variogram can be estimated")
-    extent = max(float(np.ptp(xy[idx], axis=0).max()) for idx in subsets)
-    idx = np.concatenate(subsets)
-    starts = np.concatenate([[0], np.cumsum([s.size for s in subsets])]).astype(np.int64)
-    rstarts = np.concatenate([[0], np.cumsum([i.size for i, _ in randoms])]).astype(np.int64)
-    ri = np.concatenate([i for i, _ in randoms]).astype(np.int64)
-    rj = np.concatenate([j for _, j in randoms]).astype(np.int64)
-    d, sq = pair_lags(np.ascontiguousarray(xy[idx]), r[idx], starts, int(k_neighbours), ri, rj, rstarts)
-    # the 2nd percentile of the positive distances (np.percentile's linear rule on a partition)
-    n_zero = int(np.count_nonzero(d <= 0))
-    if n_zero == d.size:
+    from numba import get_num_threads
+
+    from ._pair_kernels import lag_bins, pair_lags, positive_order_statistics
+
+    idx, g_of = grouped_subsample(index, use, int(max_points), gen)
+    starts = np.concatenate([[0], np.cumsum(np.bincount(g_of, minlength=index.offsets.size - 1)[use])])
+    q = np.take(xy, idx, axis=0)
+    # the largest group extent from one min/max reduction per axis (np.ptp per group cost 5 ms)
+    extent = float(np.max(np.maximum.reduceat(q, starts[:-1], axis=0) - np.minimum.reduceat(q, starts[:-1], axis=0)))
+    seed = int(gen.integers(0, 2**63))
+    d, sq = pair_lags(q, r[idx], starts.astype(np.int64), int(k_neighbours), int(n_random_pairs), seed)
+    # the 2nd percentile of the positive distances (np.percentile's linear rule, exact order statistics)
+    n_pos = int(np.count_nonzero(d > 0))
+    if n_pos == 0:
         raise UncertaintyError("xy_mm: every pair of points coincides; no variogram can be estimated")
-    rank = n_zero + 0.02 * (d.size - n_zero - 1)
-    r0 = int(np.floor(rank))
-    r1 = min(r0 + 1, d.size - 1)
-    part = np.partition(d, [r0, r1])
-    lo = max(float(part[r0] + (rank - r0) * (part[r1] - part[r0])), 1e-9)
+    rank = 0.02 * (n_pos - 1)
+    k0 = int(np.floor(rank))
+    v0, v1 = positive_order_statistics(d, k0, min(k0 + 1, n_pos - 1))
+    lo = max(float(v0 + (rank - k0) * (v1 - v0)), 1e-9)
     hi = max(0.5 * extent, 1.01 * lo)
     edges = np.geomspace(lo, hi, int(n_bins) + 1)
-    n, lag, gam = lag_bins(d, sq, edges)
+    n, lag, gam = lag_bins(d, sq, edges, get_num_threads())
     has = n > 0
     return pd.DataFrame({"lag_mm": lag[has] / n[has], "gamma_mm2": gam[has] / n[has], "n_pairs": n[has]})
 
@@ -333,14 +318,13 @@ def effective_number(
     elif np.all(extent / cell + 1 <= int(max_grid)) and np.prod(extent / cell + 1) <= max_cells_per_point * n:
         off_diagonal = _grid_pair_sum(xy, rho, ell, cell, cutoff) - n
     else:
-        from scipy.spatial import cKDTree
+        from ._pair_kernels import anchor_rho_sum
 
         gen = as_generator(rng, error=UncertaintyError)
         m = min(int(n_anchors), n)
-        anchors = xy[gen.choice(n, size=m, replace=False)]
-        sdm = cKDTree(anchors).sparse_distance_matrix(cKDTree(xy), cutoff, output_type="ndarray")
-        d = sdm["v"]
-        off_diagonal = float(rho(d[d > 0], ell).sum()) * n / m
+        anchors = np.ascontiguousarray(xy[gen.choice(n, size=m, replace=False)])
+        pair_sum = anchor_rho_sum(anchors, np.ascontiguousarray(xy), cutoff, ell, correlation.model == "exponential")
+        off_diagonal = pair_sum * n / m
     mean_rho = max(off_diagonal, 0.0) / (n * (n - 1))
     n_eff = big_n / (1.0 + (big_n - 1) * frac * mean_rho)
     return float(min(max(n_eff, 1.0), big_n))
@@ -377,25 +361,35 @@ def effective_numbers(xy_mm, groups, n_groups: int, correlation: CorrelationMode
     gen = as_generator(rng, error=UncertaintyError)
     out = np.full(ng, np.nan)
     sel = (g >= 0) & (g < ng)
-    order = np.flatnonzero(sel)[np.argsort(g[sel], kind="stable")]
-    bounds = np.searchsorted(g[order], np.arange(ng + 1))
+    index = label_index(np.where(sel, g, -1).astype(np.int64))  # a counting sort: the groups' members, ascending
+    lo_group = 1 if index.low < 0 else 0  # group 0 of the index holds the unselected points, if any
+    bounds = index.offsets[lo_group:] - index.offsets[lo_group]
+    bounds = np.concatenate([bounds, np.full(ng + 1 - bounds.size, bounds[-1])]) if bounds.size < ng + 1 else bounds
+    order = index.order[index.offsets[lo_group] :]
     frac, ell = correlation.correlated_fraction, correlation.length_mm
     batch = []
     if correlation.model == "gaussian" and frac > 0:
         cell = ell / 4.0
+        sizes = np.diff(bounds)
+        # every group's extent from one min/max reduction (np.ptp per group cost a third of this function)
+        q = np.take(xy, order, axis=0)
+        nonempty = np.flatnonzero(sizes > 0)
+        shape = np.zeros((ng, 2))
+        if nonempty.size:
+            first = bounds[nonempty]
+            shape[nonempty] = np.maximum.reduceat(q, first, axis=0) - np.minimum.reduceat(q, first, axis=0)
+        shape = shape / cell + 1
         for f in range(ng):
-            idx = order[bounds[f] : bounds[f + 1]]
-            n = idx.size
+            n = int(sizes[f])
             if n < 2 or n * n <= 100_000 or totals[f] < n:  # the exact path, or an error: effective_number's
                 continue
-            shape = np.ptp(xy[idx], axis=0) / cell + 1
-            if shape.max() <= 400 and np.prod(shape) <= 4 * n:
+            if shape[f].max() <= 400 and np.prod(shape[f]) <= 4 * n:
                 batch.append(f)
     if batch:
         cell = ell / 4.0
         parts = [order[bounds[f] : bounds[f + 1]] for f in batch]
         which = np.repeat(np.arange(len(batch)), [p.size for p in parts])
-        pts = xy[np.concatenate(parts)]
+        pts = np.take(xy, np.concatenate(parts), axis=0)
         first = np.concatenate([[0], np.cumsum([p.size for p in parts[:-1]], dtype=np.int64)]).astype(np.int64)
         lo = np.minimum.reduceat(pts, first, axis=0)
         ij = np.floor((pts - lo[which]) / cell).astype(np.int64)

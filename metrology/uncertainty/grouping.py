@@ -4,8 +4,12 @@ Every term of the budget works per face (and on the plate): the counts, a random
 each face for the noise, of the plate for the datum, of faces and plate for the calibration's
 callback. Scanning the whole cloud's labels once per term cost more than the terms themselves
 (three to four passes over a million labels); :class:`LabelIndex` makes one counting sort of the
-labels (a compiled two-pass kernel when numba is there, a stable radix argsort otherwise) and
-answers every later question from the sorted members in time proportional to the answer.
+labels (a compiled two-pass kernel, parallel over chunks of the labels, when numba is there; a
+stable radix argsort otherwise) and answers every later question from the sorted members in time
+proportional to the answer.
+A subsample of every group is one compiled pass too (Floyd's algorithm per group, on uniforms
+drawn from the caller's generator): numpy has no batched "m of n without replacement" over many
+groups, and one ``Generator`` call per group cost more than the noise term's arithmetic.
 """
 
 from __future__ import annotations
@@ -18,37 +22,101 @@ from _plenometry import as_generator
 
 from .types import UncertaintyError
 
-__all__ = ["LabelIndex", "label_index"]
+__all__ = ["LabelIndex", "grouped_subsample", "label_index"]
 
 _KERNEL: list = []
+_DRAW_KERNEL: list = []
+
+
+def _compiled(store: list, build):
+    """``build(numba)`` once, kept in ``store``; None where numba is not installed (numpy paths run)."""
+    if not store:
+        try:
+            import numba
+        except ImportError:  # pragma: no cover - numba is optional
+            store.append(None)
+        else:
+            store.append(build(numba))
+    return store[0]
 
 
 def _counting_sort_kernel():
-    """numba counting sort ``(labels (N,) int, low, n_groups) -> (order (N,) i8, offsets (G+1,) i8)``, or None."""
-    if _KERNEL:
-        return _KERNEL[0]
-    try:
-        import numba
-    except ImportError:  # pragma: no cover - numba is optional
-        _KERNEL.append(None)
-        return None
+    """numba counting sort ``(labels (N,) int, low, n_groups, n_chunks) -> (order (N,) i8, offsets (G+1,) i8)``, or None."""
+    return _compiled(_KERNEL, _build_counting_sort)
 
-    @numba.njit(cache=True, nogil=True)
-    def kernel(labels, low, n_groups):
+
+def _build_counting_sort(numba):
+    @numba.njit(cache=True, nogil=True, parallel=True)
+    def kernel(labels, low, n_groups, n_chunks):
+        # chunks counted and scattered in parallel; chunk c's members of a group precede chunk c+1's,
+        # so every group stays in ascending point order
+        n = labels.size
+        counts = np.zeros((n_chunks, n_groups), dtype=np.int64)
+        for c in numba.prange(n_chunks):
+            for i in range(c * n // n_chunks, (c + 1) * n // n_chunks):
+                counts[c, labels[i] - low] += 1
         offsets = np.zeros(n_groups + 1, dtype=np.int64)
-        for i in range(labels.size):
-            offsets[labels[i] - low + 1] += 1
+        start = np.empty((n_chunks, n_groups), dtype=np.int64)
+        running = 0
         for g in range(n_groups):
-            offsets[g + 1] += offsets[g]
-        fill = offsets[:-1].copy()
-        order = np.empty(labels.size, dtype=np.int64)
-        for i in range(labels.size):
-            g = labels[i] - low
-            order[fill[g]] = i
-            fill[g] += 1
+            offsets[g] = running
+            for c in range(n_chunks):
+                start[c, g] = running
+                running += counts[c, g]
+        offsets[n_groups] = running
+        order = np.empty(n, dtype=np.int64)
+        for c in numba.prange(n_chunks):
+            fill = start[c].copy()
+            for i in range(c * n // n_chunks, (c + 1) * n // n_chunks):
+                g = labels[i] - low
+                order[fill[g]] = i
+                fill[g] += 1
         return order, offsets
 
-    _KERNEL.append(kernel)
+    return kernel
+
+
+def _floyd_kernel():
+    """numba ``(order, offsets, groups, m, uniforms) -> (indices, group of each)`` or None.
+
+    For every group ``g`` of ``groups`` (ascending): all of its members when it has at most
+    ``m``, else a uniform m-subset by Floyd's algorithm (``uniforms`` holds m values in [0, 1)
+    per such group, in order), returned in ascending member order.
+    """
+    return _compiled(_DRAW_KERNEL, _build_floyd)
+
+
+def _build_floyd(numba):
+    @numba.njit(cache=True, nogil=True)
+    def kernel(order, offsets, groups, m, uniforms):
+        total = 0
+        for g in groups:
+            total += min(offsets[g + 1] - offsets[g], m)
+        out = np.empty(total, dtype=np.int64)
+        lab = np.empty(total, dtype=np.int64)
+        o = 0
+        u = 0
+        for g in groups:
+            a, b = offsets[g], offsets[g + 1]
+            n = b - a
+            if n <= m:
+                for t in range(n):
+                    out[o + t] = order[a + t]
+                    lab[o + t] = g
+                o += n
+                continue
+            chosen = np.zeros(n, dtype=np.bool_)
+            for j in range(n - m, n):  # Floyd: each step adds one new element, uniformly
+                t = min(int(uniforms[u] * (j + 1)), j)
+                u += 1
+                chosen[j if chosen[t] else t] = True
+            for t in range(n):
+                if chosen[t]:
+                    out[o] = order[a + t]
+                    lab[o] = g
+                    o += 1
+        return out, lab
+
     return kernel
 
 
@@ -145,6 +213,17 @@ class LabelIndex:
         n_groups = self.offsets.size - 1
         wanted = {g for g in range(n_groups) if g + self.low >= 0}
         wanted |= {int(k) - self.low for k in keep or () if 0 <= int(k) - self.low < n_groups}
+        groups = np.array(sorted(wanted), dtype=np.int64)
+        kernel = _floyd_kernel()
+        if kernel is not None and groups.size:
+            sizes = self.offsets[groups + 1] - self.offsets[groups]
+            uniforms = gen.random(int(m * np.count_nonzero(sizes > m)))
+            idx, g_of = kernel(self.order, self.offsets, groups, m, uniforms)
+            if idx.size == 0:
+                raise UncertaintyError("labels: no point carries a face label")
+            # one sort of (index, group) keys: the indices ascending, their groups carried along
+            key = np.sort(idx * (n_groups + 1) + g_of)
+            return key // (n_groups + 1), (key % (n_groups + 1) + self.low).astype(np.int32)
         parts, labs = [], []
         for g in sorted(wanted):
             a, b = int(self.offsets[g]), int(self.offsets[g + 1])
@@ -180,9 +259,41 @@ def label_index(labels) -> LabelIndex:
     n_groups = high - low + 1
     kernel = _counting_sort_kernel()
     if kernel is not None:
-        order, offsets = kernel(np.ascontiguousarray(lab), low, n_groups)
+        import numba
+
+        chunks = max(min(numba.get_num_threads(), lab.size // 100_000), 1)  # a chunk per thread, >= 1e5 labels each
+        order, offsets = kernel(np.ascontiguousarray(lab), low, n_groups, chunks)
     else:
         shifted = (lab - low).astype(np.int16 if n_groups < 2**15 else np.int64)  # 16 bits: numpy's radix sort
         order = np.argsort(shifted, kind="stable").astype(np.int64)
         offsets = np.concatenate([[0], np.cumsum(np.bincount(shifted, minlength=n_groups))]).astype(np.int64)
     return LabelIndex(int(lab.size), low, order, offsets)
+
+
+def grouped_subsample(index: LabelIndex, groups, max_per_group: int, rng=0) -> tuple[np.ndarray, np.ndarray]:
+    """(indices, group of each) of ``min(n_g, max_per_group)`` random members of every group in ``groups``.
+
+    Grouped: group by group in the order of ``groups`` (ascending group numbers, not labels),
+    ascending within a group — the layout the variogram's pair kernel wants, without the global
+    sort of :meth:`LabelIndex.draw`.
+
+    Parameters
+    ----------
+    index : LabelIndex
+    groups : array_like of int
+        Group numbers (label − ``index.low``), ascending.
+    max_per_group : int
+    rng : Generator or int
+    """
+    gen = as_generator(rng, error=UncertaintyError)
+    groups = np.asarray(groups, dtype=np.int64)
+    m = int(max_per_group)
+    kernel = _floyd_kernel()
+    sizes = index.offsets[groups + 1] - index.offsets[groups]
+    if kernel is not None:
+        return kernel(index.order, index.offsets, groups, m, gen.random(int(m * np.count_nonzero(sizes > m))))
+    parts = [
+        index.order[a : a + n] if n <= m else index.order[a + _distinct(gen, n, m)]
+        for a, n in zip(index.offsets[groups], sizes)
+    ]
+    return np.concatenate(parts), np.repeat(groups, [p.size for p in parts])

@@ -229,3 +229,34 @@ def test_pooled_correlation_over_acquisitions_recovers_the_covariance_and_scatte
     assert all(p.n_pairs > 2.5 * s.n_pairs for p, s in zip(pooled, single))
     with pytest.raises(UncertaintyError, match="acquisitions"):
         pooled_correlation([], 2)
+
+
+@pytest.mark.parametrize("exponential", [False, True])
+def test_anchor_pair_sum_is_the_k_d_tree_sum_within_the_cutoff(exponential):
+    from scipy.spatial import cKDTree
+
+    from metrology.uncertainty._pair_kernels import anchor_rho_sum
+
+    gen = np.random.default_rng(8)
+    # a wide sparse plate with a hole and a duplicated point (d = 0 pairs are not counted)
+    xy = gen.uniform(0, 200, (6000, 2))
+    xy = np.concatenate([xy[np.hypot(*(xy - 100).T) > 40], xy[:1]])
+    anchors = xy[gen.choice(len(xy), 400, replace=False)]
+    cutoff, ell = 9.0, 2.5
+    d = cKDTree(anchors).sparse_distance_matrix(cKDTree(xy), cutoff, output_type="ndarray")["v"]
+    d = d[d > 0]
+    expected = np.exp(-d / ell).sum() if exponential else np.exp(-0.5 * (d / ell) ** 2).sum()
+    got = anchor_rho_sum(np.ascontiguousarray(anchors), np.ascontiguousarray(xy), cutoff, ell, exponential)
+    assert got == pytest.approx(expected, rel=1e-12)  # the same pairs, summed in another order
+
+
+def test_order_statistics_of_the_positive_values_are_numpy_s():
+    from metrology.uncertainty._pair_kernels import positive_order_statistics
+
+    gen = np.random.default_rng(9)
+    # skewed, with zeros, ties and a far outlier (the histogram's bins are then very coarse)
+    d = np.concatenate([gen.lognormal(0, 1, 50_000), np.zeros(700), np.full(300, 1.5), [1e7]])
+    gen.shuffle(d)
+    pos = np.sort(d[d > 0])
+    for k0, k1 in ((0, 1), (999, 1000), (1234, 1234), (pos.size - 2, pos.size - 1)):
+        assert positive_order_statistics(d, k0, k1) == (pos[k0], pos[k1])

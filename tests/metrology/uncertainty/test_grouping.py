@@ -103,3 +103,27 @@ def test_budget_from_the_index_equals_the_budget_from_the_labels(assessed):
     assert (one.faces["status"] == "ok").all() and (one.faces["u_noise_mm"] > 0).all()
     with pytest.raises(UncertaintyError, match="matching shapes"):
         acquisition_budget(p[:-1], a.labels, ids, nominal, a.board_from_camera, **kw)
+
+
+def test_compiled_draw_is_a_uniform_subset_and_matches_the_numpy_path_in_law(monkeypatch):
+    import metrology.uncertainty.grouping as grouping
+
+    lab = np.repeat(np.array([0, 1, 2, -2], dtype=np.int32), [4000, 300, 900, 2000])
+    idx = label_index(lab)
+    hits = np.zeros(lab.size)
+    for s in range(1000):
+        sub, got = idx.draw(500, rng=s, keep=[-2])
+        hits[sub] += 1
+    np.testing.assert_array_equal(got, lab[sub])
+    share = hits / 1000
+    # inclusion probability 500/4000 on face 0, 1 on face 1 (300 <= 500), 500/900 and 500/2000 on the others;
+    # binomial sd sqrt(p(1-p)/1000), 5 sd
+    for g, p in ((0, 0.125), (1, 1.0), (2, 500 / 900), (-2, 0.25)):
+        sd = np.sqrt(p * (1 - p) / 1000)
+        assert np.abs(share[lab == g] - p).max() <= 5 * sd + 1e-12
+    face0 = share[lab == 0]
+    assert abs(np.corrcoef(face0[:-1], face0[1:])[0, 1]) < 0.1  # Floyd favours no neighbours
+    monkeypatch.setattr(grouping, "_DRAW_KERNEL", [None])  # the numpy path: same sizes, same labels
+    sub2, got2 = idx.draw(500, rng=0, keep=[-2])
+    assert np.all(np.diff(sub2) > 0)
+    np.testing.assert_array_equal(np.bincount(got2 + 2), np.bincount(got + 2))
