@@ -327,8 +327,10 @@ def test_order_and_monotone_in_a(name, u, w):
     a2 = a1 + w * (hi - a1)
     df = cam.refocus([a1, a2])
     assert (df.near_mm <= df.distance_mm).all() and (df.distance_mm <= df.far_mm).all()
-    assert df.distance_mm.iloc[1] <= df.distance_mm.iloc[0]
-    assert df.near_mm.iloc[1] <= df.near_mm.iloc[0] and df.far_mm.iloc[1] <= df.far_mm.iloc[0]
+    # monotone up to rounding: with a2 - a1 at the last bit of a1 the two distances may differ by an ulp
+    tol = 1 + 1e-12
+    assert df.distance_mm.iloc[1] <= df.distance_mm.iloc[0] * tol
+    assert df.near_mm.iloc[1] <= df.near_mm.iloc[0] * tol and df.far_mm.iloc[1] <= df.far_mm.iloc[0] * tol
     if a1 >= 0:  # the paper's DoF trend (Fig. 9, Tables 4–6); below a = 0 see the crossover test
         assert df.dof_mm.iloc[1] <= df.dof_mm.iloc[0] * (1 + 1e-12) or math.isinf(df.dof_mm.iloc[0])
     assert (df.dof_mm >= 0).all()
