@@ -173,7 +173,8 @@ def pair_lags(xy, r, starts, k, n_random, seed):
             # the two 32-bit halves scaled onto range(n) (multiply-shift: bias < n / 2³² )
             i = a + np.int64(((h >> np.uint64(32)) * n) >> np.uint64(32))
             j = a + np.int64(((h & _LOW32) * n) >> np.uint64(32))
-            d[o] = np.hypot(xy[i, 0] - xy[j, 0], xy[i, 1] - xy[j, 1])
+            dx, dy = xy[i, 0] - xy[j, 0], xy[i, 1] - xy[j, 1]
+            d[o] = np.sqrt(dx * dx + dy * dy)  # not np.hypot: its overflow guard costs 3x, and mm lags cannot overflow
             sq[o] = 0.5 * (r[i] - r[j]) ** 2
             o += 1
     return d, sq
