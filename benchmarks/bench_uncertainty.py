@@ -22,7 +22,12 @@ calibration input). All in the same run:
 assess and the budget are timed alternately (``REPEAT`` rounds, medians) so a load change on the
 shared machine hits both. Goals: first order ≤ 20 % of ``assess``; Monte Carlo with 1000 draws
 ≤ 5 s per acquisition.
-Writes ``benchmarks/results/uncertainty.csv``.
+
+Speed vs accuracy of the noise term's variogram design (points per face, random pairs per face,
+nearest neighbours per point) at 450 and 750 mm: the time of ``face_noise`` and the bias and
+scatter, over ``KNOB_SEEDS`` subsample seeds, of the median u_noise against a large design
+(1 000 points, 20 000 random pairs). The default (400, 4000, 8) is the first row.
+Writes ``benchmarks/results/uncertainty.csv`` and ``uncertainty_tradeoff.csv``.
 """
 
 from __future__ import annotations
@@ -50,6 +55,9 @@ from targets import board_truth  # noqa: E402
 RESULTS = ROOT / "benchmarks" / "results"
 DISTANCE_MM = 450.0
 REPEAT = 7
+KNOB_SEEDS = 12
+#: variogram designs (points per face, random pairs per face, nearest neighbours); the default first
+DESIGNS = ((400, 4000, 8), (300, 3000, 8), (400, 4000, 6), (400, 2000, 8), (200, 2000, 8), (200, 1000, 6))
 
 
 def _timed(fn, repeat: int):
@@ -87,6 +95,53 @@ def calibration_input(result, points, index, rng=0):
         return result.model.replace(**dict(zip(names, map(float, t)))).to_metric(x_px, y_px, v)
 
     return CalibrationInput(theta, result.covariance, names, lab_sub, points_from_parameters)
+
+
+def variogram_tradeoff(camera, truth, result) -> list[dict]:
+    """Rows of ``uncertainty_tradeoff.csv`` (module docstring)."""
+    from metrology.uncertainty import noise_sample
+    from metrology.uncertainty.noise import face_noise
+
+    rows = []
+    for dist in (450.0, 750.0):
+        acq = capture(camera, truth, board_pose(truth, dist), calibration=result.model, rng=3)[0]
+        a = assess(acq.points_mm, truth, method="tls")
+        index = label_index(a.labels)
+        counts = index.face_counts(len(truth.faces))
+        b, lab, centre = noise_sample(acq.points_mm, index, a.board_from_camera, rng=0)
+        nf = len(truth.faces)
+
+        def u_of(mp, nr, k, seed):
+            t, corr = face_noise(
+                b, lab, nf, camera_centre_board_mm=centre, counts=counts, rng=seed,
+                max_points_per_face=mp, n_random_pairs=nr, k_neighbours=k,
+            )  # fmt: skip
+            return float(np.nanmedian(t["u_noise_mm"])), corr.length_mm
+
+        u_of(*DESIGNS[0], 0)  # warm-up (numba kernels compile on first use)
+        ref = float(np.mean([u_of(1000, 20_000, 8, 100 + s)[0] for s in range(KNOB_SEEDS)]))
+        for mp, nr, k in DESIGNS:
+            us, ls, ts = [], [], []
+            for seed in range(KNOB_SEEDS):
+                t, (u, ell) = _timed(lambda mp=mp, nr=nr, k=k, seed=seed: u_of(mp, nr, k, seed), 1)
+                us.append(u), ls.append(ell), ts.append(t)
+            us = np.asarray(us)
+            rows.append(
+                {
+                    "distance_mm": dist, "max_points_per_face": mp, "n_random_pairs": nr, "k_neighbours": k,
+                    "face_noise_s": statistics.median(ts), "median_u_noise_mm": float(us.mean()),
+                    "bias_vs_large_design": float(us.mean() / ref - 1), "sd_over_seeds": float(us.std(ddof=1) / ref),
+                    # the bias is a mean over KNOB_SEEDS draws: its own standard error (the large design's not included)
+                    "bias_se": float(us.std(ddof=1) / ref / np.sqrt(KNOB_SEEDS)),
+                    "length_mm": float(np.mean(ls)), "length_sd_mm": float(np.std(ls, ddof=1)),
+                }
+            )  # fmt: skip
+            r = rows[-1]
+            print(
+                f"  {dist:.0f} mm design {mp}/{nr}/k{k}: face_noise {1000 * r['face_noise_s']:.0f} ms, u_noise bias "
+                f"{r['bias_vs_large_design']:+.1%} ± {r['bias_se']:.1%}, scatter {r['sd_over_seeds']:.1%} over {KNOB_SEEDS} seeds"
+            )
+    return rows
 
 
 def main() -> int:
@@ -168,11 +223,14 @@ def main() -> int:
             f"median u {r['median_u_mm']:.3f} mm (calibration {r['median_u_calibration_mm']:.3f}, noise "
             f"{r['median_u_noise_mm']:.3f}), correlation length {r['length_mm']:.2f} mm"
         )
+    print("variogram design (speed vs accuracy):")
+    trade = variogram_tradeoff(camera, truth, result)
     RESULTS.mkdir(parents=True, exist_ok=True)
-    with (RESULTS / "uncertainty.csv").open("w", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=list(rows[0]))
-        w.writeheader()
-        w.writerows(rows)
+    for name, table in (("uncertainty.csv", rows), ("uncertainty_tradeoff.csv", trade)):
+        with (RESULTS / name).open("w", newline="") as fh:
+            w = csv.DictWriter(fh, fieldnames=list(table[0]))
+            w.writeheader()
+            w.writerows(table)
     return 0
 
 
