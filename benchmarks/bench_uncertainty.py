@@ -27,7 +27,13 @@ Speed vs accuracy of the noise term's variogram design (points per face, random 
 nearest neighbours per point) at 450 and 750 mm: the time of ``face_noise`` and the bias and
 scatter, over ``KNOB_SEEDS`` subsample seeds, of the median u_noise against a large design
 (1 000 points, 20 000 random pairs). The default (400, 4000, 8) is the first row.
-Writes ``benchmarks/results/uncertainty.csv`` and ``uncertainty_tradeoff.csv``.
+The noise term against the truth (``uncertainty_noise_truth.csv``): the true scatter of every
+face's mean height over ``TRUTH_SEEDS`` noise seeds of the same view (board frame under the true
+pose, so no datum term) against the mean u_noise of the default and the large design. The demo
+camera's noise has a component longer than a face, which residuals about a face's plane cannot
+see, so u_noise comes out a lower bound there (the ratio says by how much).
+Writes ``benchmarks/results/uncertainty.csv``, ``uncertainty_tradeoff.csv`` and
+``uncertainty_noise_truth.csv``.
 """
 
 from __future__ import annotations
@@ -56,6 +62,7 @@ RESULTS = ROOT / "benchmarks" / "results"
 DISTANCE_MM = 450.0
 REPEAT = 7
 KNOB_SEEDS = 12
+TRUTH_SEEDS = 16
 #: variogram designs (points per face, random pairs per face, nearest neighbours); the default first
 DESIGNS = ((400, 4000, 8), (300, 3000, 8), (400, 4000, 6), (400, 2000, 8), (200, 2000, 8), (200, 1000, 6))
 
@@ -144,6 +151,48 @@ def variogram_tradeoff(camera, truth, result) -> list[dict]:
     return rows
 
 
+def noise_against_truth(camera, truth, result) -> list[dict]:
+    """Rows of ``uncertainty_noise_truth.csv`` (module docstring)."""
+    from metrology.uncertainty import noise_sample
+    from metrology.uncertainty.noise import face_noise
+
+    nf = len(truth.faces)
+    rows = []
+    for dist in (450.0, 750.0):
+        means, u_default, u_large = [], [], []
+        for seed in range(TRUTH_SEEDS):
+            acq = capture(camera, truth, board_pose(truth, dist), calibration=result.model, rng=100 + seed)[0]
+            a = assess(acq.points_mm, truth, method="tls")
+            on = a.labels >= 0
+            z = apply_transform(np.asarray(acq.board_from_camera), acq.points_mm)[on, 2]
+            count = np.bincount(a.labels[on], minlength=nf)
+            means.append(np.bincount(a.labels[on], weights=z, minlength=nf) / np.maximum(count, 1))
+            index = label_index(a.labels)
+            b, lab, centre = noise_sample(acq.points_mm, index, a.board_from_camera, rng=seed)
+            kw = dict(camera_centre_board_mm=centre, counts=index.face_counts(nf), rng=seed)
+            u_default.append(face_noise(b, lab, nf, **kw)[0]["u_noise_mm"].to_numpy())
+            u_large.append(
+                face_noise(b, lab, nf, max_points_per_face=1000, n_random_pairs=20_000, **kw)[0][
+                    "u_noise_mm"
+                ].to_numpy()
+            )
+        sd = np.std(np.asarray(means), axis=0, ddof=1)
+        row = {
+            "distance_mm": dist, "seeds": TRUTH_SEEDS, "true_sd_face_mean_mm": float(np.median(sd)),
+            "u_noise_default_mm": float(np.median(np.mean(u_default, axis=0))),
+            "u_noise_large_design_mm": float(np.median(np.mean(u_large, axis=0))),
+            "ratio_default_to_true": float(np.median(np.mean(u_default, axis=0) / sd)),
+            "ratio_large_to_true": float(np.median(np.mean(u_large, axis=0) / sd)),
+        }  # fmt: skip
+        rows.append(row)
+        print(
+            f"  {dist:.0f} mm: true sd of a face mean {row['true_sd_face_mean_mm']:.3f} mm (median over faces, "
+            f"{TRUTH_SEEDS} noise seeds); u_noise / true: default {row['ratio_default_to_true']:.2f}, "
+            f"1000-point design {row['ratio_large_to_true']:.2f}"
+        )
+    return rows
+
+
 def main() -> int:
     camera = thesis_camera()
     truth = board_truth()
@@ -225,8 +274,11 @@ def main() -> int:
         )
     print("variogram design (speed vs accuracy):")
     trade = variogram_tradeoff(camera, truth, result)
+    print("noise term against the truth:")
+    against = noise_against_truth(camera, truth, result)
     RESULTS.mkdir(parents=True, exist_ok=True)
-    for name, table in (("uncertainty.csv", rows), ("uncertainty_tradeoff.csv", trade)):
+    tables = (("uncertainty.csv", rows), ("uncertainty_tradeoff.csv", trade), ("uncertainty_noise_truth.csv", against))
+    for name, table in tables:
         with (RESULTS / name).open("w", newline="") as fh:
             w = csv.DictWriter(fh, fieldnames=list(table[0]))
             w.writeheader()
