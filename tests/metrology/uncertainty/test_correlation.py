@@ -260,3 +260,22 @@ def test_order_statistics_of_the_positive_values_are_numpy_s():
     pos = np.sort(d[d > 0])
     for k0, k1 in ((0, 1), (999, 1000), (1234, 1234), (pos.size - 2, pos.size - 1)):
         assert positive_order_statistics(d, k0, k1) == (pos[k0], pos[k1])
+
+
+def test_random_pairs_of_the_kernel_are_uniform_and_independent_of_the_seed_s_size():
+    from scipy import stats
+
+    from metrology.uncertainty._pair_kernels import pair_lags
+
+    # points on a line at x = index: a random pair's lag is |i - j|, whose law for independent
+    # uniform i, j is P(0) = 1/n, P(k) = 2 (n - k) / n² — a chi-square test of the counter-based draws
+    n, n_random = 200, 200_000
+    xy = np.column_stack([np.arange(n, dtype=float), np.zeros(n)])
+    starts = np.array([0, n], dtype=np.int64)
+    k = np.arange(n)
+    expected = np.where(k == 0, 1 / n, 2 * (n - k) / n**2) * n_random
+    for seed in (1, 2**62 + 7):
+        d, _ = pair_lags(xy, np.zeros(n), starts, 1, n_random, seed)
+        counts = np.bincount(np.rint(d[n:]).astype(int), minlength=n)  # after the n nearest-neighbour pairs
+        p = stats.chisquare(counts, expected).pvalue
+        assert p > 1e-4, p  # a uniform generator fails this once in 10 000
