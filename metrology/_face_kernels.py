@@ -10,6 +10,56 @@ import numba
 import numpy as np
 
 _jit = numba.njit(cache=True, nogil=True)
+_inline = numba.njit(cache=True, nogil=True, inline="always")
+
+
+@_inline
+def add_moments(f, d0, d1, d2, z, sd, sz, s2):
+    """Add one point's offsets (d0, d1, d2) from its face's reference and its board z to face f's sums."""
+    sd[f, 0] += d0
+    sd[f, 1] += d1
+    sd[f, 2] += d2
+    sz[f] += z
+    s2[f, 0] += d0 * d0
+    s2[f, 1] += d0 * d1
+    s2[f, 2] += d0 * d2
+    s2[f, 3] += d1 * d1
+    s2[f, 4] += d1 * d2
+    s2[f, 5] += d2 * d2
+
+
+@_inline
+def track_zone_point(g, i, z, lo, hi, tolv, zmin, zmax, imin, imax, viol, nviol, up_i, up_z, lo_i, lo_z):
+    """Point i at height z along group g's zone normal, into the minimum zone's certificate: the
+    extremes (first of equals), the violations of [lo − tolv, hi + tolv] (the first ``viol.shape[1]``
+    kept, all counted) and the ``up_i.shape[1]`` highest and lowest points (equals in point order)."""
+    kn = up_i.shape[1]
+    if z < zmin[g]:
+        zmin[g] = z
+        imin[g] = i
+    if z > zmax[g]:
+        zmax[g] = z
+        imax[g] = i
+    if z > hi[g] + tolv[g] or z < lo[g] - tolv[g]:
+        if nviol[g] < viol.shape[1]:
+            viol[g, nviol[g]] = i
+        nviol[g] += 1
+    if z > up_z[g, kn - 1]:  # keep the kn highest, sorted descending
+        k = kn - 1
+        while k > 0 and up_z[g, k - 1] < z:
+            up_z[g, k] = up_z[g, k - 1]
+            up_i[g, k] = up_i[g, k - 1]
+            k -= 1
+        up_z[g, k] = z
+        up_i[g, k] = i
+    if z < lo_z[g, kn - 1]:  # and the kn lowest, sorted ascending
+        k = kn - 1
+        while k > 0 and lo_z[g, k - 1] > z:
+            lo_z[g, k] = lo_z[g, k - 1]
+            lo_i[g, k] = lo_i[g, k - 1]
+            k -= 1
+        lo_z[g, k] = z
+        lo_i[g, k] = i
 
 
 @_jit
@@ -29,16 +79,7 @@ def moments_pass(p, zb, lab, counts, ref, sd, sz, s2):
         d0 = np.float64(p[i, 0]) - ref[f, 0]
         d1 = np.float64(p[i, 1]) - ref[f, 1]
         d2 = np.float64(p[i, 2]) - ref[f, 2]
-        sd[f, 0] += d0
-        sd[f, 1] += d1
-        sd[f, 2] += d2
-        sz[f] += zb[i]
-        s2[f, 0] += d0 * d0
-        s2[f, 1] += d0 * d1
-        s2[f, 2] += d0 * d2
-        s2[f, 3] += d1 * d1
-        s2[f, 4] += d1 * d2
-        s2[f, 5] += d2 * d2
+        add_moments(f, d0, d1, d2, zb[i], sd, sz, s2)
 
 
 @_jit
@@ -361,32 +402,7 @@ def pool_zone_pass(p, idx, starts, centres, normals, lo, hi, tolv, k_viol, k_nea
             d1 = np.float64(p[i, 1]) - centres[g, 1]
             d2 = np.float64(p[i, 2]) - centres[g, 2]
             z = normals[g, 0] * d0 + normals[g, 1] * d1 + normals[g, 2] * d2
-            if z < zmin[g]:
-                zmin[g] = z
-                imin[g] = i
-            if z > zmax[g]:
-                zmax[g] = z
-                imax[g] = i
-            if z > hi[g] + tolv[g] or z < lo[g] - tolv[g]:
-                if nviol[g] < k_viol:
-                    viol[g, nviol[g]] = i
-                nviol[g] += 1
-            if z > up_z[g, k_near - 1]:  # keep the k_near highest, sorted descending
-                k = k_near - 1
-                while k > 0 and up_z[g, k - 1] < z:
-                    up_z[g, k] = up_z[g, k - 1]
-                    up_i[g, k] = up_i[g, k - 1]
-                    k -= 1
-                up_z[g, k] = z
-                up_i[g, k] = i
-            if z < lo_z[g, k_near - 1]:  # and the k_near lowest, sorted ascending
-                k = k_near - 1
-                while k > 0 and lo_z[g, k - 1] > z:
-                    lo_z[g, k] = lo_z[g, k - 1]
-                    lo_i[g, k] = lo_i[g, k - 1]
-                    k -= 1
-                lo_z[g, k] = z
-                lo_i[g, k] = i
+            track_zone_point(g, i, z, lo, hi, tolv, zmin, zmax, imin, imax, viol, nviol, up_i, up_z, lo_i, lo_z)
     return zmin, zmax, imin, imax, viol, nviol, up_i, up_z, lo_i, lo_z
 
 
@@ -527,16 +543,7 @@ def label_range(
             d0 = a - ref[lab, 0]
             d1 = b - ref[lab, 1]
             d2 = c - ref[lab, 2]
-            sd[lab, 0] += d0
-            sd[lab, 1] += d1
-            sd[lab, 2] += d2
-            sz[lab] += z
-            s2[lab, 0] += d0 * d0
-            s2[lab, 1] += d0 * d1
-            s2[lab, 2] += d0 * d2
-            s2[lab, 3] += d1 * d1
-            s2[lab, 4] += d1 * d2
-            s2[lab, 5] += d2 * d2
+            add_moments(lab, d0, d1, d2, z, sd, sz, s2)
         elif lab == -2:
             n_plate += 1
             plate_sz[0] += z

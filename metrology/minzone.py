@@ -331,6 +331,8 @@ def _zone_kernel():
         return _KERNEL[0]
     import numba
 
+    from ._face_kernels import track_zone_point  # the certificate's per-point step, shared with pool_zone_pass
+
     @numba.njit(cache=True, nogil=True)
     def kernel(
         p, lab, active, centres, frames, lo, hi, tolv, inv_half, want_cells, zmin, zmax, imin, imax,
@@ -338,8 +340,6 @@ def _zone_kernel():
     ):  # fmt: skip
         nc = cell_z.shape[1] // 2
         ncell = int(np.sqrt(nc))
-        kv = viol.shape[1]
-        kn = up_i.shape[1]
         for i in range(p.shape[0]):
             f = lab[i]
             if f < 0 or not active[f]:
@@ -348,32 +348,7 @@ def _zone_kernel():
             d1 = np.float64(p[i, 1]) - centres[f, 1]
             d2 = np.float64(p[i, 2]) - centres[f, 2]
             z = frames[f, 2, 0] * d0 + frames[f, 2, 1] * d1 + frames[f, 2, 2] * d2
-            if z < zmin[f]:
-                zmin[f] = z
-                imin[f] = i
-            if z > zmax[f]:
-                zmax[f] = z
-                imax[f] = i
-            if z > hi[f] + tolv[f] or z < lo[f] - tolv[f]:
-                if nviol[f] < kv:
-                    viol[f, nviol[f]] = i
-                nviol[f] += 1
-            if z > up_z[f, kn - 1]:  # keep the kn highest, sorted descending
-                k = kn - 1
-                while k > 0 and up_z[f, k - 1] < z:
-                    up_z[f, k] = up_z[f, k - 1]
-                    up_i[f, k] = up_i[f, k - 1]
-                    k -= 1
-                up_z[f, k] = z
-                up_i[f, k] = i
-            if z < lo_z[f, kn - 1]:  # and the kn lowest, sorted ascending
-                k = kn - 1
-                while k > 0 and lo_z[f, k - 1] > z:
-                    lo_z[f, k] = lo_z[f, k - 1]
-                    lo_i[f, k] = lo_i[f, k - 1]
-                    k -= 1
-                lo_z[f, k] = z
-                lo_i[f, k] = i
+            track_zone_point(f, i, z, lo, hi, tolv, zmin, zmax, imin, imax, viol, nviol, up_i, up_z, lo_i, lo_z)
             if want_cells:
                 u = frames[f, 0, 0] * d0 + frames[f, 0, 1] * d1 + frames[f, 0, 2] * d2
                 v = frames[f, 1, 0] * d0 + frames[f, 1, 1] * d1 + frames[f, 1, 2] * d2
