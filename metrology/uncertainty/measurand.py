@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..transforms import apply_transform
 from .grouping import label_index
 from .types import UncertaintyError
 
@@ -123,9 +124,7 @@ class PlateDatumHeights:
         p = np.asarray(points_mm, dtype=np.float64)
         if p.shape != (self.labels.size, 3):
             raise UncertaintyError(f"points_mm: expected shape ({self.labels.size}, 3), got {p.shape}")
-        out = p.dot(np.ascontiguousarray(self.transform[:3, :3].T))  # 3x faster than ``p @ R.T`` (a strided view)
-        out += self.transform[:3, 3]
-        return out
+        return apply_transform(self.transform, p)
 
     def __call__(self, points_mm) -> np.ndarray:
         b = self.board_points(points_mm)
