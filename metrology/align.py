@@ -848,7 +848,12 @@ class Registration:
 
 
 def _cad_samples(truth: BoardTruth, spacing_mm: float) -> tuple[np.ndarray, np.ndarray]:
-    """Points on the truth mesh triangles (≈ ``spacing_mm`` apart) with their exact normals."""
+    """Points on the truth mesh triangles (≈ ``spacing_mm`` apart) with their exact normals.
+
+    Triangle k with m_k = ⌈√(2·area_k) / spacing⌉ gets the (m_k+1)(m_k+2)/2 barycentric lattice
+    points a + (i/m)(b − a) + (j/m)(c − a), i + j ≤ m (i major), in triangle order: (P, 3) points
+    and (P, 3) unit normals. The triangles are batched by m (a few distinct values), not looped.
+    """
     v = np.asarray(truth.vertices_mm, dtype=np.float64)
     tri = np.asarray(truth.triangles, dtype=np.int64)
     a, b, c = v[tri[:, 0]], v[tri[:, 1]], v[tri[:, 2]]
@@ -857,16 +862,21 @@ def _cad_samples(truth: BoardTruth, spacing_mm: float) -> tuple[np.ndarray, np.n
     nrm = nrm / np.maximum(2 * area, 1e-300)[:, None]
     keep = nrm[:, 2] > -0.5  # nothing on the plate bottom faces a camera above the board
     a, b, c, nrm, area = a[keep], b[keep], c[keep], nrm[keep], area[keep]
-    pts, nrms = [], []
-    for k in range(a.shape[0]):
-        m = max(1, int(np.ceil(np.sqrt(2 * area[k]) / spacing_mm)))
-        i, j = np.meshgrid(np.arange(m + 1), np.arange(m + 1), indexing="ij")
-        sel = (i + j) <= m
-        u, w = i[sel] / m, j[sel] / m
-        pk = a[k] + u[:, None] * (b[k] - a[k]) + w[:, None] * (c[k] - a[k])
-        pts.append(pk)
-        nrms.append(np.repeat(nrm[k][None], pk.shape[0], axis=0))
-    return np.vstack(pts), np.vstack(nrms)
+    m = np.maximum(1, np.ceil(np.sqrt(2 * area) / spacing_mm)).astype(np.int64)
+    counts = (m + 1) * (m + 2) // 2
+    start = np.concatenate([[0], np.cumsum(counts)[:-1]])
+    pts = np.empty((int(counts.sum()), 3))
+    nrms = np.empty_like(pts)
+    for mk in np.unique(m):
+        ks = np.flatnonzero(m == mk)
+        i, j = np.meshgrid(np.arange(mk + 1), np.arange(mk + 1), indexing="ij")
+        sel = (i + j) <= mk
+        u, w = i[sel] / mk, j[sel] / mk  # (n_k,) lattice of this m, in the order of one triangle
+        block = a[ks, None, :] + u[None, :, None] * (b - a)[ks, None, :] + w[None, :, None] * (c - a)[ks, None, :]
+        rows = (start[ks, None] + np.arange(u.size)[None, :]).ravel()
+        pts[rows] = block.reshape(-1, 3)
+        nrms[rows] = np.repeat(nrm[ks], u.size, axis=0)
+    return pts, nrms
 
 
 def polish_to_faces(

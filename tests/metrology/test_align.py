@@ -197,3 +197,33 @@ def test_the_twin_of_a_demo_acquisition_that_was_read_half_turned_is_back_to_the
     gen.bit_generator.state = json.loads(str(data["rng_state"]))
     t, info = coarse_pose(data["points_camera_mm"], DEFAULT, rng=gen)
     assert t[0, 0] > 0.99 and info["quarter_turns"] == 0  # the camera looks along the board's x (±2°)
+
+
+@pytest.mark.parametrize("spacing_mm", [2.0, 0.7])
+def test_cad_samples_lie_on_their_triangles_at_the_asked_spacing(spacing_mm):
+    # an independent check of the batched lattice: every sample is a convex combination of one
+    # kept triangle's corners (barycentric solve), carries that triangle's unit normal, and each
+    # triangle gets exactly the (m+1)(m+2)/2 points of its m = ceil(sqrt(2 area) / spacing)
+    from metrology.align import _cad_samples
+
+    truth = board_truth(BoardSpec())
+    pts, nrms = _cad_samples(truth, spacing_mm)
+    v, tri = np.asarray(truth.vertices_mm, float), np.asarray(truth.triangles)
+    a, b, c = v[tri[:, 0]], v[tri[:, 1]], v[tri[:, 2]]
+    cross = np.cross(b - a, c - a)
+    area = 0.5 * np.linalg.norm(cross, axis=1)
+    keep = cross[:, 2] / (2 * area) > -0.5
+    m = np.maximum(1, np.ceil(np.sqrt(2 * area[keep]) / spacing_mm)).astype(int)
+    assert pts.shape == nrms.shape == (int(((m + 1) * (m + 2) // 2).sum()), 3)
+    np.testing.assert_allclose(np.linalg.norm(nrms, axis=1), 1.0, atol=1e-12)  # float64 normalisation
+    start = 0
+    for k, mk in zip(np.flatnonzero(keep), m):
+        n_k = (mk + 1) * (mk + 2) // 2
+        p = pts[start : start + n_k]
+        basis = np.column_stack([b[k] - a[k], c[k] - a[k]])
+        uw, *_ = np.linalg.lstsq(basis, (p - a[k]).T, rcond=None)
+        # on the triangle's plane and inside it; 1e-9 mm: float64 round-off on ~300 mm coordinates
+        np.testing.assert_allclose(basis @ uw, (p - a[k]).T, atol=1e-9)
+        assert uw.min() > -1e-9 and uw.sum(axis=0).max() < 1 + 1e-9
+        np.testing.assert_allclose(nrms[start : start + n_k], np.broadcast_to(cross[k] / (2 * area[k]), p.shape))
+        start += n_k
