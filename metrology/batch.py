@@ -9,8 +9,10 @@ per acquisition × face × method. A file that cannot be read (or assessed) is r
 Execution: in this process (``workers=1``), on local processes (default: one per core), or on an
 existing Dask distributed cluster (``scheduler="tcp://host:8786"``) for users whose hundreds of
 exports outgrow one machine. The library never prints: pass ``progress(done, total, path, ok)``.
-Local workers are *spawned* (open3d's thread pools make ``fork`` unsafe), so a script that calls
-:func:`assess_files` with ``workers > 1`` needs the usual ``if __name__ == "__main__":`` guard.
+Local workers are not forks of the caller (open3d's thread pools make ``fork`` unsafe): they are
+forked from a fork server that has imported the suite (:mod:`_plenometry.processes`), and, as
+with spawned ones, a script that calls :func:`assess_files` with ``workers > 1`` needs the usual
+``if __name__ == "__main__":`` guard.
 
 When a ``manifest.json`` written by :func:`plenoptic.simulate.write_acquisitions` sits next to a
 file, its ``distance_mm`` and ``run`` (and the run's recorded conditions ``setup_id``,
@@ -417,6 +419,10 @@ def _run_picks(
     return picks, {k: v for k, v in errors.items() if k not in picks}
 
 
+#: What an assessment worker imports (preloaded by the fork server: _plenometry.processes)
+_WORKER_MODULES = ("metrology.batch", "metrology.pipeline", "metrology.io")
+
+
 def _run_local(tasks: list[tuple], workers: int, on_result: Callable[[dict], None]) -> list[dict]:
     total = len(tasks)
     results: list[dict] = []
@@ -426,11 +432,13 @@ def _run_local(tasks: list[tuple], workers: int, on_result: Callable[[dict], Non
             results.append(r)
             on_result(r)
         return results
-    import multiprocessing as mp
     from concurrent.futures import ProcessPoolExecutor, as_completed
 
-    # spawn: open3d/TBB threads in the parent make fork unsafe
-    ctx = mp.get_context("spawn")
+    from _plenometry.processes import worker_context
+
+    # not a fork of this process (open3d/TBB and numba/OpenMP threads do not survive one): workers
+    # forked from a server that has imported what they run, or spawned where there is none
+    ctx = worker_context(_WORKER_MODULES)
     with ProcessPoolExecutor(max_workers=min(workers, total), mp_context=ctx) as pool:
         futs = [pool.submit(_assess_one, *t) for t in tasks]
         for fut in as_completed(futs):

@@ -1,10 +1,12 @@
 """One pool of worker processes for a whole workflow run (the demo: simulate, assess, side tables).
 
-Starting a spawned worker (a fresh interpreter importing numpy, scipy, open3d and the suite) costs
-a few seconds, so the demo starts its workers once and hands the same pool to every stage. The
-workers are *spawned*, not forked: the parent ray-casts with open3d (TBB threads) and numba runs
-its kernels on OpenMP threads, and neither survives a fork in the child. With one worker the
-"pool" runs each task at once in this process, so a run with ``workers=1`` uses no process at all.
+Starting a worker costs its imports, so the demo starts its workers once and hands the same pool
+to every stage. The workers are not forks of this process: the parent ray-casts with open3d (TBB
+threads) and numba runs its kernels on OpenMP threads, and neither survives a fork in the child.
+They are forked from a server that has imported the suite and run nothing
+(:func:`_plenometry.processes.worker_context`), or spawned where a platform has no fork server.
+With one worker the "pool" runs each task at once in this process, so a run with ``workers=1``
+uses no process at all.
 """
 
 from __future__ import annotations
@@ -15,7 +17,18 @@ from collections.abc import Callable, Iterator
 from concurrent.futures import Future
 from typing import Any
 
-__all__ = ["InlinePool", "done_future", "worker_pool"]
+__all__ = ["InlinePool", "WORKER_MODULES", "done_future", "worker_pool"]
+
+#: What the workflows' tasks import (the simulator, the camera commands, and the assessment,
+#: whose pool comes later and shares the fork server: _plenometry.processes)
+WORKER_MODULES = (
+    "plenoptic",
+    "reports.workflows.file_demo",
+    "reports.workflows.project",
+    "metrology.batch",
+    "metrology.pipeline",
+    "metrology.io",
+)
 
 
 def done_future(value: Any) -> Future:
@@ -43,14 +56,15 @@ def worker_pool(workers: int | None) -> Iterator[Any]:
     Yields an executor with ``submit`` and two attributes: ``n_workers`` and
     ``is_process_pool`` (False for the inline pool). Processes start at the first ``submit``.
     """
-    import multiprocessing as mp
     from concurrent.futures import ProcessPoolExecutor
+
+    from _plenometry.processes import worker_context
 
     n = int(workers) if workers is not None else max(1, os.cpu_count() or 1)
     if n <= 1:
         yield InlinePool()
         return
-    with ProcessPoolExecutor(max_workers=n, mp_context=mp.get_context("spawn")) as pool:
+    with ProcessPoolExecutor(max_workers=n, mp_context=worker_context(WORKER_MODULES)) as pool:
         pool.n_workers = n  # type: ignore[attr-defined]
         pool.is_process_pool = True  # type: ignore[attr-defined]
         yield pool
