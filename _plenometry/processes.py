@@ -17,9 +17,10 @@ from multiprocessing.context import BaseContext
 
 __all__ = ["PRELOAD", "worker_context"]
 
-#: Modules every worker imports; a caller adds its own packages' modules. ``__main__`` is the
-#: running program (the ``plenometry`` CLI), which a worker imports anyway to find its tasks.
-PRELOAD: tuple[str, ...] = ("__main__", "numpy", "scipy.spatial", "open3d")
+#: Modules every worker imports; a caller adds its own packages' modules. Not ``__main__``: the
+#: server would run a script that lacks the ``if __name__ == "__main__":`` guard (a spawned or
+#: forked worker that imports such a script stops with multiprocessing's bootstrapping error).
+PRELOAD: tuple[str, ...] = ("numpy", "scipy.spatial", "open3d")
 
 _asked: list[str] = []
 

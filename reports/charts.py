@@ -71,9 +71,12 @@ def _cell_text(ax: Any, grid: np.ndarray, norm: Any, cmap: Any, fmt: str, fontsi
         if np.isfinite(v):
             r, g, b, _ = cmap(norm(v))
             light = 0.299 * r + 0.587 * g + 0.114 * b > 0.55  # luminance: dark text on light cells
-            ax.text(
+            t = ax.text(
                 j, i, format(v, fmt), ha="center", va="center", fontsize=fontsize, color="#111" if light else "#fff"
             )
+            # inside its cell, so it cannot move the layout: left out of constrained layout's
+            # extent pass, which measured every cell's text again (a third of a 10-panel map's time)
+            t.set_in_layout(False)
 
 
 def _outline(ax: Any, grid: np.ndarray, limit: float) -> None:

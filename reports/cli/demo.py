@@ -121,7 +121,7 @@ def demo_cmd(
         t = result.timings_s
         typer.echo(
             f"simulate {t['simulate_s']:.1f} s, assess {t['assess_s']:.1f} s, "
-            f"uncertainty and re-calibrated runs {t['uncertainty_s'] + t['recalibrated_runs_s']:.1f} s, "
+            f"uncertainty, comparison and re-calibrated runs {t['side_s']:.1f} s, "
             f"report {t['report_s']:.1f} s, total {t['total_s']:.1f} s; {len(result.failures)} input(s) skipped"
         )
     typer.echo(str(result.report_path))

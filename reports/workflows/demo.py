@@ -331,14 +331,12 @@ def _write_demo_report(
     truth: Any,
     parameters: dict,
     benchmark_dir: Any,
-    unc: Any = None,
+    side: _Side,
     raw_sections: Any = (),
-    recal: dict | None = None,
 ) -> Path:
     """The report of the run (HTML and PDF): σ curve, refocus and calibration tables, deviation map,
-    the comparison's tables."""
+    the comparison's tables and the side phase's budget (:func:`_side_phase`)."""
     from reports.report import write_report
-    from reports.workflows.deviation import deviation_sample
 
     optics = {
         "refocus": refocus_table(),
@@ -354,22 +352,20 @@ def _write_demo_report(
 
         cfg = parameters["config"]
         notes.insert(0, raw_fidelity_note(cfg["pixel_stride"], cfg["calibration"]))
-    compared = batch.faces
-    if fidelity == "raw":  # raw clouds leave faces empty (holes, refused registrations): compare the measured ones
-        compared = compared[np.isfinite(compared["error_mm"])]
-    tables = _comparison_tables(compared, camera, notes)
-    tables.update((recal or {}).get("tables", {}))
-    notes.extend((recal or {}).get("notes", []))
+    tables = dict(side.comparison_tables)
+    notes.extend(side.comparison_notes)
+    tables.update(side.recal.get("tables", {}))
+    notes.extend(side.recal.get("notes", []))
     faces = batch.faces
     sections = list(raw_sections)
+    unc = side.unc
     if unc is not None and len(unc.run):
         from reports.report import write_output
-        from reports.uncertainty_report import budget_figure, uncertainty_summary
-        from reports.workflows.deviation import en_face_render
+        from reports.uncertainty_report import uncertainty_summary
         from reports.workflows.uncertainty import add_to_faces
 
         faces = add_to_faces(batch.faces, unc)
-        fig = budget_figure(unc.run)
+        fig = side.budget_figure
         for ext in ("png", "svg"):
             write_output(out / "figures" / f"{fig.name}.{ext}", getattr(fig, ext))
         unc_notes = list(unc.notes) + [_why_75_worse(unc)]
@@ -382,9 +378,8 @@ def _write_demo_report(
         )
         if len(unc.validation):
             tables["uncertainty_gum_vs_mc"] = unc.validation
-        en_png = en_face_render(unc.run, truth)  # faces coloured by E_n in 3-D (None: no GL, the heat map stays)
-        if en_png is not None:
-            write_output(out / "figures" / "en_faces_3d.png", en_png)
+        if side.en_png is not None:  # faces coloured by E_n in 3-D (None: no GL, the heat map stays)
+            write_output(out / "figures" / "en_faces_3d.png", side.en_png)
         notes.append(unc_notes[-1])
     return write_report(
         out,
@@ -395,7 +390,7 @@ def _write_demo_report(
         sigma_curve=sigma_theory_table(camera),
         optics_tables=optics,
         tables=tables,
-        deviation=deviation_sample(batch.acquisitions, truth),
+        deviation=side.deviation,
         truth=truth,
         parameters=parameters,
         seeds=sim.seeds,
@@ -503,15 +498,9 @@ def _run_demo(
     batch = _assess(sim.files, truth, config, prog)
     timings["assess_s"] = time.perf_counter() - t0
 
-    # in this process, one after the other: run beside the budget in a worker, the re-calibrated
-    # runs took 3-5 x longer on this 2-core machine (26 s against 5 s), the budget too
     t0 = time.perf_counter()
-    unc = _demo_uncertainty(batch, sim, camera, truth, sc, config, prog)
-    timings["uncertainty_s"] = time.perf_counter() - t0
-
-    t0 = time.perf_counter()
-    recal = _recalibrated_tables(config, sc, prog)  # [validity] ISO 5725 runs; none in --quick
-    timings["recalibrated_runs_s"] = time.perf_counter() - t0
+    side = _side_phase(batch, sim, camera, truth, sc, config, prog)
+    timings["side_s"] = time.perf_counter() - t0
 
     t0 = time.perf_counter()
     prog("report", 0, 1)
@@ -524,7 +513,7 @@ def _run_demo(
     }
     if benchmark_dir is None:
         benchmark_dir = _default_benchmark_dir()
-    report = _write_demo_report(out, batch, sim, camera, truth, parameters, benchmark_dir, unc, raw_sections, recal)
+    report = _write_demo_report(out, batch, sim, camera, truth, parameters, benchmark_dir, side, raw_sections)
     timings["report_s"] = time.perf_counter() - t0
     timings["total_s"] = time.perf_counter() - t_start
     prog("report", 1, 1)
@@ -536,6 +525,59 @@ def _run_demo(
         timings_s=timings,
         out_dir=out,
     )
+
+
+@dataclass
+class _Side:
+    """What the side phase made for the report (:func:`_side_phase`)."""
+
+    unc: Any = None
+    budget_figure: Any = None
+    en_png: bytes | None = None
+    deviation: dict | None = None
+    recal: dict = field(default_factory=dict)
+    comparison_tables: dict = field(default_factory=dict)
+    comparison_notes: list = field(default_factory=list)
+
+
+def _side_phase(
+    batch: Any, sim: _Simulated, camera: Any, truth: Any, sc: dict, config: DemoConfig, prog: ProgressFn
+) -> _Side:
+    """The work between the assessment and the report, side by side: the statistical comparison
+    of the runs and the re-calibrated runs in two fresh workers, while this process computes the
+    uncertainty budget, draws its figure and the E_n render, and samples the deviation map.
+
+    Each part depends on the assessment alone, not on another part, so the report is the one the
+    serial order gave. They ran one after the other before (32 s of 198 s on a 2.0 GHz 2-core
+    machine), and the second core waited.
+    """
+    from reports.workflows.deviation import deviation_sample
+    from reports.workflows.pool import worker_pool
+
+    side = _Side()
+    compared = batch.faces
+    if (
+        config.fidelity == "raw"
+    ):  # raw clouds leave faces empty (holes, refused registrations): compare the measured ones
+        compared = compared[np.isfinite(compared["error_mm"])]
+    with worker_pool(config.workers) as pool:
+        if config.recalibrated_runs:  # [validity] ISO 5725 runs; none in --quick
+            prog("recalibrated runs", 0, 1)
+        recal = pool.submit(_recalibrated_tables, config, sc)
+        comparison = pool.submit(_comparison_tables, compared, camera)
+        side.unc = _demo_uncertainty(batch, sim, camera, truth, sc, config, prog)
+        if side.unc is not None and len(side.unc.run):
+            from reports.uncertainty_report import budget_figure
+            from reports.workflows.deviation import en_face_render
+
+            side.budget_figure = budget_figure(side.unc.run)
+            side.en_png = en_face_render(side.unc.run, truth)
+        side.deviation = deviation_sample(batch.acquisitions, truth)
+        side.recal = recal.result()
+        if config.recalibrated_runs:
+            prog("recalibrated runs", 1, 1)
+        side.comparison_tables, side.comparison_notes = comparison.result()
+    return side
 
 
 #: Acquisitions per distance the demo's uncertainty budget is computed on (the terms of one set-up
@@ -629,38 +671,37 @@ class _Predictor:
         return expected_sigma_mm(self.camera, distance_mm)
 
 
-def _comparison_tables(faces: pd.DataFrame, camera: Any, notes: list[str]) -> dict[str, pd.DataFrame]:
+def _comparison_tables(faces: pd.DataFrame, camera: Any) -> tuple[dict[str, pd.DataFrame], list[str]]:
     """The runs (distance × method) compared statistically (metrology.compare_runs), as the report's
-    ``comparison_pairwise`` and ``comparison_prediction`` tables."""
+    ``comparison_pairwise`` and ``comparison_prediction`` tables, and the report's notes on them."""
     from metrology import compare_runs
 
+    notes: list[str] = []
     if faces["acquisition"].nunique() < 4:  # >= 2 acquisitions per run are needed
-        return {}
+        return {}, notes
     try:
         result = compare_runs([faces], labels=["demo"], split_by="auto", n_resamples=999, predictor=_Predictor(camera))
     except ValueError as exc:  # a comparison the data cannot support is noted, not fatal
         notes.append(f"Statistical comparison of the runs skipped: {exc}")
-        return {}
+        return {}, notes
     notes.append(
         "The comparison's predicted-vs-measured precision divides the simulator's std by the noise model "
         "that generated it: a self-check of the simulator (ratios ≈ 1 by construction), not a test of "
         "the theory; see the cross-distance fit (tables/validity_cross_distance_fit.csv) for a held-out test."
     )
-    return {
+    tables = {
         "comparison_pairwise": result.pairwise,
         "comparison_prediction": result.prediction,
         "validity_mixed_model": result.mixed_model,
         "validity_friedman": result.friedman,
     }
+    return tables, notes
 
 
-def _recalibrated_tables(config: DemoConfig, sc: dict, prog: ProgressFn) -> dict:
-    """ISO 5725 across re-calibrated runs at the first distance (``config.recalibrated_runs``)."""
+def _recalibrated_tables(config: DemoConfig, sc: dict) -> dict:
+    """ISO 5725 across re-calibrated runs at the first distance (``config.recalibrated_runs``; {} for none)."""
     from reports.workflows.validity_runs import recalibrated_table
 
     if not config.recalibrated_runs:
         return {}
-    prog("recalibrated runs", 0, 1)
-    out = recalibrated_table(sc, float(config.distances_mm[0]), int(config.recalibrated_runs), seed=int(config.seed))
-    prog("recalibrated runs", 1, 1)
-    return out
+    return recalibrated_table(sc, float(config.distances_mm[0]), int(config.recalibrated_runs), seed=int(config.seed))

@@ -22,6 +22,7 @@ __all__ = ["InlinePool", "WORKER_MODULES", "done_future", "worker_pool"]
 #: What the workflows' tasks import (the simulator, the camera commands, and the assessment,
 #: whose pool comes later and shares the fork server: _plenometry.processes)
 WORKER_MODULES = (
+    "reports.cli",  # what the ``plenometry`` program imports, which each worker imports as its main
     "plenoptic",
     "reports.workflows.file_demo",
     "reports.workflows.project",

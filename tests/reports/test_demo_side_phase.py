@@ -1,0 +1,55 @@
+"""The demo's side phase (budget, comparison, re-calibrated runs side by side) gives what the serial order gives."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from reports.workflows import demo as demo_mod
+
+
+class _Captured(Exception):
+    """Raised once the side phase's inputs are captured: the rest of the demo is not needed."""
+
+
+@pytest.mark.slow
+def test_side_phase_on_workers_equals_the_serial_one(tmp_path, monkeypatch):
+    captured = {}
+    real = demo_mod._side_phase
+
+    def capture(*args):
+        captured["args"] = args
+        raise _Captured
+
+    monkeypatch.setattr(demo_mod, "_side_phase", capture)
+    with pytest.raises(_Captured):
+        demo_mod.run_demo(tmp_path / "out", demo_mod.DemoConfig.quick(workers=1), via="direct")
+    batch, sim, camera, truth, sc, config, _ = captured["args"]
+    stages = []
+    sides = {}
+    for workers in (1, 2):
+        # two re-calibrated runs (none in --quick), so that part is computed in a worker too
+        cfg = dataclasses.replace(config, workers=workers, recalibrated_runs=2)
+        sides[workers] = real(
+            batch, sim, camera, truth, sc, cfg, lambda s, d, n, w=workers: stages.append((w, s, d, n))
+        )
+    serial, side = sides[1], sides[2]
+    assert set(serial.comparison_tables) == set(side.comparison_tables) == {
+        "comparison_pairwise", "comparison_prediction", "validity_mixed_model", "validity_friedman",
+    }  # fmt: skip
+    for name, table in serial.comparison_tables.items():
+        pd.testing.assert_frame_equal(side.comparison_tables[name], table, check_exact=True)
+    assert side.comparison_notes == serial.comparison_notes and serial.comparison_notes
+    for name, table in serial.recal["tables"].items():
+        pd.testing.assert_frame_equal(side.recal["tables"][name], table, check_exact=True)
+    assert side.recal["notes"] == serial.recal["notes"]
+    pd.testing.assert_frame_equal(side.unc.run, serial.unc.run, check_exact=True)
+    assert side.budget_figure.png == serial.budget_figure.png
+    np.testing.assert_array_equal(side.deviation["deviation_mm"], serial.deviation["deviation_mm"])
+    # both report the re-calibrated runs' start and end, in that order
+    for workers in (1, 2):
+        recal = [(d, n) for w, s, d, n in stages if w == workers and s == "recalibrated runs"]
+        assert recal == [(0, 1), (1, 1)]
