@@ -32,13 +32,15 @@ a run with other options, is assessed afresh.
 
 from __future__ import annotations
 
+import contextlib
 import glob
 import hashlib
 import json
 import os
 import pickle
 import time
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence
+from concurrent.futures import Future
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -389,63 +391,110 @@ def _run_key(f: Path, info: dict[Path, dict]) -> str:
     return f"{f.parent}|{(info.get(f) or {}).get('run') or ''}"
 
 
-def _run_picks(
-    files: Sequence[Path], labels: Sequence[str], info: dict[Path, dict], truth: BoardTruth, options: dict
-) -> tuple[dict[str, PlatePick], dict[str, str]]:
-    """One three-point pick per run, on the run's first acquisition that allows one (seed 001 §3.4).
-
-    Returns ``(picks, errors)`` keyed by :func:`_run_key`; a run whose every acquisition refuses the
-    pick is in ``errors`` with the first acquisition's reason.
-    """
+def _pick_one(path: str, truth: BoardTruth, options: dict) -> np.ndarray:
+    """The three-point pick's plate points (camera frame, mm) on one file (runs in a worker)."""
     from metrology.io import read_cloud
     from metrology.pipeline import assess
 
     opts = {k: v for k, v in options.items() if k not in ("units", "plate_pick", "minimum_zone")}
+    points = np.asarray(read_cloud(path, units=options.get("units")).points_mm, dtype=np.float64)
+    a = assess(points, truth, method="three_point", minimum_zone=False, **opts)
+    return np.asarray(a.diagnostics["plane_points_camera_mm"])
+
+
+def _run_picks(
+    files: Sequence[Path],
+    labels: Sequence[str],
+    info: dict[Path, dict],
+    truth: BoardTruth,
+    options: dict,
+    submit: Callable[..., Future] | None = None,
+) -> tuple[dict[str, PlatePick], dict[str, str]]:
+    """One three-point pick per run, on the run's first acquisition that allows one (seed 001 §3.4).
+
+    The runs' picks are made side by side with ``submit`` (a pool's; default: here, one after the
+    other); a run tries its next acquisition only when the one before refused the pick, so the
+    pick is the serial one. Returns ``(picks, errors)`` keyed by :func:`_run_key`; a run whose
+    every acquisition refuses the pick is in ``errors`` with the first acquisition's reason.
+    """
+    from concurrent.futures import FIRST_COMPLETED, wait
+
+    submit = submit or _submit_here
+    members: dict[str, list[tuple[Path, str]]] = {}
+    for f, label in zip(files, labels):
+        members.setdefault(_run_key(f, info), []).append((f, label))
+    remaining = {key: iter(m) for key, m in members.items()}
     picks: dict[str, PlatePick] = {}
     errors: dict[str, str] = {}
-    for f, label in zip(files, labels):
-        key = _run_key(f, info)
-        if key in picks:
-            continue
-        try:
-            points = np.asarray(read_cloud(f, units=options.get("units")).points_mm, dtype=np.float64)
-            a = assess(points, truth, method="three_point", minimum_zone=False, **opts)
-            picks[key] = PlatePick(
-                np.asarray(a.diagnostics["plane_points_camera_mm"]), int(opts.get("pick_seed", 0)), label
-            )
-            errors.pop(key, None)
-        except Exception as exc:  # noqa: BLE001 - the next acquisition of the run may allow the pick
-            errors.setdefault(key, f"the run's three-point pick failed on {label}: {exc}")
+    running: dict[Future, tuple[str, str]] = {}
+
+    def start(key: str) -> None:
+        for f, label in remaining[key]:
+            running[submit(_pick_one, str(f), truth, options)] = (key, label)
+            return
+
+    for key in members:
+        start(key)
+    while running:
+        done, _ = wait(list(running), return_when=FIRST_COMPLETED)
+        for fut in done:
+            key, label = running.pop(fut)
+            exc = fut.exception()
+            if exc is None:
+                picks[key] = PlatePick(fut.result(), int(options.get("pick_seed", 0)), label)
+            else:  # the run's next acquisition may allow the pick
+                errors.setdefault(key, f"the run's three-point pick failed on {label}: {exc}")
+                start(key)
     return picks, {k: v for k, v in errors.items() if k not in picks}
+
+
+def _submit_here(fn: Callable, *args: Any) -> Future:
+    """``fn(*args)`` run now, in this process, as a finished future (its error kept in it)."""
+    fut: Future = Future()
+    try:
+        fut.set_result(fn(*args))
+    except Exception as exc:  # noqa: BLE001 - kept in the future, as a pool's would be
+        fut.set_exception(exc)
+    return fut
 
 
 #: What an assessment worker imports (preloaded by the fork server: _plenometry.processes)
 _WORKER_MODULES = ("metrology.batch", "metrology.pipeline", "metrology.io")
 
 
-def _run_local(tasks: list[tuple], workers: int, on_result: Callable[[dict], None]) -> list[dict]:
-    total = len(tasks)
+def _run_local(tasks: list[tuple], pool: Any, on_result: Callable[[dict], None]) -> list[dict]:
+    """The tasks on ``pool`` (None: here, one after the other), each result passed to ``on_result``."""
+    from concurrent.futures import as_completed
+
     results: list[dict] = []
-    if workers <= 1 or total <= 1:
+    if pool is None:
         for t in tasks:
             r = _assess_one(*t)
             results.append(r)
             on_result(r)
         return results
-    from concurrent.futures import ProcessPoolExecutor, as_completed
+    futs = [pool.submit(_assess_one, *t) for t in tasks]
+    for fut in as_completed(futs):
+        r = fut.result()
+        results.append(r)
+        on_result(r)
+    return results
+
+
+@contextlib.contextmanager
+def _local_pool(workers: int) -> Iterator[Any]:
+    """Worker processes for the picks and the assessments, or None for one worker."""
+    if workers <= 1:
+        yield None
+        return
+    from concurrent.futures import ProcessPoolExecutor
 
     from _plenometry.processes import worker_context
 
     # not a fork of this process (open3d/TBB and numba/OpenMP threads do not survive one): workers
     # forked from a server that has imported what they run, or spawned where there is none
-    ctx = worker_context(_WORKER_MODULES)
-    with ProcessPoolExecutor(max_workers=min(workers, total), mp_context=ctx) as pool:
-        futs = [pool.submit(_assess_one, *t) for t in tasks]
-        for fut in as_completed(futs):
-            r = fut.result()
-            results.append(r)
-            on_result(r)
-    return results
+    with ProcessPoolExecutor(max_workers=workers, mp_context=worker_context(_WORKER_MODULES)) as pool:
+        yield pool
 
 
 #: Address schemes of Dask distributed's communication layers.
@@ -585,35 +634,36 @@ def assess_files(
     opts = dict(assess_options or {})
     picks: dict[str, PlatePick] = {}
     pick_errors: dict[str, str] = {}
-    if "three_point" in meths:
-        given = opts.get("plate_pick")
-        if given is not None and not isinstance(given, PlatePick):
-            raise BatchError(
-                f"assess_options['plate_pick']: expected a metrology.PlatePick, got {type(given).__name__}"
-            )
+    given = opts.get("plate_pick") if "three_point" in meths else None
+    if given is not None and not isinstance(given, PlatePick):
+        raise BatchError(f"assess_options['plate_pick']: expected a metrology.PlatePick, got {type(given).__name__}")
+    opts.pop("plate_pick", None)
+    scans = _scan_tasks(files, labels)
+    n_workers = int(workers) if workers is not None else max(1, os.cpu_count() or 1)
+    local = scheduler is None and len(scans) > 1 and n_workers > 1
+    # the pool is started before the picks, which run on it: the runs' picks side by side, and the
+    # workers start (imports, compiled kernels) while this process would have picked alone
+    with _local_pool(min(n_workers, len(scans)) if local else 1) as pool:
         if given is not None:  # a stored pick, reused for every run
             picks = {_run_key(f, info): given for f in files}
-        else:
-            picks, pick_errors = _run_picks(files, labels, info, truth, opts)
-    opts.pop("plate_pick", None)
+        elif "three_point" in meths:
+            picks, pick_errors = _run_picks(files, labels, info, truth, opts, pool.submit if pool else None)
 
-    def task_options(f: Path, scan: int | None) -> dict:
-        key = _run_key(f, info)
-        extra = {} if scan is None else {"scan": scan}
-        if key in picks:
-            return {**opts, "plate_pick": picks[key], **extra}
-        return {**opts, "_plate_pick_error": pick_errors[key], **extra} if key in pick_errors else {**opts, **extra}
+        def task_options(f: Path, scan: int | None) -> dict:
+            key = _run_key(f, info)
+            extra = {} if scan is None else {"scan": scan}
+            if key in picks:
+                return {**opts, "plate_pick": picks[key], **extra}
+            if key in pick_errors:
+                return {**opts, "_plate_pick_error": pick_errors[key], **extra}
+            return {**opts, **extra}
 
-    tasks = [
-        (str(f), lab, truth, meths, reference_face, task_options(f, scan))
-        for f, lab, scan in _scan_tasks(files, labels)
-    ]
-    results, todo, on_done = _resume(tasks, journal, progress)
-    if todo and scheduler is not None:
-        results += _run_dask(todo, scheduler, on_done)
-    elif todo:
-        n = int(workers) if workers is not None else max(1, os.cpu_count() or 1)
-        results += _run_local(todo, n, on_done)
+        tasks = [(str(f), lab, truth, meths, reference_face, task_options(f, scan)) for f, lab, scan in scans]
+        results, todo, on_done = _resume(tasks, journal, progress)
+        if todo and scheduler is not None:
+            results += _run_dask(todo, scheduler, on_done)
+        elif todo:
+            results += _run_local(todo, pool, on_done)
     order = {t[1]: i for i, t in enumerate(tasks)}
     results.sort(key=lambda r: order[r["acquisition"]])
     face_frames, acq_rows, poses = [], [], {}

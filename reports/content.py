@@ -192,6 +192,9 @@ class RunTables:
         Maximum permissible error(s) for the verdict (None: no verdict).
     mpe_note : str
         How the MPE is labelled beside the verdict (e.g. the demo's "an example tolerance").
+    derived : dict
+        Results computed from the tables that several builders use, by name, computed once
+        (e.g. the acceptance figures: the first screen's verdict and the acceptance section).
     """
 
     root: Path
@@ -201,6 +204,7 @@ class RunTables:
     manifest: Mapping[str, Any] = field(default_factory=dict)
     mpe_mm: float | Mapping[str, float] | None = None
     mpe_note: str = ""
+    derived: dict = field(default_factory=dict, compare=False, repr=False)
 
     def table(self, name: str) -> pd.DataFrame | None:
         """``tables/<name>`` or None when the run has no such table."""

@@ -123,7 +123,17 @@ def _group_label(distance_mm: float, method: str) -> str:
 
 
 def acceptance(run: RunTables) -> Any:
-    """:func:`metrology.acceptance_figures` per distance × method (groups ``"450 mm · cad"``); None without rows."""
+    """:func:`metrology.acceptance_figures` per distance × method (groups ``"450 mm · cad"``); None without rows.
+
+    Computed once per run (``run.derived``): the first screen's verdict and the acceptance section
+    both read it, and it was 3 s of a full demo's report each time on a 2.0 GHz core.
+    """
+    if "acceptance" not in run.derived:
+        run.derived["acceptance"] = _acceptance(run)
+    return run.derived["acceptance"]
+
+
+def _acceptance(run: RunTables) -> Any:
     from metrology import acceptance_figures
 
     faces = _ok(run.faces)

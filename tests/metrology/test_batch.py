@@ -173,3 +173,29 @@ def test_three_point_picks_once_per_run_and_reuses_the_pick(exports, truth):
     assert abs(abs(float(z_axis @ stored.normal_camera)) - 1.0) < 1e-12
     with pytest.raises(BatchError, match="plate_pick"):
         assess_files([exports], truth, methods="three_point", workers=1, assess_options={"plate_pick": "pick.json"})
+
+
+def test_the_runs_picks_on_workers_equal_the_serial_ones_and_fall_back_past_a_refusing_file(exports, truth, tmp_path):
+    # two runs (two folders); run "a" begins with a corrupt file, so its pick must come from its
+    # second file, exactly as the serial picks do, while run "b" picks its first
+    from concurrent.futures import ProcessPoolExecutor
+
+    from _plenometry.processes import worker_context
+    from metrology.batch import _run_picks
+
+    files, labels = [], []
+    for run, names in (("a", ["d450mm_002b", "d450mm_002", "d450mm_003"]), ("b", ["d450mm_003", "d450mm_001"])):
+        (tmp_path / run).mkdir()
+        for name in names:
+            dst = tmp_path / run / f"{name}.pcd"
+            dst.write_bytes((exports / f"{name}.pcd").read_bytes())
+            files.append(dst)
+            labels.append(f"{run}/{name}")
+    serial = _run_picks(files, labels, {}, truth, FAST)
+    with ProcessPoolExecutor(2, mp_context=worker_context()) as pool:
+        pooled = _run_picks(files, labels, {}, truth, FAST, pool.submit)
+    assert serial[1] == pooled[1] == {}  # every run got a pick
+    assert {k: p.source for k, p in serial[0].items()} == {k: p.source for k, p in pooled[0].items()}
+    assert sorted(p.source for p in pooled[0].values()) == ["a/d450mm_002", "b/d450mm_003"]
+    for key, pick in serial[0].items():
+        np.testing.assert_array_equal(pooled[0][key].points_camera_mm, pick.points_camera_mm)
