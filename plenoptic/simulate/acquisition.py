@@ -150,6 +150,18 @@ class TrueView:
             self._cache[key] = _contrast_field(self.surface_xy_mm, scale_mm, texture_seed)
         return self._cache[key]
 
+    def preload_contrast(self, scale_mm: float, texture_seed: int, field_values: np.ndarray) -> None:
+        """Take a contrast field computed elsewhere (another process's :meth:`contrast` of this view).
+
+        Raises ValueError when ``field_values`` is not one finite value per hit (M,).
+        """
+        c = np.asarray(field_values, dtype=np.float64)
+        if c.shape != self.v.shape or not np.isfinite(c).all():
+            raise ValueError(
+                f"field_values: expected {self.v.shape[0]} finite values (one per hit), got shape {c.shape}"
+            )
+        self._cache[("contrast", float(scale_mm), int(texture_seed))] = c
+
 
 def _pixel_grid(model: Any, stride: int) -> tuple[np.ndarray, np.ndarray]:
     w, h = (int(s) for s in model.sensor_size_px)

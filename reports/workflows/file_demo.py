@@ -371,13 +371,20 @@ _VIEW_ARRAYS = ("board_from_camera", "points_mm", "x_px", "y_px", "v", "surface_
 _VIEWS: dict[str, Any] = {}
 
 
-def _save_view(view: Any, folder: Path) -> Path:
-    """A ray-cast view as ``.npy`` files (exact float64): rendered once, read by every worker."""
+def _save_view(view: Any, folder: Path, texture: tuple[float, int] | None = None) -> Path:
+    """A ray-cast view as ``.npy`` files (exact float64): rendered once, read by every worker.
+
+    ``texture`` ``(scale_mm, seed)``: the print's contrast field at the hits is saved too (the
+    parent computed it for the total-focus image; each worker computed it again, 1.3 s a time).
+    """
     folder.mkdir(parents=True, exist_ok=True)
     for name in _VIEW_ARRAYS:
         np.save(folder / f"{name}.npy", np.asarray(getattr(view, name)))
-    counts = {"n_rays": int(view.n_rays), "n_unmappable": int(view.n_unmappable)}
-    (folder / "counts.json").write_text(json.dumps(counts))
+    meta = {"n_rays": int(view.n_rays), "n_unmappable": int(view.n_unmappable)}
+    if texture is not None:
+        np.save(folder / "contrast.npy", view.contrast(*texture))
+        meta["texture"] = [float(texture[0]), int(texture[1])]
+    (folder / "counts.json").write_text(json.dumps(meta))
     return folder
 
 
@@ -388,7 +395,12 @@ def _load_view(folder: Path) -> Any:
     if key not in _VIEWS:
         _VIEWS.clear()  # one view at a time: the chunks come a distance after the other
         arrays = {name: np.load(folder / f"{name}.npy") for name in _VIEW_ARRAYS}
-        _VIEWS[key] = TrueView(**arrays, **json.loads((folder / "counts.json").read_text()))
+        meta = json.loads((folder / "counts.json").read_text())
+        texture = meta.pop("texture", None)
+        view = TrueView(**arrays, **meta)
+        if texture is not None:
+            view.preload_contrast(float(texture[0]), int(texture[1]), np.load(folder / "contrast.npy"))
+        _VIEWS[key] = view
     return _VIEWS[key]
 
 
@@ -576,9 +588,10 @@ def demo_files(
                 "capture_spawn_key": list(cap.spawn_key),
             }
             view = render_truth(camera, truth, board_pose(truth, dist, tilt_x_rad=tilt[0], tilt_y_rad=tilt[1]))
-            views[k] = _save_view(view, Path(tmp) / f"view{k}")
             names = [maps_dir / f"d{dist:g}mm_{i + 1:03d}_total_focus.png" for i in range(n_acq)]
             _write_total_focus(camera, view, texture_seed, names)
+            texture = (camera.dropout_scale_mm, texture_seed) if camera.dropout > 0 else None
+            views[k] = _save_view(view, Path(tmp) / f"view{k}", texture)
             seeds[k] = _draw_seeds(np.random.default_rng(cap), n_acq)  # as acquire draws them, in order
             del view
         # 2. per distance, once calibrated: acquisitions -> depth maps -> project, in chunks over the workers

@@ -129,3 +129,21 @@ def test_the_files_are_those_of_the_run_in_one_process(run, tmp_path):
         if rel.name in ("manifest.json", "camera.toml"):
             a, b = a.replace(str(out).encode(), b"OUT"), b.replace(str(tmp_path).encode(), b"OUT")
         assert a == b, rel
+
+
+def test_a_saved_view_carries_the_contrast_field_the_workers_would_compute(tmp_path):
+    from plenoptic import board_pose, render_truth, thesis_camera
+    from reports.workflows.file_demo import _load_view, _save_view
+    from targets import board_truth
+
+    camera = thesis_camera(pixel_stride=16)
+    truth = board_truth()
+    view = render_truth(camera, truth, board_pose(truth, 450.0))
+    texture = (camera.dropout_scale_mm, 12345)
+    folder = _save_view(view, tmp_path / "view", texture)
+    loaded = _load_view(folder)
+    fresh = render_truth(camera, truth, board_pose(truth, 450.0))  # its own cache: computed anew
+    np.testing.assert_array_equal(loaded.contrast(*texture), fresh.contrast(*texture))
+    np.testing.assert_array_equal(loaded.v, view.v)
+    with pytest.raises(ValueError, match="field_values"):
+        fresh.preload_contrast(*texture, np.zeros(3))
