@@ -543,13 +543,14 @@ class _Side:
 def _side_phase(
     batch: Any, sim: _Simulated, camera: Any, truth: Any, sc: dict, config: DemoConfig, prog: ProgressFn
 ) -> _Side:
-    """The work between the assessment and the report, side by side: the statistical comparison
-    of the runs and the re-calibrated runs in two fresh workers, while this process computes the
-    uncertainty budget, draws its figure and the E_n render, and samples the deviation map.
+    """The work between the assessment and the report, side by side.
 
-    Each part depends on the assessment alone, not on another part, so the report is the one the
-    serial order gave. They ran one after the other before (32 s of 198 s on a 2.0 GHz 2-core
-    machine), and the second core waited.
+    Two fresh workers take the statistical comparison of the runs, the re-calibrated runs and
+    the deviation map's sample; this process computes the uncertainty budget, then draws its
+    figure while a thread waits for the E_n render (a child process). Each part depends on the
+    assessment alone, not on another part, so the report is the one the serial order gave. They
+    ran one after the other before (32 s of 198 s on a 2.0 GHz 2-core machine), the second core
+    waiting.
     """
     from reports.workflows.deviation import deviation_sample
     from reports.workflows.pool import worker_pool
@@ -565,14 +566,21 @@ def _side_phase(
             prog("recalibrated runs", 0, 1)
         recal = pool.submit(_recalibrated_tables, config, sc)
         comparison = pool.submit(_comparison_tables, compared, camera)
+        deviation = pool.submit(deviation_sample, batch.acquisitions, truth)
         side.unc = _demo_uncertainty(batch, sim, camera, truth, sc, config, prog)
         if side.unc is not None and len(side.unc.run):
+            from concurrent.futures import ThreadPoolExecutor
+
             from reports.uncertainty_report import budget_figure
             from reports.workflows.deviation import en_face_render
 
-            side.budget_figure = budget_figure(side.unc.run)
-            side.en_png = en_face_render(side.unc.run, truth)
-        side.deviation = deviation_sample(batch.acquisitions, truth)
+            # the E_n render is a child process (pyvista off screen): waited for on a thread
+            # while this one draws the budget figure
+            with ThreadPoolExecutor(1) as thread:
+                en_png = thread.submit(en_face_render, side.unc.run, truth)
+                side.budget_figure = budget_figure(side.unc.run)
+                side.en_png = en_png.result()
+        side.deviation = deviation.result()
         side.recal = recal.result()
         if config.recalibrated_runs:
             prog("recalibrated runs", 1, 1)
