@@ -166,22 +166,32 @@ def figure_view(figure: ReportFigure, root: Path, write: Callable | None = None,
     }
 
 
-def slot_views(content: Sequence[ReportContent], root: Path, write: Callable | None = None) -> list[dict]:
-    """Non-empty slots in page order: ``{slot, title, blocks}``; each block with its views."""
+def draw_figures(figures: Sequence[ReportFigure]) -> dict[int, tuple[bytes, bytes]]:
+    """Every figure given as a drawing function, drawn at once (in parallel: :func:`reports.drawing.draw_all`).
+
+    Returns (PNG, SVG) bytes by ``id`` of the figure, for :func:`figure_view` and :func:`slot_views`.
+    """
+    from reports.drawing import draw_all
+
+    pending = [f for f in figures if callable(f.source) and not hasattr(f.source, "png")]
+    return dict(zip(map(id, pending), draw_all([f.source for f in pending])))
+
+
+def slot_views(
+    content: Sequence[ReportContent],
+    root: Path,
+    write: Callable | None = None,
+    drawn: dict[int, tuple[bytes, bytes]] | None = None,
+) -> list[dict]:
+    """Non-empty slots in page order: ``{slot, title, blocks}``; each block with its views.
+
+    ``drawn``: the figures drawn already (:func:`draw_figures`); the others are drawn here, at once.
+    """
     by_slot: dict[str, list[ReportContent]] = {s: [] for s in SLOTS}
     for c in content:
         by_slot[c.slot].append(c)
-    # every drawing function at once (in parallel: reports.drawing), then laid out in order
-    from reports.drawing import draw_all
-
-    pending = [
-        f
-        for cs in by_slot.values()
-        for c in cs
-        for f in c.figures
-        if callable(f.source) and not hasattr(f.source, "png")
-    ]
-    drawn = dict(zip(map(id, pending), draw_all([f.source for f in pending])))
+    drawn = dict(drawn or {})
+    drawn.update(draw_figures([f for c in content for f in c.figures if id(f) not in drawn]))
     out = []
     for slot in SLOTS:
         blocks = sorted(by_slot[slot], key=lambda c: c.order)

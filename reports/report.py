@@ -28,7 +28,7 @@ import pandas as pd
 
 from _plenometry import atomic_write_bytes, jsonable, sha256_file
 from reports.content import Builder, ReportContent, RunTables
-from reports.layout import figure_view, slot_views, table_view
+from reports.layout import draw_figures, figure_view, slot_views, table_view
 
 __all__ = [
     "ReportError",
@@ -380,9 +380,13 @@ def render_report(
 
     meta = dict(run.manifest.get("report") or {})
     first = first_screen(run)
-    views = slot_views(build_content(run, builders), out, write)
+    content = build_content(run, builders)
+    # the first screen's board picture is drawn with the sections' figures, on the same workers
+    heat = [first["heatmap"]] if first["heatmap"] is not None else []
+    drawn = draw_figures(heat + [f for c in content for f in c.figures])
+    views = slot_views(content, out, write, drawn)
     if first["heatmap"] is not None:
-        first["heatmap"] = figure_view(first["heatmap"], out, write)
+        first["heatmap"] = figure_view(first["heatmap"], out, write, drawn.get(id(first["heatmap"])))
     first["headline"] = table_view(first["headline"])
     html = _render_html(
         {
