@@ -122,12 +122,21 @@ def heatmap_figure(
     ncols = ncols or len(panels)
     nrows = int(np.ceil(len(panels) / ncols))
     n_r, n_c = grids[0].shape
-    fig, axes = plt.subplots(
-        nrows,
-        ncols,
-        figsize=(panel_width_in * ncols + 0.6, panel_width_in * n_r / n_c * nrows + 0.5),
-        squeeze=False,
-        constrained_layout=True,
+    width_in, height_in = panel_width_in * ncols + 0.6, panel_width_in * n_r / n_c * nrows + 0.5
+    fig, axes = plt.subplots(nrows, ncols, figsize=(width_in, height_in), squeeze=False)
+    # a fixed layout in inches from the known font sizes (tick labels 6 pt, titles 9 pt, the colour
+    # bar's 7-8 pt): constrained layout measured every cell value and tick label of every panel
+    # to find the same margins. The colour bar gets the right-hand 0.75 in.
+    left_in, right_in, top_in, bottom_in, gap_x_in, gap_y_in = 0.3, 0.75, 0.26, 0.22, 0.3, 0.42
+    slot_w = (width_in - left_in - right_in - gap_x_in * (ncols - 1)) / ncols
+    slot_h = (height_in - top_in - bottom_in - gap_y_in * (nrows - 1)) / nrows
+    fig.subplots_adjust(
+        left=left_in / width_in,
+        right=1 - right_in / width_in,
+        bottom=bottom_in / height_in,
+        top=1 - top_in / height_in,
+        wspace=gap_x_in / slot_w,
+        hspace=gap_y_in / slot_h,
     )
     for k, ax in enumerate(axes.flat):
         if k >= len(panels):
@@ -143,7 +152,16 @@ def heatmap_figure(
         ax.set_xticks(range(n_c), [f"c{j}" for j in range(n_c)], fontsize=6)
         ax.set_yticks(range(n_r), [f"r{i}" for i in range(n_r)], fontsize=6)
         ax.tick_params(length=0)
-    cb = fig.colorbar(im, ax=axes, shrink=0.85, pad=0.02)
+    bar_h = 0.85 * (height_in - top_in - bottom_in)
+    cax = fig.add_axes(
+        (
+            (width_in - right_in + 0.1) / width_in,
+            (height_in - bar_h) / 2 / height_in,
+            0.12 / width_in,
+            bar_h / height_in,
+        )
+    )
+    cb = fig.colorbar(im, cax=cax)
     cb.set_label(label, fontsize=8)
     cb.ax.tick_params(labelsize=7)
     return fig
@@ -201,12 +219,24 @@ def forest_figure(pairs: Sequence[tuple[str, pd.DataFrame]], *, alpha: float = 0
     ncols = max(1, min(ncols, len(pairs)))
     nrows = int(np.ceil(len(pairs) / ncols))
     n_items = max(len(t) for _, t in pairs)
-    fig, axes = plt.subplots(
-        nrows,
-        ncols,
-        figsize=(2.2 * ncols, (0.5 + 0.065 * n_items) * nrows + 0.3),
-        squeeze=False,
-        constrained_layout=True,
+    width_in, height_in = 2.2 * ncols, (0.5 + 0.065 * n_items) * nrows + 0.3
+    fig, axes = plt.subplots(nrows, ncols, figsize=(width_in, height_in), squeeze=False)
+    # a fixed layout from the known font sizes, in inches: constrained layout measured every tick
+    # label of every panel to find the same margins (half of a 45-panel figure's drawing time).
+    # Left: the longest face name at 4.5 pt (a glyph is at most ~0.65 em wide); between rows: the
+    # x tick labels (6 pt) and the next title (6.5 pt), each with its pad.
+    longest = max((len(str(x)) for _, t in pairs for x in t["item"]), default=1)
+    left_in = 0.12 + 0.65 * longest * 4.5 / 72
+    gap_x_in, gap_y_in, top_in, bottom_in, right_in = 0.18, 0.42, 0.22, 0.5, 0.08
+    ax_w = (width_in - left_in - right_in - gap_x_in * (ncols - 1)) / ncols
+    ax_h = (height_in - top_in - bottom_in - gap_y_in * (nrows - 1)) / nrows
+    fig.subplots_adjust(
+        left=left_in / width_in,
+        right=1 - right_in / width_in,
+        bottom=bottom_in / height_in,
+        top=1 - top_in / height_in,
+        wspace=gap_x_in / ax_w,
+        hspace=gap_y_in / ax_h,
     )
     for k, ax in enumerate(axes.flat):
         if k >= len(pairs):
@@ -215,7 +245,7 @@ def forest_figure(pairs: Sequence[tuple[str, pd.DataFrame]], *, alpha: float = 0
         _forest_panel(ax, pairs[k][1], pairs[k][0], alpha, labels=k % ncols == 0)
     handles = {h.get_label(): h for ax in axes.flat for h in ax.get_lines() if not h.get_label().startswith("_")}
     fig.legend(list(handles.values()), list(handles), loc="lower right", fontsize=6, frameon=False)
-    fig.supxlabel("difference B − A [mm]", fontsize=7)
+    fig.supxlabel("difference B − A [mm]", fontsize=7, y=0.12 / height_in, va="bottom")
     return fig
 
 
