@@ -25,7 +25,7 @@ import numpy as np
 from metrology.align import register_to_cad
 from metrology.faces import sample_board_surface
 from metrology.pipeline import initial_pose
-from metrology.transforms import apply_transform, rigid_transform
+from metrology.transforms import apply_transform, rigid_transform, rot_x, rot_y, rot_z
 from targets import board_truth
 
 RESULTS = Path(__file__).resolve().parent / "results"
@@ -34,19 +34,11 @@ SIGMA_MM = 0.3
 LIMITS = (2, 5, 10, 15, 30, 60)
 
 
-def _rot(axis: int, a: float) -> np.ndarray:
-    c, s = np.cos(a), np.sin(a)
-    i, j = [k for k in range(3) if k != axis]
-    r = np.eye(3)
-    r[i, i], r[i, j], r[j, i], r[j, j] = c, -s, s, c
-    return r
-
-
 def main() -> int:
     truth = board_truth()
     spec = truth.spec
     rng = np.random.default_rng(0)
-    r = _rot(0, np.pi + 0.15) @ _rot(1, -0.1) @ _rot(2, 0.3)
+    r = rot_x(np.pi + 0.15) @ rot_y(-0.1) @ rot_z(0.3)  # the pose of bench_metrology
     centre = np.array([spec.plate_size_x_mm / 2, spec.plate_size_y_mm / 2, truth.plate_top_z_mm])
     cam_from_board = rigid_transform(r, np.array([0, 0, 450.0]) - r @ centre)
     cloud = apply_transform(cam_from_board, sample_board_surface(truth, N_POINTS, rng=1))

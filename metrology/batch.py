@@ -429,9 +429,9 @@ def _run_picks(
     running: dict[Future, tuple[str, str]] = {}
 
     def start(key: str) -> None:
-        for f, label in remaining[key]:
-            running[submit(_pick_one, str(f), truth, options)] = (key, label)
-            return
+        nxt = next(remaining[key], None)
+        if nxt is not None:
+            running[submit(_pick_one, str(nxt[0]), truth, options)] = (key, nxt[1])
 
     for key in members:
         start(key)

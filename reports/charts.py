@@ -71,12 +71,9 @@ def _cell_text(ax: Any, grid: np.ndarray, norm: Any, cmap: Any, fmt: str, fontsi
         if np.isfinite(v):
             r, g, b, _ = cmap(norm(v))
             light = 0.299 * r + 0.587 * g + 0.114 * b > 0.55  # luminance: dark text on light cells
-            t = ax.text(
+            ax.text(
                 j, i, format(v, fmt), ha="center", va="center", fontsize=fontsize, color="#111" if light else "#fff"
             )
-            # inside its cell, so it cannot move the layout: left out of constrained layout's
-            # extent pass, which measured every cell's text again (a third of a 10-panel map's time)
-            t.set_in_layout(False)
 
 
 def _outline(ax: Any, grid: np.ndarray, limit: float) -> None:
@@ -85,6 +82,31 @@ def _outline(ax: Any, grid: np.ndarray, limit: float) -> None:
     for (i, j), v in np.ndenumerate(grid):
         if np.isfinite(v) and abs(v) > limit:
             ax.add_patch(Rectangle((j - 0.45, i - 0.45), 0.9, 0.9, fill=False, edgecolor="#000", lw=1.1))
+
+
+def _fixed_layout(
+    fig: Any, nrows: int, ncols: int, margins_in: tuple[float, float, float, float], gaps_in: tuple[float, float]
+) -> None:
+    """Place an ``nrows`` × ``ncols`` subplot grid with margins and gaps in inches.
+
+    ``margins_in`` = (left, right, top, bottom), ``gaps_in`` = (between columns, between rows).
+    The charts know their font sizes, so their margins are fixed; constrained layout measured
+    every tick label and cell value of every panel to find the same ones (half of a 45-panel
+    figure's drawing time).
+    """
+    width_in, height_in = fig.get_size_inches()
+    left, right, top, bottom = margins_in
+    gap_x, gap_y = gaps_in
+    slot_w = (width_in - left - right - gap_x * (ncols - 1)) / ncols
+    slot_h = (height_in - top - bottom - gap_y * (nrows - 1)) / nrows
+    fig.subplots_adjust(
+        left=left / width_in,
+        right=1 - right / width_in,
+        bottom=bottom / height_in,
+        top=1 - top / height_in,
+        wspace=gap_x / slot_w,
+        hspace=gap_y / slot_h,
+    )
 
 
 def heatmap_figure(
@@ -124,20 +146,9 @@ def heatmap_figure(
     n_r, n_c = grids[0].shape
     width_in, height_in = panel_width_in * ncols + 0.6, panel_width_in * n_r / n_c * nrows + 0.5
     fig, axes = plt.subplots(nrows, ncols, figsize=(width_in, height_in), squeeze=False)
-    # a fixed layout in inches from the known font sizes (tick labels 6 pt, titles 9 pt, the colour
-    # bar's 7-8 pt): constrained layout measured every cell value and tick label of every panel
-    # to find the same margins. The colour bar gets the right-hand 0.75 in.
-    left_in, right_in, top_in, bottom_in, gap_x_in, gap_y_in = 0.3, 0.75, 0.26, 0.22, 0.3, 0.42
-    slot_w = (width_in - left_in - right_in - gap_x_in * (ncols - 1)) / ncols
-    slot_h = (height_in - top_in - bottom_in - gap_y_in * (nrows - 1)) / nrows
-    fig.subplots_adjust(
-        left=left_in / width_in,
-        right=1 - right_in / width_in,
-        bottom=bottom_in / height_in,
-        top=1 - top_in / height_in,
-        wspace=gap_x_in / slot_w,
-        hspace=gap_y_in / slot_h,
-    )
+    # tick labels 6 pt, titles 9 pt; the colour bar (7-8 pt) gets the right-hand 0.75 in
+    right_in, top_in, bottom_in = 0.75, 0.26, 0.22
+    _fixed_layout(fig, nrows, ncols, (0.3, right_in, top_in, bottom_in), (0.3, 0.42))
     for k, ax in enumerate(axes.flat):
         if k >= len(panels):
             ax.axis("off")
@@ -221,23 +232,10 @@ def forest_figure(pairs: Sequence[tuple[str, pd.DataFrame]], *, alpha: float = 0
     n_items = max(len(t) for _, t in pairs)
     width_in, height_in = 2.2 * ncols, (0.5 + 0.065 * n_items) * nrows + 0.3
     fig, axes = plt.subplots(nrows, ncols, figsize=(width_in, height_in), squeeze=False)
-    # a fixed layout from the known font sizes, in inches: constrained layout measured every tick
-    # label of every panel to find the same margins (half of a 45-panel figure's drawing time).
-    # Left: the longest face name at 4.5 pt (a glyph is at most ~0.65 em wide); between rows: the
-    # x tick labels (6 pt) and the next title (6.5 pt), each with its pad.
+    # left: the longest face name at 4.5 pt (a glyph is at most ~0.65 em wide); between rows: the
+    # x tick labels (6 pt) and the next title (6.5 pt), each with its pad
     longest = max((len(str(x)) for _, t in pairs for x in t["item"]), default=1)
-    left_in = 0.12 + 0.65 * longest * 4.5 / 72
-    gap_x_in, gap_y_in, top_in, bottom_in, right_in = 0.18, 0.42, 0.22, 0.5, 0.08
-    ax_w = (width_in - left_in - right_in - gap_x_in * (ncols - 1)) / ncols
-    ax_h = (height_in - top_in - bottom_in - gap_y_in * (nrows - 1)) / nrows
-    fig.subplots_adjust(
-        left=left_in / width_in,
-        right=1 - right_in / width_in,
-        bottom=bottom_in / height_in,
-        top=1 - top_in / height_in,
-        wspace=gap_x_in / ax_w,
-        hspace=gap_y_in / ax_h,
-    )
+    _fixed_layout(fig, nrows, ncols, (0.12 + 0.65 * longest * 4.5 / 72, 0.08, 0.22, 0.5), (0.18, 0.42))
     for k, ax in enumerate(axes.flat):
         if k >= len(pairs):
             ax.axis("off")
