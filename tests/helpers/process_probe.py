@@ -5,7 +5,27 @@ from __future__ import annotations
 import os
 import sys
 
+_THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_NUM_THREADS")
+
 
 def probe(names: list[str]) -> dict:
-    """``{"loaded": {name: already imported?}, "ppid": parent pid, "pid": pid}``."""
-    return {"loaded": {n: n in sys.modules for n in names}, "ppid": os.getppid(), "pid": os.getpid()}
+    """``{"loaded": {name: already imported?}, "ppid": parent pid, "pid": pid, "env": thread variables,
+    "threads_before"/"threads_after": this process's threads around a BLAS product, "numba_threads"}``."""
+    loaded = {n: n in sys.modules for n in names}
+    import numba
+    import numpy as np
+
+    a = np.random.default_rng(0).random((400, 400))
+    before = len(os.listdir("/proc/self/task")) if os.path.isdir("/proc/self/task") else -1
+    for _ in range(3):
+        a = a @ a / 400.0  # large enough for OpenBLAS to hand it to its threads, if it has any
+    after = len(os.listdir("/proc/self/task")) if os.path.isdir("/proc/self/task") else -1
+    return {
+        "loaded": loaded,
+        "ppid": os.getppid(),
+        "pid": os.getpid(),
+        "env": {k: os.environ.get(k) for k in _THREAD_VARS},
+        "threads_before": before,
+        "threads_after": after,
+        "numba_threads": int(numba.config.NUMBA_NUM_THREADS),
+    }
