@@ -367,28 +367,36 @@ def acquire(
         low = c < thr
         n_drop = int(np.count_nonzero(low & keep))
         keep &= ~low
-    pts = np.asarray(conv.to_metric(view.x_px[keep], view.y_px[keep], v[keep]), dtype=np.float64)
-    flagged = ~np.all(np.isfinite(pts), axis=1)
-    pts = pts[~flagged]
+    # the kept hits by index, gathered once per array (a 2-MP view has ~1 M hits; every boolean
+    # mask or temporary of that size is a pass over memory, and this ran 0.6 s an acquisition)
+    sel = np.flatnonzero(keep)
+    pts = np.asarray(conv.to_metric(view.x_px[sel], view.y_px[sel], v[sel]), dtype=np.float64)
+    # rows finite column by column (np.isfinite(pts).all(axis=1) is several times slower)
+    flagged = ~(np.isfinite(pts[:, 0]) & np.isfinite(pts[:, 1]) & np.isfinite(pts[:, 2]))
+    n_flagged = int(np.count_nonzero(flagged))
+    if n_flagged:
+        pts, sel = pts[~flagged], sel[~flagged]
     if (camera.noise_floor_mm > 0 or camera.correlated_noise_mm > 0) and len(pts):
-        dirs = view.ray_dirs[keep][~flagged]
         along = np.zeros(len(pts))
         if camera.noise_floor_mm > 0:
             along += g.standard_normal(len(pts)) * camera.noise_floor_mm
         if camera.correlated_noise_mm > 0:
             corr = camera.correlation_px or camera.micro_lens_diameter_px
-            sel = np.flatnonzero(keep)[~flagged]
             along += camera.correlated_noise_mm * _correlated_field(
                 view.x_px[sel], view.y_px[sel], tuple(camera.model.sensor_size_px), corr, g
             )
-        pts = pts + dirs * along[:, None]
+        dirs = view.ray_dirs[sel]  # a copy (fancy indexing): scaled in place, then added in place
+        dirs *= along[:, None]
+        if not pts.flags.writeable:  # to_metric's own new array is; a duck-typed model's may not be
+            pts = pts.copy()
+        pts += dirs
     counts = {
         "n_rays": view.n_rays,
         "n_hits": n_hits + view.n_unmappable,
         "n_unmappable": view.n_unmappable,
         "n_below_min_v": int(np.count_nonzero(below)),
         "n_dropout": n_drop,
-        "n_flagged": int(np.count_nonzero(flagged)),
+        "n_flagged": n_flagged,
         "n_points": int(len(pts)),
     }
     return Acquisition(points_mm=pts, board_from_camera=view.board_from_camera.copy(), seed=seed, counts=counts)

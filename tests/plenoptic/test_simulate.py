@@ -343,3 +343,40 @@ def test_an_acquisition_from_its_drawn_seed_is_the_one_its_generator_gives(truth
     # and a different seed is a different acquisition (the noise is drawn from it)
     other = acquire(cam, view, cam.model, seed=from_gen.seed + 1)
     assert not np.array_equal(other.points_mm, from_gen.points_mm)
+
+
+class _FlagEveryFifth:
+    """A duck-typed model: the camera's conversion with every fifth kept hit flagged (NaN) and a
+    read-only result, as a user's model may hand back."""
+
+    def __init__(self, model):
+        self.model = model
+
+    def to_metric(self, x_px, y_px, v):
+        pts = np.array(self.model.to_metric(x_px, y_px, v))
+        pts[::5] = np.nan
+        pts.flags.writeable = False
+        return pts
+
+
+def test_range_noise_moves_each_kept_point_along_its_own_ray_when_hits_are_flagged(truth):
+    from plenoptic import thesis_camera
+    from plenoptic.simulate import acquire
+
+    # range noise only (no virtual-depth noise, no dropout): a point moves along its own ray, so a
+    # noise or ray direction given to the wrong hit after the flagged rows left shows as a point off it
+    cam = thesis_camera(pixel_stride=8).replace(sigma_px=0.0, dropout=0.0, noise_floor_mm=0.5, correlated_noise_mm=0.3)
+    view = render_truth(cam, truth, board_pose(truth, 600.0))
+    model = _FlagEveryFifth(cam.model)
+    acq = acquire(cam, view, model, seed=7)
+    kept = np.ones(view.v.size, dtype=bool)
+    kept[::5] = False
+    assert acq.counts["n_flagged"] == view.v.size - kept.sum()
+    assert acq.points_mm.shape == (kept.sum(), 3)
+    exact = np.asarray(cam.model.to_metric(view.x_px, view.y_px, view.v))[kept]
+    dirs = view.ray_dirs[kept]
+    moved = acq.points_mm - exact
+    along = np.einsum("ij,ij->i", moved, dirs)
+    across = np.linalg.norm(moved - along[:, None] * dirs, axis=1)
+    assert np.std(along) > 0.3  # the noise is there (0.5 mm floor + 0.3 mm correlated field)
+    assert np.max(across) < 1e-9 * (1 + np.max(np.abs(exact)))  # and only along each point's ray: rounding
