@@ -401,30 +401,52 @@ def aggregate(faces_df: pd.DataFrame, by: tuple[str, ...] | list[str] | None = N
     if "status" in df:
         df = df[df["status"].astype(str) == "ok"]
     has_rel = {"relative_mm", "relative_truth_mm"} <= set(df.columns)
-    rows = [_aggregate_group(dict(zip(keys, key)), g, has_rel) for key, g in df.groupby(keys, sort=True, dropna=False)]
-    return pd.DataFrame(rows) if rows else pd.DataFrame(columns=keys + AGGREGATE_COLUMNS)
+    if not len(df):
+        return pd.DataFrame(columns=keys + AGGREGATE_COLUMNS)
+    # each group's rows by position, in the table's order (what iterating the groupby gives),
+    # with the columns converted once: the per-group DataFrame and Series of that iteration cost
+    # 2.4 ms a group (1.2 s for the demo's 490), the same numpy reductions on slices far less
+    codes = df.groupby(keys, sort=True, dropna=False).ngroup().to_numpy()
+    order = np.argsort(codes, kind="stable")
+    starts = np.flatnonzero(np.r_[True, np.diff(codes[order]) != 0])
+    groups = np.split(order, starts[1:])
+    key_rows = df[keys].iloc[order[starts]].itertuples(index=False, name=None)
+    cols = {
+        "mean": df["mean_mm"].to_numpy(dtype=float),
+        "truth": df["truth_mm"].astype(float).to_numpy(),
+        "std": df["std_mm"].to_numpy(dtype=float),
+        "acq": pd.factorize(df["acquisition"])[0],  # -1 for a missing label (nunique skips it)
+        "alias": df["alias"].to_numpy() if "alias" in df else None,
+        "n": df["n"].to_numpy(dtype=float) if "n" in df else None,
+    }
+    if has_rel:
+        cols["rel_truth"] = df["relative_truth_mm"].astype(float).to_numpy()
+        cols["rel"] = df["relative_mm"].to_numpy(dtype=float)
+    rows = [_aggregate_group(dict(zip(keys, key)), cols, idx, has_rel) for key, idx in zip(key_rows, groups)]
+    return pd.DataFrame(rows)
 
 
-def _aggregate_group(row: dict, g: pd.DataFrame, has_rel: bool) -> dict:
-    """One row of :func:`aggregate` from the rows ``g`` of one group."""
-    means = g["mean_mm"].to_numpy(dtype=float)
-    truth = float(g["truth_mm"].astype(float).iloc[0])
-    row["alias"] = str(g["alias"].iloc[0]) if "alias" in g else ""
-    row["n_acquisitions"] = int(g["acquisition"].nunique())
+def _aggregate_group(row: dict, cols: dict, idx: np.ndarray, has_rel: bool) -> dict:
+    """One row of :func:`aggregate` from the rows ``idx`` (positions, table order) of one group."""
+    means = cols["mean"][idx]
+    truth = float(cols["truth"][idx[0]])
+    row["alias"] = str(cols["alias"][idx[0]]) if cols["alias"] is not None else ""
+    acq = cols["acq"][idx]
+    row["n_acquisitions"] = int(np.unique(acq[acq >= 0]).size)
     row["truth_mm"] = truth
     row["mean_mm"] = float(np.mean(means))
     row["error_mm"] = row["mean_mm"] - truth
     if has_rel:
-        rt = float(g["relative_truth_mm"].astype(float).iloc[0])
-        rm = float(np.mean(g["relative_mm"].to_numpy(dtype=float)))
+        rt = float(cols["rel_truth"][idx[0]])
+        rm = float(np.mean(cols["rel"][idx]))
         row.update(relative_truth_mm=rt, relative_mm=rm, relative_error_mm=rm - rt)
     else:
         row.update(relative_truth_mm=np.nan, relative_mm=np.nan, relative_error_mm=np.nan)
     row["repeatability_mm"] = float(np.std(means, ddof=1)) if len(means) > 1 else np.nan
     row["range_mm"] = float(np.ptp(means))
-    stds = g["std_mm"].to_numpy(dtype=float)
+    stds = cols["std"][idx]
     row["std_mm"] = float(np.mean(stds))
     row["std_min_mm"] = float(np.min(stds))
     row["std_max_mm"] = float(np.max(stds))
-    row["n_points"] = float(np.mean(g["n"].to_numpy(dtype=float))) if "n" in g else np.nan
+    row["n_points"] = float(np.mean(cols["n"][idx])) if cols["n"] is not None else np.nan
     return row

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 import pandas as pd
 import pytest
 
@@ -105,3 +106,23 @@ def test_missing_columns_raise_naming_them():
         aggregate(_hand_frame().drop(columns="acquisition"))
     with pytest.raises(StatsError, match=r"\['std_mm'\]"):
         aggregate(_hand_frame().drop(columns="std_mm"))
+
+
+def test_a_missing_distance_is_its_own_group_and_a_missing_label_no_acquisition():
+    df = _hand_frame()
+    unknown = df.assign(distance_mm=np.nan, mean_mm=df["mean_mm"] + 2.0)
+    unknown.loc[unknown.index[0], "acquisition"] = None  # an unlabelled row still counts in the means
+    # the two runs interleaved row by row: a group's rows are found wherever they are in the table
+    mixed = pd.concat([df, unknown]).sort_index(kind="stable").reset_index(drop=True)
+    agg = aggregate(mixed)
+    assert len(agg) == 4 and agg["distance_mm"].isna().sum() == 2  # NaN keys kept, sorted last
+    assert agg["distance_mm"].iloc[:2].tolist() == [450.0, 450.0]
+    far_a = agg[agg["distance_mm"].isna() & (agg["face"] == "A")].iloc[0]
+    near_a = agg[(agg["distance_mm"] == 450.0) & (agg["face"] == "A")].iloc[0]
+    assert far_a["mean_mm"] == pytest.approx(near_a["mean_mm"] + 2.0, abs=1e-12)
+    assert near_a["n_acquisitions"] == 2
+    first_face = unknown["face"].iloc[0]
+    row = agg[agg["distance_mm"].isna() & (agg["face"] == first_face)].iloc[0]
+    ok = unknown[(unknown["face"] == first_face) & (unknown["status"] == "ok")]
+    assert row["n_acquisitions"] == ok["acquisition"].nunique()  # the unlabelled row is no acquisition
+    assert row["mean_mm"] == pytest.approx(ok["mean_mm"].mean(), abs=1e-12)
