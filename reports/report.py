@@ -19,6 +19,7 @@ import json
 import os
 import platform
 from collections.abc import Iterable, Mapping, Sequence
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -261,13 +262,17 @@ def _suite_version() -> str:
         return "unknown"
 
 
-def _deviation_figure(deviation: dict, truth: Any) -> tuple[Any, str]:
-    """The deviation map (pyvista render, else a 2-D matplotlib map) and how it was made."""
+def _deviation_figure(deviation: dict, truth: Any, rendered: tuple[bytes | None, str] | None = None) -> tuple[Any, str]:
+    """The deviation map (pyvista render, else a 2-D matplotlib map) and how it was made.
+
+    ``rendered``: :func:`reports.render.render_deviation_map`'s result, when the caller has it."""
     from . import figures as F
     from .render import render_deviation_map
 
     label = str(deviation.get("label", ""))
-    png, how = render_deviation_map(deviation["points_board_mm"], deviation["deviation_mm"], truth)
+    if rendered is None:
+        rendered = render_deviation_map(deviation["points_board_mm"], deviation["deviation_mm"], truth)
+    png, how = rendered
     if png is None:
         fig = F.deviation_map_figure(
             deviation["points_board_mm"],
@@ -494,62 +499,76 @@ def write_report(
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     protected = [Path(p) for p in inputs]
-    faces = faces.reset_index(drop=True)
-    summary = summarize(faces)
-    fail_df = failures if failures is not None else pd.DataFrame(columns=["input", "stage", "error"])
-    named = {
-        "per_face": per_face_table(faces),
-        "thesis_results": thesis_table(),
-        "failures": fail_df,
-        "acquisitions": acquisitions if acquisitions is not None and len(acquisitions) else None,
-        "sigma_theory": sigma_curve,
-        **(optics_tables or {}),
-        **(tables or {}),
-    }
-    known = None  # the acquisitions table holds each cloud's hash, taken as it was read and assessed
-    if acquisitions is not None and {"path", "sha256"} <= set(acquisitions.columns):
-        known = dict(zip(acquisitions["path"].astype(str), acquisitions["sha256"].astype(str)))
-    input_rows = _input_rows(protected, known)
-    named["inputs"] = pd.DataFrame(input_rows, columns=["path", "sha256", "bytes"])
-    written = write_table(faces, out / "faces", protected=protected) + write_table(
-        summary, out / "summary", protected=protected
-    )
-    for name, df in named.items():
-        if df is not None:
-            written += write_table(df, out / "tables" / name, protected=protected)
+    with_deviation = deviation is not None and truth is not None and len(deviation.get("deviation_mm", [])) > 0
+    # the deviation map's off-screen render is a child process (4 s on a 2.0 GHz core): a thread
+    # waits for it while this one writes the tables (one after the other, the second core idled)
+    with ThreadPoolExecutor(1) as thread:
+        render = None
+        if with_deviation:
+            from .render import render_deviation_map
 
-    figs: list[Any] = []
-    render_note, label = "", ""
-    if deviation is not None and truth is not None and len(deviation.get("deviation_mm", [])):
-        dev_fig, render_note = _deviation_figure(deviation, truth)
-        label = str(deviation.get("label", ""))
-        figs.append(dev_fig)
-    figs += F.benchmark_figures(benchmark_dir) if benchmark_dir is not None else []
-    for fig in figs:
-        written.append(write_output(out / "figures" / f"{fig.name}.png", fig.png, protected=protected))
-        written.append(write_output(out / "figures" / f"{fig.name}.svg", fig.svg, protected=protected))
-    for name, img in (images or {}).items():
-        data = img if isinstance(img, bytes) else Path(img).read_bytes()
-        written.append(write_output(out / "figures" / f"{name}.png", data, protected=protected))
+            render = thread.submit(render_deviation_map, deviation["points_board_mm"], deviation["deviation_mm"], truth)
+        faces = faces.reset_index(drop=True)
+        summary = summarize(faces)
+        fail_df = failures if failures is not None else pd.DataFrame(columns=["input", "stage", "error"])
+        named = {
+            "per_face": per_face_table(faces),
+            "thesis_results": thesis_table(),
+            "failures": fail_df,
+            "acquisitions": acquisitions if acquisitions is not None and len(acquisitions) else None,
+            "sigma_theory": sigma_curve,
+            **(optics_tables or {}),
+            **(tables or {}),
+        }
+        known = None  # the acquisitions table holds each cloud's hash, taken as it was read and assessed
+        if acquisitions is not None and {"path", "sha256"} <= set(acquisitions.columns):
+            known = dict(zip(acquisitions["path"].astype(str), acquisitions["sha256"].astype(str)))
+        input_rows = _input_rows(protected, known)
+        named["inputs"] = pd.DataFrame(input_rows, columns=["path", "sha256", "bytes"])
+        written = write_table(faces, out / "faces", protected=protected) + write_table(
+            summary, out / "summary", protected=protected
+        )
+        for name, df in named.items():
+            if df is not None:
+                written += write_table(df, out / "tables" / name, protected=protected)
 
-    manifest = _provenance(parameters, seeds, render_note)
-    manifest["report"] = {
-        "title": title,
-        "notes": list(notes),
-        "deviation_title": f"Deviation map — {label}" if label else "Deviation map",
-        "mpe_mm": jsonable(dict(mpe_mm) if isinstance(mpe_mm, Mapping) else mpe_mm),
-        "mpe_note": str(mpe_note) if mpe_mm is not None else "",
-    }
-    manifest["inputs"] = input_rows
-    manifest["outputs"] = [{"path": str(p.relative_to(out)), "sha256": sha256_file(p)} for p in sorted(set(written))]
-    write_output(out / "manifest.json", (json.dumps(jsonable(manifest), indent=2) + "\n").encode(), protected=protected)
-    run = RunTables(
-        root=out,
-        faces=faces,
-        summary=summary,
-        tables={k: v for k, v in named.items() if v is not None},
-        manifest=manifest,
-        mpe_mm=mpe_mm,
-        mpe_note=manifest["report"]["mpe_note"],
-    )
+        figs: list[Any] = []
+        render_note, label = "", ""
+        if render is not None:
+            dev_fig, render_note = _deviation_figure(deviation, truth, render.result())
+            label = str(deviation.get("label", ""))
+            figs.append(dev_fig)
+        figs += F.benchmark_figures(benchmark_dir) if benchmark_dir is not None else []
+        for fig in figs:
+            written.append(write_output(out / "figures" / f"{fig.name}.png", fig.png, protected=protected))
+            written.append(write_output(out / "figures" / f"{fig.name}.svg", fig.svg, protected=protected))
+        for name, img in (images or {}).items():
+            data = img if isinstance(img, bytes) else Path(img).read_bytes()
+            written.append(write_output(out / "figures" / f"{name}.png", data, protected=protected))
+
+        manifest = _provenance(parameters, seeds, render_note)
+        manifest["report"] = {
+            "title": title,
+            "notes": list(notes),
+            "deviation_title": f"Deviation map — {label}" if label else "Deviation map",
+            "mpe_mm": jsonable(dict(mpe_mm) if isinstance(mpe_mm, Mapping) else mpe_mm),
+            "mpe_note": str(mpe_note) if mpe_mm is not None else "",
+        }
+        manifest["inputs"] = input_rows
+        manifest["outputs"] = [
+            {"path": str(p.relative_to(out)), "sha256": sha256_file(p)} for p in sorted(set(written))
+        ]
+        write_output(
+            out / "manifest.json", (json.dumps(jsonable(manifest), indent=2) + "\n").encode(), protected=protected
+        )
+        run = RunTables(
+            root=out,
+            faces=faces,
+            summary=summary,
+            tables={k: v for k, v in named.items() if v is not None},
+            manifest=manifest,
+            mpe_mm=mpe_mm,
+            mpe_note=manifest["report"]["mpe_note"],
+        )
+    # the render's thread has ended: the figure workers are forked from a process without it
     return render_report(run, pdf=pdf, sections=sections)
