@@ -2,7 +2,8 @@
 
 Reads ``tables/uncertainty_run`` (per face and group: the per-face mean's u, U, E_n and terms),
 ``tables/uncertainty_gum_vs_mc`` (GUM-S1 §8 check) and ``figures/uncertainty_budget.png``,
-all written by the assess and demo workflows; nothing when they are absent.
+written by the assess and demo workflows; nothing when the run table is absent. Without the
+figure file, the budget chart is drawn from the run table (and written under that name).
 """
 
 from __future__ import annotations
@@ -23,7 +24,7 @@ _TEXT = (
 
 def uncertainty(run: RunTables) -> list[ReportContent]:
     """The budget summary per distance × method, the budget figure and the per-face table (folded)."""
-    from reports.uncertainty_report import budget_summary
+    from reports.uncertainty_report import TERMS, budget_chart, budget_summary
 
     per_face = run.table("uncertainty_run")
     if per_face is None or not len(per_face) or "U_mm" not in per_face:
@@ -62,11 +63,14 @@ def uncertainty(run: RunTables) -> list[ReportContent]:
         counts = check["status"].value_counts()
         text += " GUM first order vs Monte Carlo (GUM-S1 §8): " + ", ".join(f"{k} {v}" for k, v in counts.items()) + "."
     figures = []
+    # a budget figure the workflow wrote is shown as it is; else the chart is drawn from the table,
+    # with the report's other figures (on its figure workers; the demo drew it beforehand, alone)
     path = run.figure_path("uncertainty_budget")
-    if path is not None:
+    drawable = {"En", "face"} | {f"u_{t}_mm" for t in TERMS} <= set(per_face.columns)
+    if path is not None or drawable:
         figures.append(
             ReportFigure(
-                path,
+                path if path is not None else (lambda: budget_chart(per_face)),
                 title="Uncertainty budget per face",
                 caption="Stacked variance per term and E_n per face (|E_n| <= 1 green).",
                 name="uncertainty_budget",

@@ -365,9 +365,6 @@ def _write_demo_report(
         from reports.workflows.uncertainty import add_to_faces
 
         faces = add_to_faces(batch.faces, unc)
-        fig = side.budget_figure
-        for ext in ("png", "svg"):
-            write_output(out / "figures" / f"{fig.name}.{ext}", getattr(fig, ext))
         unc_notes = list(unc.notes) + [_why_75_worse(unc)]
         notes.extend(unc_notes[:-1])
         tables.update(
@@ -532,7 +529,6 @@ class _Side:
     """What the side phase made for the report (:func:`_side_phase`)."""
 
     unc: Any = None
-    budget_figure: Any = None
     en_png: bytes | None = None
     deviation: dict | None = None
     recal: dict = field(default_factory=dict)
@@ -546,8 +542,8 @@ def _side_phase(
     """The work between the assessment and the report, side by side.
 
     Two fresh workers take the statistical comparison of the runs, the re-calibrated runs and
-    the deviation map's sample; this process computes the uncertainty budget, then draws its
-    figure while a thread waits for the E_n render (a child process). Each part depends on the
+    the deviation map's sample; this process computes the uncertainty budget, then waits for the
+    E_n render (a child process); the budget's chart is drawn later, with the report's figures. Each part depends on the
     assessment alone, not on another part, so the report is the one the serial order gave. They
     ran one after the other before (32 s of 198 s on a 2.0 GHz 2-core machine), the second core
     waiting.
@@ -569,17 +565,11 @@ def _side_phase(
         deviation = pool.submit(deviation_sample, batch.acquisitions, truth)
         side.unc = _demo_uncertainty(batch, sim, camera, truth, sc, config, prog)
         if side.unc is not None and len(side.unc.run):
-            from concurrent.futures import ThreadPoolExecutor
-
-            from reports.uncertainty_report import budget_figure
             from reports.workflows.deviation import en_face_render
 
-            # the E_n render is a child process (pyvista off screen): waited for on a thread
-            # while this one draws the budget figure
-            with ThreadPoolExecutor(1) as thread:
-                en_png = thread.submit(en_face_render, side.unc.run, truth)
-                side.budget_figure = budget_figure(side.unc.run)
-                side.en_png = en_png.result()
+            # the E_n render is a child process (pyvista off screen); the budget chart is drawn by
+            # the report with its other figures (here it ran alone, 4.5-10 s, after the workers were done)
+            side.en_png = en_face_render(side.unc.run, truth)
         side.deviation = deviation.result()
         side.recal = recal.result()
         if config.recalibrated_runs:

@@ -47,7 +47,7 @@ def test_side_phase_on_workers_equals_the_serial_one(tmp_path, monkeypatch):
         pd.testing.assert_frame_equal(side.recal["tables"][name], table, check_exact=True)
     assert side.recal["notes"] == serial.recal["notes"]
     pd.testing.assert_frame_equal(side.unc.run, serial.unc.run, check_exact=True)
-    assert side.budget_figure.png == serial.budget_figure.png
+    assert (side.en_png is None) == (serial.en_png is None)  # the E_n render ran in both (or GL is missing in both)
     np.testing.assert_array_equal(side.deviation["deviation_mm"], serial.deviation["deviation_mm"])
     # both report the re-calibrated runs' start and end, in that order
     for workers in (1, 2):

@@ -6,6 +6,7 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
+import pytest
 
 from reports.content import RunTables
 from reports.sections import BUILDERS
@@ -51,3 +52,29 @@ def test_builder_fills_the_uncertainty_slot_within_the_page():
     np.testing.assert_allclose(summary["median_U_mm"], [0.2, 0.4])
     empty = RunTables(root=Path("."), faces=pd.DataFrame(), summary=pd.DataFrame(), tables={})
     assert uncertainty(empty) == []
+
+
+def test_without_a_figure_file_the_budget_chart_is_drawn_from_the_run_table(tmp_path):
+    from reports.drawing import render_figure
+
+    run = RunTables(
+        root=tmp_path, faces=pd.DataFrame(), summary=pd.DataFrame(), tables={"uncertainty_run": _run_budget()}
+    )
+    content, _ = uncertainty(run)
+    (fig,) = content.figures
+    assert fig.name == "uncertainty_budget" and callable(fig.source)  # drawn with the report's figures
+    chart = fig.source()
+    # one panel pair per (method, distance) group: the stacked terms, then E_n with one bar per face
+    assert len(chart.axes) == 4
+    en_bars = [p.get_height() for p in chart.axes[1].patches]
+    np.testing.assert_allclose(en_bars, _run_budget().query("distance_mm == 450.0")["En"])
+    stacked_top = max(p.get_y() + p.get_height() for p in chart.axes[0].patches)
+    # four equal terms of the largest face, stacked (a sum of four doubles: rounding only)
+    assert stacked_top == pytest.approx(4 * (0.3 / 4) ** 2, rel=1e-12)
+    png, svg = render_figure(fig.source)
+    assert png.startswith(b"\x89PNG") and b"<svg" in svg
+    # a figure file the workflow wrote is shown as it is, not drawn again
+    (tmp_path / "figures").mkdir()
+    (tmp_path / "figures" / "uncertainty_budget.png").write_bytes(png)
+    content, _ = uncertainty(run)
+    assert Path(content.figures[0].source) == tmp_path / "figures" / "uncertainty_budget.png"
