@@ -4,8 +4,7 @@
 over the run (calibration, noise, registration, artefact; issue 15 §1) above the faces' E_n
 (|E_n| ≤ 1 green, else red). :func:`budget_summary` and :func:`uncertainty_summary` condense a
 run budget per method and distance; :mod:`reports.sections.uncertainty` lays them out, and has
-the chart drawn with the report's other figures. :func:`budget_figure` is the chart as PNG and
-SVG bytes, for a caller that writes it itself.
+the chart drawn with the report's other figures.
 """
 
 from __future__ import annotations
@@ -15,16 +14,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from reports.figures import Figure
-
-__all__ = ["budget_chart", "budget_figure", "budget_summary", "uncertainty_summary"]
-
-#: The chart's caption (the report's and :func:`budget_figure`'s)
-BUDGET_CAPTION = (
-    "Per face: each term's variance of the per-face mean over the run (stacked), and E_n = error / "
-    "sqrt(U² + U_ref²) (ISO 13528; |E_n| <= 1 green). A face far outside +-1 shows an error the budget does "
-    "not contain — an unmodelled effect such as an uncorrected depth distortion."
-)
+__all__ = ["budget_chart", "budget_summary", "uncertainty_summary"]
 
 TERMS = ("calibration", "noise", "registration", "artefact")
 
@@ -74,25 +64,6 @@ def budget_chart(run: pd.DataFrame, *, title: str = "Uncertainty budget per face
         ax2.set_xticks(x, g["face"].astype(str), rotation=90, fontsize=6)
     fig.tight_layout()
     return fig
-
-
-def budget_figure(
-    run: pd.DataFrame, *, name: str = "uncertainty_budget", title: str = "Uncertainty budget per face"
-) -> Figure:
-    """:func:`budget_chart` as PNG (110 dpi) and SVG bytes, as the report renders its figures.
-
-    Parameters
-    ----------
-    run : pandas.DataFrame
-        Run budget (``run_budget`` rows with ``method``/``distance_mm``).
-    name : str
-        File stem.
-    title : str
-    """
-    from reports.drawing import render_figure
-
-    png, svg = render_figure(lambda: budget_chart(run, title=title))
-    return Figure(name=name, title=title, caption=BUDGET_CAPTION, png=png, svg=svg)
 
 
 def uncertainty_summary(run: pd.DataFrame) -> pd.DataFrame:

@@ -375,7 +375,7 @@ def _assess_batch(
             _write_uncertainty_tables(out, unc, inputs)
         _drop_journal(journal)
         return AssessmentOutput(result.n_ok, n_skipped, methods, path, result.n_resumed)
-    sections, extra_tables, notes = _uncertainty_report_parts(unc, out, inputs)
+    sections, extra_tables, notes = _uncertainty_report_parts(unc)
     path = write_report(
         out,
         result.faces,
@@ -449,16 +449,16 @@ def _write_uncertainty_tables(out: Path, unc: Any, inputs: list[str]) -> None:
             write_table(df, out / "tables" / f"uncertainty_{name}", protected=protected)
 
 
-def _uncertainty_report_parts(unc: Any, out: Path, inputs: list[str]) -> tuple[list, dict, list]:
-    """(sections, extra tables, notes) of the report for a budget (empty without one); writes the figure.
+def _uncertainty_report_parts(unc: Any) -> tuple[list, dict, list]:
+    """(sections, extra tables, notes) of the report for a budget (empty without one).
 
-    The report's uncertainty slot is built from these tables and the figure
-    (:mod:`reports.sections.uncertainty`), so a rebuild shows the same; no HTML section is handed over.
+    The report's uncertainty slot is built from these tables (:mod:`reports.sections.uncertainty`,
+    which draws the budget chart with the report's other figures), so a rebuild shows the same; no
+    HTML section is handed over.
     """
     if unc is None or not len(unc.run):
         return [], {}, []
-    from reports.report import write_output
-    from reports.uncertainty_report import budget_figure, uncertainty_summary
+    from reports.uncertainty_report import uncertainty_summary
 
     tables = {
         "uncertainty_budget": unc.table,
@@ -468,9 +468,6 @@ def _uncertainty_report_parts(unc: Any, out: Path, inputs: list[str]) -> tuple[l
     }
     if len(unc.validation):
         tables["uncertainty_gum_vs_mc"] = unc.validation
-    fig = budget_figure(unc.run)
-    for ext in ("png", "svg"):
-        write_output(out / "figures" / f"{fig.name}.{ext}", getattr(fig, ext), protected=[Path(p) for p in inputs])
     return [], tables, list(unc.notes)
 
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import os
 import sys
 
-_THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_NUM_THREADS")
+from _plenometry.processes import WORKER_THREADS_ENV
 
 
 def probe(names: list[str]) -> dict:
@@ -24,7 +24,7 @@ def probe(names: list[str]) -> dict:
         "loaded": loaded,
         "ppid": os.getppid(),
         "pid": os.getpid(),
-        "env": {k: os.environ.get(k) for k in _THREAD_VARS},
+        "env": {k: os.environ.get(k) for k in WORKER_THREADS_ENV},
         "threads_before": before,
         "threads_after": after,
         "numba_threads": int(numba.config.NUMBA_NUM_THREADS),
