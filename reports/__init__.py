@@ -13,18 +13,62 @@ simulation, the batch assessment and the run configurations; :mod:`reports.cli` 
 through their top-level names) and the private leaf ``_plenometry``; none of them imports it.
 """
 
-from reports.content import SLOTS, ReportContent, ReportFigure, ReportTable, RunTables, load_run
-from reports.report import (
-    ReportError,
-    ReportSection,
-    per_face_table,
-    render_report,
-    summarize,
-    write_report,
-    write_table,
-)
-from reports.workflows.demo import DemoConfig, DemoResult, run_demo
-from reports.workflows.report import rebuild_report
+from __future__ import annotations
+
+import importlib
+from typing import TYPE_CHECKING, Any
+
+#: Where each public name lives. Loaded on first use (PEP 562): ``python -m reports.render``, the
+#: off-screen render's child process, imports this package first, and importing the report and
+#: the workflows eagerly cost it about 1 s alone and 2-3.6 s under the demo's load (py-spy, twice
+#: per demo) for modules it never uses.
+_LAZY = {
+    "SLOTS": "reports.content",
+    "ReportContent": "reports.content",
+    "ReportFigure": "reports.content",
+    "ReportTable": "reports.content",
+    "RunTables": "reports.content",
+    "load_run": "reports.content",
+    "ReportError": "reports.report",
+    "ReportSection": "reports.report",
+    "per_face_table": "reports.report",
+    "render_report": "reports.report",
+    "summarize": "reports.report",
+    "write_report": "reports.report",
+    "write_table": "reports.report",
+    "DemoConfig": "reports.workflows.demo",
+    "DemoResult": "reports.workflows.demo",
+    "run_demo": "reports.workflows.demo",
+    "rebuild_report": "reports.workflows.report",
+}
+
+if TYPE_CHECKING:  # the names as the type checker and the import linter see them
+    from reports.content import SLOTS, ReportContent, ReportFigure, ReportTable, RunTables, load_run
+    from reports.report import (
+        ReportError,
+        ReportSection,
+        per_face_table,
+        render_report,
+        summarize,
+        write_report,
+        write_table,
+    )
+    from reports.workflows.demo import DemoConfig, DemoResult, run_demo
+    from reports.workflows.report import rebuild_report
+
+
+def __getattr__(name: str) -> Any:
+    module = _LAZY.get(name)
+    if module is None:
+        raise AttributeError(f"module 'reports' has no attribute {name!r}")
+    value = getattr(importlib.import_module(module), name)
+    globals()[name] = value  # looked up once
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_LAZY))
+
 
 __all__ = [
     "SLOTS",
