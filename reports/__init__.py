@@ -15,8 +15,9 @@ through their top-level names) and the private leaf ``_plenometry``; none of the
 
 from __future__ import annotations
 
-import importlib
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
+
+from _plenometry.lazy import lazy_names
 
 #: Where each public name lives. Loaded on first use (PEP 562): ``python -m reports.render``, the
 #: off-screen render's child process, imports this package first, and importing the report and
@@ -57,18 +58,7 @@ if TYPE_CHECKING:  # the names as the type checker and the import linter see the
     from reports.workflows.report import rebuild_report
 
 
-def __getattr__(name: str) -> Any:
-    module = _LAZY.get(name)
-    if module is None:
-        raise AttributeError(f"module 'reports' has no attribute {name!r}")
-    value = getattr(importlib.import_module(module), name)
-    globals()[name] = value  # looked up once
-    return value
-
-
-def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(_LAZY))
-
+__getattr__, __dir__ = lazy_names(__name__, _LAZY)
 
 __all__ = [
     "SLOTS",

@@ -64,7 +64,14 @@ def demo_cmd(
     from rich.console import Console
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
-    from reports.workflows import effective_demo_config, run_demo
+    from reports.workflows.pool import start_worker_server
+
+    if write_spec is None and workers != 1:
+        # the workers' fork server imports the suite (about 6 s of one core) while this process
+        # imports what checks the configuration and runs the demo (4-5 s), instead of after it;
+        # a --spec that asks for one worker leaves the server unused, an idle process
+        start_worker_server(workers)
+    from reports.workflows.demo_config import effective_demo_config
 
     kw: dict = {}
     if spec is None or given_on_command_line(ctx, "distances"):
@@ -88,6 +95,8 @@ def demo_cmd(
         refuse_write_spec_over_spec(write_spec, spec)
         typer.echo(f"wrote {config.to_toml(write_spec, overwrite=overwrite)}")
         return
+    from reports.workflows import run_demo
+
     console = Console(stderr=True)
     with Progress(
         TextColumn("{task.description:<18}"),

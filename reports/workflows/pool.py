@@ -17,7 +17,7 @@ from collections.abc import Callable, Iterator
 from concurrent.futures import Future
 from typing import Any
 
-__all__ = ["InlinePool", "WORKER_MODULES", "done_future", "worker_pool"]
+__all__ = ["InlinePool", "WORKER_MODULES", "done_future", "start_worker_server", "worker_pool"]
 
 #: What the workflows' tasks import (the simulator, the camera commands, and the assessment,
 #: whose pool comes later and shares the fork server: _plenometry.processes)
@@ -49,6 +49,26 @@ class InlinePool:
         return done_future(fn(*args, **kwargs))
 
 
+def _n_workers(workers: int | None) -> int:
+    return int(workers) if workers is not None else max(1, os.cpu_count() or 1)
+
+
+def start_worker_server(workers: int | None) -> bool:
+    """Start the workers' fork server now, before this process's own heavy imports; True if started.
+
+    The server imports :data:`WORKER_MODULES` (numpy, scipy, open3d and the suite: about 4.5 s on
+    the 2.0 GHz 2-core machine) before it forks a worker, and the first ``submit`` of a pool waits
+    for that. Started at the top of a command, its imports run beside the command's own, which
+    otherwise ran first, one core idle. Nothing is started for one worker (no process is used).
+    """
+    if _n_workers(workers) <= 1:
+        return False
+    from _plenometry.processes import worker_context
+
+    worker_context(WORKER_MODULES)
+    return True
+
+
 @contextlib.contextmanager
 def worker_pool(workers: int | None) -> Iterator[Any]:
     """Spawned worker processes (default: one per core), or an :class:`InlinePool` when the run has
@@ -61,7 +81,7 @@ def worker_pool(workers: int | None) -> Iterator[Any]:
 
     from _plenometry.processes import worker_context
 
-    n = int(workers) if workers is not None else max(1, os.cpu_count() or 1)
+    n = _n_workers(workers)
     if n <= 1:
         yield InlinePool()
         return
