@@ -68,6 +68,30 @@ class _Simulated:
     seeds: dict[str, Any]
     images: dict[str, Any] = field(default_factory=dict)
     tables: dict[str, pd.DataFrame] = field(default_factory=dict)
+    #: figures still being drawn on a thread of this process (name -> future of PNG bytes)
+    pending: dict[str, Any] = field(default_factory=dict)
+    #: the thread pool drawing them (None: nothing in the background)
+    background: Any = None
+
+    def draw_in_background(self, name: str, fn: Callable[..., bytes], *args: Any) -> None:
+        """Draw ``fn(*args)`` (PNG bytes) as image ``name`` on a thread; :meth:`finish_images` collects it."""
+        from concurrent.futures import ThreadPoolExecutor
+
+        if self.background is None:
+            self.background = ThreadPoolExecutor(max_workers=1, thread_name_prefix="plenometry-figure")
+        self.pending[name] = self.background.submit(fn, *args)
+
+    def finish_images(self) -> None:
+        """Wait for the figures drawn in the background, add them to ``images`` and end their thread
+        (call it before anything forks this process)."""
+        try:
+            for name, fut in list(self.pending.items()):
+                self.images[name] = fut.result()
+                del self.pending[name]
+        finally:
+            if self.background is not None:
+                self.background.shutdown(wait=True)
+                self.background = None
 
 
 def sigma_theory_table(camera: Any, distances_mm: np.ndarray | None = None) -> pd.DataFrame:
@@ -208,7 +232,6 @@ def _simulate_files(
 ) -> _Simulated:
     """The camera's files and the user's commands on them (:func:`reports.workflows.file_demo.demo_files`):
     circle-grid shots → ``detect`` → ``calibrate``; virtual-depth maps → ``project`` → the PCDs assessed."""
-    from reports.figures import depth_map_figure
     from reports.workflows.file_demo import demo_files
 
     res = demo_files(
@@ -224,11 +247,20 @@ def _simulate_files(
     if first is not None:
         sim.images["calibration_detection"] = first
     if res.depth_maps:
-        from plenoptic import read_depth_map
-
-        dm = read_depth_map(res.depth_maps[0])
-        sim.images["depth_map"] = depth_map_figure(dm.virtual_depth, title=f"{dm.path.name}: virtual depth v").png
+        # drawn on a thread while the clouds are assessed (this process only waits then): drawn here,
+        # it ran alone between the stages, 1.2-2.4 s with both cores idle; run_demo joins it after
+        # the assessment, before the side phase and the report's forked figure workers
+        sim.draw_in_background("depth_map", _depth_map_png, res.depth_maps[0])
     return sim
+
+
+def _depth_map_png(path: Path) -> bytes:
+    """The report's picture of one virtual-depth map (PNG bytes)."""
+    from plenoptic import read_depth_map
+    from reports.figures import depth_map_figure
+
+    dm = read_depth_map(path)
+    return depth_map_figure(dm.virtual_depth, title=f"{dm.path.name}: virtual depth v").png
 
 
 #: How the demo's camera gets to the clouds it assesses: ``files`` (the default, what a user does
@@ -493,6 +525,7 @@ def _run_demo(
     # that ran numba's parallel kernels first registers with Open3D's threaded ICP 1e-7 mm apart
     t0 = time.perf_counter()
     batch = _assess(sim.files, truth, config, prog)
+    sim.finish_images()
     timings["assess_s"] = time.perf_counter() - t0
 
     t0 = time.perf_counter()

@@ -53,3 +53,37 @@ def test_side_phase_on_workers_equals_the_serial_one(tmp_path, monkeypatch):
     for workers in (1, 2):
         recal = [(d, n) for w, s, d, n in stages if w == workers and s == "recalibrated runs"]
         assert recal == [(0, 1), (1, 1)]
+
+
+def test_the_depth_map_drawn_in_the_background_is_joined_before_anything_forks(tmp_path):
+    import io
+    import threading
+
+    from PIL import Image
+
+    from plenoptic import write_depth_map
+
+    v = np.full((60, 90), np.nan)
+    v[10:50, 20:80] = np.linspace(2.0, 4.0, 60)  # depth on part of the map
+    path = write_depth_map(tmp_path / "d450mm_001.tif", v)
+    sim = demo_mod._Simulated(files=[], calibrations={}, seeds={})
+    gate = threading.Event()
+    sim.draw_in_background("depth_map", lambda: (gate.wait(10), demo_mod._depth_map_png(path))[1])
+    assert "depth_map" not in sim.images and [t for t in threading.enumerate() if t.name.startswith("plenometry-")]
+    gate.set()
+    sim.finish_images()
+    assert not sim.pending and sim.background is None
+    assert not [t for t in threading.enumerate() if t.name.startswith("plenometry-figure")]  # joined
+    im = Image.open(io.BytesIO(sim.images["depth_map"]))
+    assert im.format == "PNG" and im.width > im.height  # the 90 x 60 map, landscape
+
+
+def test_a_failed_background_figure_still_ends_its_thread():
+    import threading
+
+    sim = demo_mod._Simulated(files=[], calibrations={}, seeds={})
+    sim.draw_in_background("depth_map", lambda: 1 / 0)
+    with pytest.raises(ZeroDivisionError):
+        sim.finish_images()
+    assert sim.background is None
+    assert not [t for t in threading.enumerate() if t.name.startswith("plenometry-figure")]
