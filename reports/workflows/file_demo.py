@@ -27,7 +27,7 @@ from __future__ import annotations
 import contextlib
 import json
 import tempfile
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -594,13 +594,15 @@ def demo_files(
             views[k] = _save_view(view, Path(tmp) / f"view{k}", texture)
             seeds[k] = _draw_seeds(np.random.default_rng(cap), n_acq)  # as acquire draws them, in order
             del view
-        # 2. per distance, once calibrated: acquisitions -> depth maps -> project, in chunks over the workers
-        chunks = {}
-        for k, dist in enumerate(dists):
-            prog("calibrate", k, len(dists))
+        # 2. per distance, once calibrated: acquisitions -> depth maps -> project, in chunks over the workers;
+        # a distance's chunks go out as soon as its calibration is done (the other one may take
+        # longer: waited for in distance order, a worker that had finished sat idle)
+        chunks, detection = {}, {}
+        for n_done, k in enumerate(_in_completion_order(cals)):
+            dist = dists[k]
+            prog("calibrate", n_done, len(dists))
             cal, overlays, table = cals[k].result()
-            if table is not None:
-                tables.append(table)
+            detection[k] = table
             result.calibrations[dist], result.overlays[dist] = cal, overlays
             items = list(enumerate(seeds[k]))
             step = max(1, -(-n_acq // (4 * max(1, pool.n_workers))))  # ~4 chunks per worker and distance
@@ -610,6 +612,9 @@ def demo_files(
                 for a in range(0, n_acq, step)
             ]  # fmt: skip
         prog("calibrate", len(dists), len(dists))
+        tables = [detection[k] for k in range(len(dists)) if detection[k] is not None]  # in distance order
+        result.calibrations = {d: result.calibrations[d] for d in dists}
+        result.overlays = {d: result.overlays[d] for d in dists}
         done = 0
         for k, dist in enumerate(dists):
             prefix, stage = f"d{dist:g}mm", f"simulate {dist:g} mm"
@@ -628,6 +633,18 @@ def demo_files(
     _write_manifest(acq_dir, entries, runs, board_spec)
     result.detection = pd.concat(tables, ignore_index=True) if tables else pd.DataFrame()
     return result
+
+
+def _in_completion_order(futures: dict[int, Any]) -> Iterator[int]:
+    """The keys of ``futures``, each as soon as its future has finished (ties in key order)."""
+    from concurrent.futures import FIRST_COMPLETED, wait
+
+    pending = dict(futures)
+    while pending:
+        done, _ = wait(list(pending.values()), return_when=FIRST_COMPLETED)
+        for k in [k for k, f in pending.items() if f in done]:
+            del pending[k]
+            yield k
 
 
 def _ok_entries(maps, acq_entries, rows, dist, prefix, conditions, acq_dir, result) -> list[dict]:

@@ -147,3 +147,21 @@ def test_a_saved_view_carries_the_contrast_field_the_workers_would_compute(tmp_p
     np.testing.assert_array_equal(loaded.v, view.v)
     with pytest.raises(ValueError, match="field_values"):
         fresh.preload_contrast(*texture, np.zeros(3))
+
+
+def test_distances_are_taken_as_their_calibrations_finish():
+    import threading
+    from concurrent.futures import ThreadPoolExecutor
+
+    from reports.workflows.file_demo import _in_completion_order
+
+    gates = {k: threading.Event() for k in range(3)}
+    with ThreadPoolExecutor(max_workers=3) as ex:
+        futs = {k: ex.submit(gates[k].wait, 10) for k in range(3)}
+        order = _in_completion_order(futs)
+        gates[2].set()
+        assert next(order) == 2  # the last distance calibrated first is not kept waiting
+        gates[0].set()
+        assert next(order) == 0
+        gates[1].set()
+        assert list(order) == [1]
