@@ -1,6 +1,6 @@
 """The full ``plenometry demo`` as a new user runs it: wall time per stage, beside a reference workload.
 
-The demo (60 acquisitions, three methods, the report) is run once through the installed command
+The demo (60 acquisitions, five methods, the side phase, the report and its PDF) is run once through the installed command
 line, in a fresh process, into a temporary folder. Its wall time is an absolute figure on a
 shared machine, so the same run also times a fixed reference workload (a float64 sort of
 2 000 000 values, 20 times, before and after the demo): the demo's time in units of it is what
