@@ -67,7 +67,7 @@ def demo_cmd(
     from reports.workflows.pool import start_worker_server
 
     if write_spec is None and workers != 1:
-        # the workers' fork server imports the suite (about 6 s of one core) while this process
+        # the workers' fork server imports the suite (4.5-7 s of one core) while this process
         # imports what checks the configuration and runs the demo (4-5 s), instead of after it;
         # a --spec that asks for one worker leaves the server unused, an idle process
         start_worker_server(workers)

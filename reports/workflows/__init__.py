@@ -90,13 +90,7 @@ if TYPE_CHECKING:  # the names as the type checker and the import linter see the
     from reports.workflows.refocus_stack import RefocusStackError, run_refocus_stack
     from reports.workflows.report import ReportOutput, rebuild_report
     from reports.workflows.run_config import RunConfigError, SimulateSettings
-    from reports.workflows.simulate import (
-        SimulationOutput,
-        calibration_mode,
-        parse_perturbation,
-        simulate,
-        simulated_camera,
-    )
+    from reports.workflows.simulate import SimulationOutput, calibration_mode, parse_perturbation, simulated_camera
 
 __getattr__, __dir__ = lazy_names(__name__, _LAZY)
 

@@ -56,7 +56,7 @@ def _n_workers(workers: int | None) -> int:
 def start_worker_server(workers: int | None) -> bool:
     """Start the workers' fork server now, before this process's own heavy imports; True if started.
 
-    The server imports :data:`WORKER_MODULES` (numpy, scipy, open3d and the suite: about 4.5 s on
+    The server imports :data:`WORKER_MODULES` (numpy, scipy, open3d and the suite: 4.5-7 s on
     the 2.0 GHz 2-core machine) before it forks a worker, and the first ``submit`` of a pool waits
     for that. Started at the top of a command, its imports run beside the command's own, which
     otherwise ran first, one core idle. Nothing is started for one worker (no process is used).
