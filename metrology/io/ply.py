@@ -10,6 +10,8 @@ uchar ``red green blue``.
 
 from __future__ import annotations
 
+import mmap
+
 import numpy as np
 
 from .cloud import read_error
@@ -92,7 +94,36 @@ def read_ply(path, data: bytes):
                 f"({n_want} rows needed for all elements)",
             )
     _check_sizes(path, fmt, elements, len(data) - nl - 1)
+    if fmt != "ascii" and not isinstance(data, mmap.mmap):  # a mapped file: plyfile maps it
+        fast = _binary_vertices(memoryview(data)[nl + 1 :], elements, names, "<" if "little" in fmt else ">")
+        if fast is not None:
+            return fast
     return _read_plyfile(path, data, names, fmt)
+
+
+def _binary_vertices(body, elements: list, names: list[str], byte_order: str) -> dict | None:
+    """The vertex columns of a binary body, viewed with one structured dtype (no copy).
+
+    Written here because plyfile reads a binary element from a buffer record by record in Python
+    (a 5 M-vertex file took minutes; it maps only files, which the mapped path uses). The records
+    up to the vertices must have a fixed size (no list property) for their offset to be known;
+    otherwise None, and plyfile reads the file (and names what is wrong with it).
+    """
+    offset = 0
+    for name, count, props in elements:
+        if any(t == "list" for _, t in props):
+            return None
+        try:
+            dtype = np.dtype([(p, byte_order + t) for p, t in props])
+        except (TypeError, ValueError):  # e.g. a property name given twice
+            return None
+        if name == "vertex":
+            if offset + count * dtype.itemsize > len(body):
+                return None
+            rec = np.frombuffer(body, dtype=dtype, count=count, offset=offset)
+            return {n: rec[n] for n in names}
+        offset += count * dtype.itemsize
+    return None
 
 
 def _ascii_vertices(body: bytes, elements: list, names: list[str]) -> dict | None:

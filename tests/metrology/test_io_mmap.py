@@ -69,3 +69,37 @@ def test_an_empty_file_is_not_mapped_and_is_refused(tmp_path):
     assert _file_data(empty, "pcd") == b""  # mmap cannot map 0 bytes: the plain read
     with pytest.raises(CloudReadError, match="empty"):
         read_cloud(empty)
+
+
+@pytest.mark.parametrize("byte_order", ["<", ">"])
+@pytest.mark.parametrize("before", [None, "fixed", "list"])
+def test_binary_ply_bytes_are_read_by_numpy_and_equal_plyfiles_read(tmp_path, monkeypatch, byte_order, before):
+    from plyfile import PlyData, PlyElement
+
+    import metrology.io.ply as ply
+
+    rng = np.random.default_rng(3)
+    v = np.empty(500, dtype=[("x", byte_order + "f8"), ("y", byte_order + "f4"), ("z", byte_order + "f8"),
+                             ("intensity", byte_order + "u2")])  # fmt: skip
+    v["x"], v["y"], v["z"] = (rng.normal(size=(3, 500)) * 50 + [[0], [0], [450]]).astype(np.float64)
+    v["intensity"] = rng.integers(0, 60000, 500)
+    elements = [PlyElement.describe(v, "vertex")]
+    if before == "fixed":  # an element of fixed-size records ahead of the vertices: its size is skipped
+        elements.insert(0, PlyElement.describe(np.zeros(7, dtype=[("a", "i4"), ("b", "f8")]), "camera"))
+    elif before == "list":  # variable-size records ahead: the offset is unknown, plyfile reads
+        lists = np.empty(3, dtype=[("idx", object)])
+        lists["idx"] = [np.arange(k + 1, dtype=np.int32) for k in range(3)]
+        elements.insert(0, PlyElement.describe(lists, "group", val_types={"idx": "i4"}))
+    faces = np.array([([0, 1, 2],), ([2, 3, 4],)], dtype=[("vertex_indices", "i4", (3,))])
+    elements.append(PlyElement.describe(faces, "face"))  # records after the vertices do not matter
+    path = tmp_path / "c.ply"
+    PlyData(elements, byte_order=byte_order).write(str(path))
+    expected = PlyData.read(str(path))["vertex"].data  # plyfile's own reading of the file
+    calls = []
+    real = ply._read_plyfile
+    monkeypatch.setattr(ply, "_read_plyfile", lambda *a, **k: calls.append(1) or real(*a, **k))
+    monkeypatch.setattr(registry, "_USE_MMAP", False)
+    c = read_cloud(path)
+    assert len(calls) == (1 if before == "list" else 0)
+    np.testing.assert_array_equal(c.points_mm, np.column_stack([expected["x"], expected["y"], expected["z"]]))
+    np.testing.assert_array_equal(c.intensity, expected["intensity"].astype(np.float64))
