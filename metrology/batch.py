@@ -281,6 +281,8 @@ def _assess_one(
     # the run's one pick goes to three_point only; without a pick the run's pick failed (error kept)
     run_pick, pick_error = options.pop("plate_pick", None), options.pop("_plate_pick_error", None)
     out: dict[str, Any] = {"path": path, "acquisition": label, "ok": False, "results": []}
+    if scan is not None:
+        out["scan"] = int(scan)  # which scan of the E57 file (a later re-read needs it)
     try:
         cloud = read_cloud(path, units=units, scan=scan)
     except Exception as exc:  # noqa: BLE001 - any unreadable file is reported, not fatal
@@ -707,6 +709,7 @@ def assess_files(
                 "method": res["method"],
                 "path": r["path"],
                 "sha256": r.get("sha256") or "",
+                **({"scan": r["scan"]} if r.get("scan") is not None else {}),
                 "n_points": res["n_points"],
                 "n_unassigned": res["n_unassigned"],
                 "seconds": res["seconds"],

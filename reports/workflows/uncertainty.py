@@ -203,12 +203,52 @@ def face_labels(points_mm: np.ndarray, truth: Any, board_from_camera: np.ndarray
 POOLED_ACQUISITIONS = 3
 
 
-def _prepared(batch: Any, acq: pd.DataFrame, r: Any, truth: Any) -> tuple:
-    """(finite points (N, 3), pose, LabelIndex) of one budgeted acquisition row."""
-    from metrology import label_index, read_cloud
+#: Files whose finite points the budget keeps (the rows come acquisition by acquisition, each
+#: with every method, and a run's first POOLED_ACQUISITIONS are read ahead for its correlation)
+_CLOUDS_KEPT = POOLED_ACQUISITIONS + 1
 
-    pts = read_cloud(r.path).points_mm
+
+class CloudChangedError(ValueError):
+    """A cloud's file no longer has the SHA-256 it was assessed with."""
+
+
+def _finite_points(path: str, scan: Any, sha256: Any, clouds: dict) -> np.ndarray:
+    """The finite points of one assessed file, read once for all the rows that share it.
+
+    Each acquisition has a row per method (five in the demo), and each read parses and hashes the
+    whole file again (27.6 MB a demo PCD: 0.15-0.25 s); ``clouds`` keeps the last
+    :data:`_CLOUDS_KEPT` files' points (dict order is the least recently used first). The hash is
+    checked against the one the assessment recorded: a file rewritten since would be budgeted
+    with points the faces' statistics did not come from.
+    """
+    from metrology import read_cloud
+
+    # the batch's ``scan`` column (a multi-scan E57 file: one acquisition per scan), NaN elsewhere
+    scan = int(scan) if scan is not None and np.isfinite(float(scan)) else None
+    key = (str(path), scan)
+    if key in clouds:
+        clouds[key] = clouds.pop(key)
+        return clouds[key]
+    cloud = read_cloud(path, scan=scan)
+    if isinstance(sha256, str) and sha256 and cloud.sha256 != sha256:
+        raise CloudChangedError(
+            f"{path}: changed since it was assessed (SHA-256 {cloud.sha256[:12]}..., assessed "
+            f"{sha256[:12]}...); its budget is not computed (assess it again)"
+        )
+    pts = cloud.points_mm
     pts = pts[np.isfinite(pts).all(axis=1)]
+    pts.flags.writeable = False  # shared by the rows: nothing downstream may change it in place
+    clouds[key] = pts
+    while len(clouds) > _CLOUDS_KEPT:
+        clouds.pop(next(iter(clouds)))
+    return pts
+
+
+def _prepared(batch: Any, acq: pd.DataFrame, r: Any, truth: Any, clouds: dict) -> tuple:
+    """(finite points (N, 3), pose, LabelIndex) of one budgeted acquisition row."""
+    from metrology import label_index
+
+    pts = _finite_points(r.path, getattr(r, "scan", None), getattr(r, "sha256", None), clouds)
     pose = batch.board_from_camera(r.acquisition, r.method)
     diag = {k[5:]: getattr(r, k) for k in acq.columns if k.startswith("diag_")}
     return pts, pose, label_index(face_labels(pts, truth, pose, diag))  # grouped once for every subsample
@@ -315,14 +355,24 @@ def run_uncertainty(
     key_of = [tuple(getattr(r, c) for c in run_keys) for r in order]
     run_correlation: dict = {}  # per run: the noise correlation pooled over its first budgeted acquisitions
     prepared: dict = {}
+    clouds: dict = {}  # finite points per file, shared by an acquisition's rows (_finite_points)
     for i, r in enumerate(order):
         run_key = key_of[i]
         if run_key not in run_correlation:
             first = [j for j, k in enumerate(key_of) if k == run_key][:POOLED_ACQUISITIONS]
             for j in first:
-                prepared.setdefault(j, _prepared(batch, acq, order[j], truth))
-            run_correlation[run_key] = _pooled_correlation([(j, prepared[j]) for j in first], len(faces_ids), rng)
-        pts, pose, labels = prepared.pop(i) if i in prepared else _prepared(batch, acq, r, truth)
+                if j not in prepared:
+                    try:
+                        prepared[j] = _prepared(batch, acq, order[j], truth, clouds)
+                    except CloudChangedError:
+                        pass  # not pooled; its own row below says why it is not budgeted
+            pooled = [(j, prepared[j]) for j in first if j in prepared]
+            run_correlation[run_key] = _pooled_correlation(pooled, len(faces_ids), rng) if pooled else None
+        try:
+            pts, pose, labels = prepared.pop(i) if i in prepared else _prepared(batch, acq, r, truth, clouds)
+        except CloudChangedError as exc:
+            notes.append(f"{r.acquisition} ({r.method}): {exc}")
+            continue
         sel = (batch.faces["acquisition"] == r.acquisition) & (batch.faces["method"] == r.method)
         f = batch.faces[sel].set_index("face").reindex(faces_ids)
         cal, this_mode = None, cal_mode

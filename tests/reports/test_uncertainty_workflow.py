@@ -177,3 +177,44 @@ def test_cli_assess_uncertainty_modes_write_columns_table_and_figure(
     assert list(out.glob("figures/*uncertainty*.png")) or list(out.glob("figures/*budget*.png"))
     gum_vs_mc = out / "tables" / "uncertainty_gum_vs_mc.csv"
     assert gum_vs_mc.exists() == (mode == "mc")  # the GUM-S1 §8 check only where Monte Carlo ran
+
+
+def test_the_budget_reads_each_cloud_once_for_all_its_methods(noisy_export, monkeypatch):
+    import metrology
+    from metrology import assess_files
+    from reports.workflows.uncertainty import run_uncertainty
+    from targets import board_truth
+
+    truth = board_truth()
+    batch = assess_files([str(noisy_export / "*.pcd")], truth, methods=("tls", "height_lsq"), workers=1)
+    assert len(batch.acquisitions) == 4  # 2 files x 2 methods
+    reads = []
+    real = metrology.read_cloud
+    monkeypatch.setattr(metrology, "read_cloud", lambda path, **kw: reads.append(str(path)) or real(path, **kw))
+    unc = run_uncertainty(batch, truth, mode="none", rng=0)
+    # one read per file (it was one per acquisition x method row: twice each here, five times in the demo)
+    assert sorted(reads) == sorted(set(batch.acquisitions["path"].astype(str)))
+    assert set(zip(unc.faces["acquisition"], unc.faces["method"])) == set(
+        zip(batch.acquisitions["acquisition"], batch.acquisitions["method"])
+    )
+
+
+def test_a_cloud_rewritten_since_its_assessment_is_not_budgeted(noisy_export, tmp_path):
+    import shutil
+
+    from metrology import assess_files
+    from reports.workflows.uncertainty import run_uncertainty
+    from targets import board_truth
+
+    files = sorted(noisy_export.glob("*.pcd"))
+    for f in files:
+        shutil.copy(f, tmp_path / f.name)
+    truth = board_truth()
+    batch = assess_files(sorted(tmp_path.glob("*.pcd")), truth, methods="tls", workers=1)
+    changed = tmp_path / files[1].name
+    shutil.copy(files[0], changed)  # still a readable cloud, but not the one assessed
+    unc = run_uncertainty(batch, truth, mode="none", rng=0)
+    budgeted = set(unc.faces["acquisition"])
+    first, second = batch.acquisitions["acquisition"].tolist()
+    assert first in budgeted and second not in budgeted
+    assert any(str(changed) in n and "changed since it was assessed" in n for n in unc.notes)

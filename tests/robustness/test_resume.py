@@ -145,3 +145,28 @@ def test_each_scan_of_an_e57_file_is_its_own_acquisition(exports, tmp_path, run_
         assert (scan["path"] == str(path)).all()  # traceable to the file
         # E57 stores the scans in single precision: 0.5 m in float32 is good to 3e-8 m = 3e-5 mm
         np.testing.assert_allclose(scan["mean_mm"], pcd["mean_mm"], atol=1e-4)
+
+
+def test_the_uncertainty_budget_reads_each_scan_of_an_e57_file(exports, tmp_path, monkeypatch):
+    pye57 = pytest.importorskip("pye57")
+    import metrology
+    from metrology import assess_files, read_cloud
+    from reports.workflows.uncertainty import run_uncertainty
+    from targets import board_truth
+
+    path = tmp_path / "site.e57"
+    e = pye57.E57(str(path), mode="w")
+    for i in (1, 2):
+        m = read_cloud(exports / f"acq_00{i}.pcd").points_mm / 1000.0
+        e.write_scan_raw({"cartesianX": m[:, 0], "cartesianY": m[:, 1], "cartesianZ": m[:, 2]}, name="north")
+    e.close()
+    truth = board_truth()
+    batch = assess_files([path], truth, methods="tls", workers=1, assess_options={"minimum_zone": False})
+    assert batch.acquisitions["scan"].tolist() == [0, 1]
+    reads = []
+    monkeypatch.setattr(metrology, "read_cloud", lambda p, **kw: reads.append(kw.get("scan")) or read_cloud(p, **kw))
+    # without the scan the re-read refused the file ("holds 2 scans") and the budget failed
+    unc = run_uncertainty(batch, truth, mode="none", rng=0)
+    assert sorted(reads) == [0, 1]
+    ok = unc.faces[unc.faces["status"] == "ok"]
+    assert set(ok["acquisition"]) == {"site#0:north", "site#1:north"}
