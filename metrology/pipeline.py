@@ -56,6 +56,7 @@ kept as methods, and every face reports how many points it used and a status.
 
 from __future__ import annotations
 
+import functools
 import itertools
 import time
 import warnings
@@ -374,21 +375,34 @@ def _height_groups(truth: BoardTruth, ok: np.ndarray) -> dict[float, np.ndarray]
     return {k: np.asarray(v) for k, v in groups.items()}
 
 
-def _tri_area(a, b, c) -> float:
-    return 0.5 * float(np.linalg.norm(np.cross(b - a, c - a)))
+@functools.lru_cache(maxsize=16)
+def _triples(k: int) -> np.ndarray:
+    """Every 3-subset of range(k), (C(k, 3), 3), in itertools.combinations order."""
+    return np.array(list(itertools.combinations(range(k), 3)), dtype=np.int64).reshape(-1, 3)
 
 
 def _best_triangle(xy: np.ndarray, faces: np.ndarray) -> tuple[tuple[int, int, int] | None, float]:
-    best, area = None, 0.0
+    """The three faces of ``faces`` whose centres span the largest triangle, and its area (mm²).
+
+    All triangles at once: the area is half the z of (b - a) x (c - a), which is what the norm
+    of numpy's cross product of the two in-plane vectors gives (sqrt of a square is exact); the
+    first of equal areas wins, as a loop keeping only larger ones would. None, 0 when no triangle
+    has a positive area.
+    """
     if faces.size > 14:  # keep the search small: hull-extreme candidates only
         c = xy[faces].mean(axis=0)
         d = np.linalg.norm(xy[faces] - c, axis=1)
         faces = faces[np.argsort(-d)[:14]]
-    for tri in itertools.combinations(faces.tolist(), 3):
-        a = _tri_area(*(np.append(xy[t], 0.0) for t in tri))
-        if a > area:
-            best, area = tri, a
-    return best, area
+    tri = faces[_triples(faces.size)]
+    if not tri.shape[0]:
+        return None, 0.0
+    a, b, c = xy[tri[:, 0]], xy[tri[:, 1]], xy[tri[:, 2]]
+    u, v = b - a, c - a
+    area = 0.5 * np.abs(u[:, 0] * v[:, 1] - u[:, 1] * v[:, 0])
+    k = int(np.argmax(area))
+    if not area[k] > 0.0:
+        return None, 0.0
+    return (int(tri[k, 0]), int(tri[k, 1]), int(tri[k, 2])), float(area[k])
 
 
 def possible_methods(counts: np.ndarray, truth: BoardTruth, *, min_points: int = 3) -> dict[str, str]:

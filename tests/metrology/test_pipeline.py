@@ -300,3 +300,30 @@ def test_thesis_radius_selection_through_assess(default_capture):
     a = assess(cloud, TRUTH, "height_lsq", selection="radius", radius_mm=12.0, minimum_zone=False)
     assert a.diagnostics["selection"] == "radius" and (a.faces.status == "ok").all()
     assert np.abs(a.faces.error_mm).max() <= 1e-3  # a 12 mm sphere stays on the 28 mm face: exact
+
+
+def test_the_largest_face_triangle_is_the_one_a_search_of_every_triple_finds():
+    import itertools
+
+    from metrology.pipeline import _best_triangle
+
+    def every_triple(xy, faces):  # the search written out: each triangle's area by its cross product
+        if faces.size > 14:
+            d = np.linalg.norm(xy[faces] - xy[faces].mean(axis=0), axis=1)
+            faces = faces[np.argsort(-d)[:14]]
+        best, area = None, 0.0
+        for tri in itertools.combinations(faces.tolist(), 3):
+            a, b, c = (np.append(xy[t], 0.0) for t in tri)
+            s = 0.5 * float(np.linalg.norm(np.cross(b - a, c - a)))
+            if s > area:
+                best, area = tri, s
+        return best, area
+
+    rng = np.random.default_rng(7)
+    grid = np.stack(np.meshgrid(np.arange(7) * 40.0, np.arange(7) * 40.0), axis=-1).reshape(-1, 2)
+    cases = [(grid, rng.choice(49, size=k, replace=False)) for k in (3, 4, 7, 14, 15, 30) for _ in range(5)]
+    # collinear on a row, on a diagonal, too few
+    cases += [(grid, np.array([0, 1, 2, 3])), (grid, np.array([0, 8, 16])), (grid, np.array([5, 9]))]
+    cases += [(rng.normal(size=(40, 2)) * 100, np.arange(40))]
+    for xy, faces in cases:
+        assert _best_triangle(xy, faces) == every_triple(xy, faces)  # same faces, same area to the bit
