@@ -27,10 +27,11 @@ from multiprocessing.context import BaseContext
 
 __all__ = ["PRELOAD", "WORKER_THREADS_ENV", "worker_context"]
 
-#: Modules every worker imports; a caller adds its own packages' modules. Not ``__main__``: the
+#: Modules every worker imports (numba with its CPU target set up: :mod:`_plenometry.numba_target`);
+#: a caller adds its own packages' modules. Not ``__main__``: the
 #: server would run a script that lacks the ``if __name__ == "__main__":`` guard (a spawned or
 #: forked worker that imports such a script stops with multiprocessing's bootstrapping error).
-PRELOAD: tuple[str, ...] = ("numpy", "scipy.spatial", "open3d")
+PRELOAD: tuple[str, ...] = ("numpy", "scipy.spatial", "open3d", "_plenometry.numba_target")
 
 #: The fork server's (and so every worker's) thread counts of the native pools: OpenBLAS (numpy,
 #: scipy), the OpenMP runtime inside open3d (not reachable after start-up: libOpen3D links it

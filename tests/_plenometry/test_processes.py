@@ -25,7 +25,7 @@ from tests.helpers.process_probe import probe
 
 if __name__ == "__main__":
     ctx = worker_context(("email.mime.text",))
-    names = ["email.mime.text", "numpy", "open3d", "xml.dom.minidom"]
+    names = ["email.mime.text", "numpy", "open3d", "numba", "xml.dom.minidom"]
     with ProcessPoolExecutor(2, mp_context=ctx) as pool:
         out = [pool.submit(probe, names).result() for _ in range(3)]
     env_after = {k: os.environ.get(k) for k in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS")}
@@ -50,7 +50,11 @@ def test_workers_are_forked_from_a_server_that_has_imported_the_asked_modules(tm
     for r in got["out"]:
         # the caller's module and the suite's defaults were imported before the task ran; a module
         # nobody asked for was not (so the flags are not always true)
-        assert r["loaded"] == {"email.mime.text": True, "numpy": True, "open3d": True, "xml.dom.minidom": False}
+        assert r["loaded"] == {
+            "email.mime.text": True, "numpy": True, "open3d": True, "numba": True, "xml.dom.minidom": False
+        }  # fmt: skip
+        # numba's CPU target was set up in the server; a compiled kernel still runs right in the fork
+        assert r["kernel_rows"] == [[0.0, 1.0, 2.0], [6.0, 7.0, 8.0], [9.0, 10.0, 11.0]]
         assert r["ppid"] != got["me"]  # forked by the server, not by the caller
     assert len({r["ppid"] for r in got["out"]}) == 1  # one server for the pool
     for r in got["out"]:  # one thread per native pool in each worker ...
