@@ -31,20 +31,37 @@ def render_figure(fig_fn: Callable[[], Any]) -> tuple[bytes, bytes]:
 
     # SVG text as text (small and fast); a fixed hash salt makes the SVG's ids, and so its bytes,
     # the same in every process and run (matplotlib salts them with a fresh uuid otherwise)
+    from matplotlib.layout_engine import PlaceHolderLayoutEngine
+
     with matplotlib.rc_context({"svg.fonttype": "none", "svg.hashsalt": "plenometry"}):
         fig = fig_fn()
         png, svg = io.BytesIO(), io.BytesIO()
         try:
+            # savefig draws the whole figure once more, discarded, before its real draw whenever the
+            # figure has a layout engine (for constrained layout to settle); the placeholder that
+            # fig.tight_layout() leaves does nothing, so that draw was waste: dropped, the positions stay
+            if isinstance(fig.get_layout_engine(), PlaceHolderLayoutEngine):
+                _drop_layout_engine(fig)
             # the charts use constrained layout, so no tight-bbox pass; metadata pinned for identical files
             fig.savefig(png, format="png", dpi=110, metadata={"Software": None})
             # the SVG keeps the layout the PNG's draw computed: solving it again (at the SVG's 72 dpi,
-            # the same positions but for pixel rounding) was up to a third of a many-panel figure's time
-            if fig.get_layout_engine() is not None:
-                fig.set_layout_engine("none")
+            # the same positions but for pixel rounding) was up to a third of a many-panel figure's time.
+            # No engine at all, not set_layout_engine("none"): that leaves a placeholder, and with it
+            # the discarded draw (4 draws per figure in all, now 3, or 2 after tight_layout)
+            _drop_layout_engine(fig)
             fig.savefig(svg, format="svg", metadata={"Date": None})
         finally:
             plt.close(fig)
     return png.getvalue(), svg.getvalue()
+
+
+def _drop_layout_engine(fig: Any) -> None:
+    """No layout engine on ``fig``; its axes keep the positions the last layout gave them."""
+    import matplotlib
+
+    # set_layout_engine(None) takes the rc's engine when one is configured: none here
+    with matplotlib.rc_context({"figure.autolayout": False, "figure.constrained_layout.use": False}):
+        fig.set_layout_engine(None)
 
 
 def _render_job(index: int) -> tuple[bytes, bytes]:

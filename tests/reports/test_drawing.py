@@ -53,3 +53,48 @@ def test_a_worker_that_hangs_is_replaced_by_drawing_here():
     assert out[1][0] == render_figure(slow)[0]
     # the wait is bounded by timeout_s (3 s) plus drawing; an hour would mean the hang was waited out
     assert time.perf_counter() - t0 < 60.0
+
+
+def _panels(layout: str):
+    def draw():
+        import matplotlib.pyplot as plt
+
+        fig, axes = plt.subplots(2, 2, figsize=(4, 3), layout="constrained" if layout == "constrained" else None)
+        for k, ax in enumerate(axes.flat):
+            ax.bar(np.arange(7), np.arange(7) ** (1 + 0.2 * k), label="bars")
+            ax.set_title(f"panel {k}")
+            ax.set_xticks(np.arange(7), [f"r{k}c{j}" for j in range(7)], rotation=90)
+            ax.legend(loc="best")
+        if layout == "tight":
+            fig.tight_layout()
+        return fig
+
+    return draw
+
+
+@pytest.mark.parametrize("layout", ["constrained", "tight"])
+def test_a_figure_is_drawn_once_per_file_plus_the_layout_pass_and_keeps_its_bytes(layout, monkeypatch):
+    import io
+
+    import matplotlib
+
+    matplotlib.use("Agg", force=True)
+    import matplotlib.pyplot as plt
+    from matplotlib.figure import Figure
+
+    # the bytes of the plain sequence: savefig PNG, the layout frozen, savefig SVG (each savefig
+    # of a figure with a layout engine, even a placeholder, draws it once more before its real draw)
+    with matplotlib.rc_context({"svg.fonttype": "none", "svg.hashsalt": "plenometry"}):
+        fig = _panels(layout)()
+        png, svg = io.BytesIO(), io.BytesIO()
+        fig.savefig(png, format="png", dpi=110, metadata={"Software": None})
+        fig.set_layout_engine("none")
+        fig.savefig(svg, format="svg", metadata={"Date": None})
+        plt.close(fig)
+    draws = []
+    real = Figure.draw
+    monkeypatch.setattr(Figure, "draw", lambda self, renderer: draws.append(1) or real(self, renderer))
+    got = render_figure(_panels(layout))
+    assert got == (png.getvalue(), svg.getvalue())
+    # constrained layout needs its settling draw before the PNG; tight_layout's placeholder needs none
+    assert len(draws) == (3 if layout == "constrained" else 2)
