@@ -215,8 +215,8 @@ class CloudChangedError(ValueError):
 def _finite_points(path: str, scan: Any, sha256: Any, clouds: dict) -> np.ndarray:
     """The finite points of one assessed file, read once for all the rows that share it.
 
-    Each acquisition has a row per method (five in the demo), and each read parses and hashes the
-    whole file again (27.6 MB a demo PCD: 0.15-0.25 s); ``clouds`` keeps the last
+    Each acquisition has a row per assessed method, and each read parses and hashes the whole file
+    again (27.6 MB a demo PCD: 0.15-0.25 s); ``clouds`` keeps the last
     :data:`_CLOUDS_KEPT` files' points (dict order is the least recently used first). The hash is
     checked against the one the assessment recorded: a file rewritten since would be budgeted
     with points the faces' statistics did not come from.
