@@ -338,6 +338,26 @@ def _assess_one(
     return out
 
 
+def _acquisition_row(r: dict, res: dict, distance_mm: float, extra: dict) -> dict:
+    """One row of ``BatchResult.acquisitions``: a file's (or E57 scan's) result with one method."""
+    row = {
+        "acquisition": r["acquisition"],
+        "method": res["method"],
+        "path": r["path"],
+        "sha256": r.get("sha256") or "",
+        **({"scan": r["scan"]} if r.get("scan") is not None else {}),
+        "n_points": res["n_points"],
+        "n_unassigned": res["n_unassigned"],
+        "seconds": res["seconds"],
+        "board_from_camera": pose_json(res["board_from_camera"]),
+        "distance_mm": distance_mm,
+        "run": str(extra.get("run") or ""),
+    }
+    for k, v in res["diagnostics"].items():
+        row.setdefault(f"diag_{k}", v)
+    return row
+
+
 def _scan_tasks(files: Sequence[Path], labels: Sequence[str]) -> list[tuple[Path, str, int | None]]:
     """(file, label, scan) per acquisition: one per file, one per scan of a multi-scan E57 file."""
     out: list[tuple[Path, str, int | None]] = []
@@ -704,22 +724,7 @@ def assess_files(
                 if key in (extra.get("conditions") or {}):
                     df[key] = str(extra["conditions"][key])
             face_frames.append(df)
-            row = {
-                "acquisition": r["acquisition"],
-                "method": res["method"],
-                "path": r["path"],
-                "sha256": r.get("sha256") or "",
-                **({"scan": r["scan"]} if r.get("scan") is not None else {}),
-                "n_points": res["n_points"],
-                "n_unassigned": res["n_unassigned"],
-                "seconds": res["seconds"],
-                "board_from_camera": pose_json(res["board_from_camera"]),
-                "distance_mm": face_frames[-1]["distance_mm"].iloc[0] if len(df) else np.nan,
-                "run": str(extra.get("run") or ""),
-            }
-            for k, v in res["diagnostics"].items():
-                row.setdefault(f"diag_{k}", v)
-            acq_rows.append(row)
+            acq_rows.append(_acquisition_row(r, res, df["distance_mm"].iloc[0] if len(df) else np.nan, extra))
             poses[(r["acquisition"], res["method"])] = res["board_from_camera"]
     faces = (
         pd.concat(face_frames, ignore_index=True)

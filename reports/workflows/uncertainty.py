@@ -254,6 +254,27 @@ def _prepared(batch: Any, acq: pd.DataFrame, r: Any, truth: Any, clouds: dict) -
     return pts, pose, label_index(face_labels(pts, truth, pose, diag))  # grouped once for every subsample
 
 
+def _prepare_ahead(rows: list[int], prepared: dict, prepare: Callable[[int], tuple]) -> list[tuple[int, tuple]]:
+    """``(row, prepared inputs)`` of a run's first rows, prepared now and kept in ``prepared`` for
+    their own turn; a row whose cloud changed since its assessment is left out (its turn says why)."""
+    for j in rows:
+        if j not in prepared:
+            try:
+                prepared[j] = prepare(j)
+            except CloudChangedError:
+                pass
+    return [(j, prepared[j]) for j in rows if j in prepared]
+
+
+def _prepared_or_note(notes: list, batch: Any, acq: pd.DataFrame, r: Any, truth: Any, clouds: dict) -> tuple | None:
+    """:func:`_prepared` of a row, or None and a note when its cloud changed since its assessment."""
+    try:
+        return _prepared(batch, acq, r, truth, clouds)
+    except CloudChangedError as exc:
+        notes.append(f"{r.acquisition} ({r.method}): {exc}")
+        return None
+
+
 def _pooled_correlation(prepared: list, n_faces: int, rng: int) -> Any:
     """The run's noise correlation from its first acquisitions' budget subsamples, or None (each then fits its own).
 
@@ -343,36 +364,28 @@ def run_uncertainty(
     nominal = truth.faces["height_mm"].to_numpy(dtype=np.float64)
     rows, rel_rows, tables, vals = [], [], [], []
     acq = batch.acquisitions
+    run_keys = ["method"] + [c for c in ("distance_mm", "run") if c in acq.columns]
     if max_acquisitions is not None:
-        keys = ["method"] + [c for c in ("distance_mm", "run") if c in acq.columns]
-        acq = acq.groupby(keys, sort=False, dropna=False).head(int(max_acquisitions))
+        acq = acq.groupby(run_keys, sort=False, dropna=False).head(int(max_acquisitions))
         notes.append(
             f"uncertainty budget computed on {len(acq)} of {len(batch.acquisitions)} acquisition x method rows "
             f"(the first {int(max_acquisitions)} of each method and distance); faces.csv has u/U/En only for those"
         )
-    run_keys = ["method"] + [c for c in ("distance_mm", "run") if c in acq.columns]
     order = list(acq.itertuples(index=False))
     key_of = [tuple(getattr(r, c) for c in run_keys) for r in order]
     run_correlation: dict = {}  # per run: the noise correlation pooled over its first budgeted acquisitions
-    prepared: dict = {}
-    clouds: dict = {}  # finite points per file, shared by an acquisition's rows (_finite_points)
+    # a run's first rows prepared ahead; finite points per file, shared by its rows (_finite_points)
+    prepared, clouds = {}, {}
     for i, r in enumerate(order):
         run_key = key_of[i]
         if run_key not in run_correlation:
             first = [j for j, k in enumerate(key_of) if k == run_key][:POOLED_ACQUISITIONS]
-            for j in first:
-                if j not in prepared:
-                    try:
-                        prepared[j] = _prepared(batch, acq, order[j], truth, clouds)
-                    except CloudChangedError:
-                        pass  # not pooled; its own row below says why it is not budgeted
-            pooled = [(j, prepared[j]) for j in first if j in prepared]
+            pooled = _prepare_ahead(first, prepared, lambda j: _prepared(batch, acq, order[j], truth, clouds))
             run_correlation[run_key] = _pooled_correlation(pooled, len(faces_ids), rng) if pooled else None
-        try:
-            pts, pose, labels = prepared.pop(i) if i in prepared else _prepared(batch, acq, r, truth, clouds)
-        except CloudChangedError as exc:
-            notes.append(f"{r.acquisition} ({r.method}): {exc}")
+        inputs = prepared.pop(i, None) or _prepared_or_note(notes, batch, acq, r, truth, clouds)
+        if inputs is None:
             continue
+        pts, pose, labels = inputs
         sel = (batch.faces["acquisition"] == r.acquisition) & (batch.faces["method"] == r.method)
         f = batch.faces[sel].set_index("face").reindex(faces_ids)
         cal, this_mode = None, cal_mode
