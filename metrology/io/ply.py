@@ -1,16 +1,16 @@
-"""PLY clouds: the vertex element of ascii, binary little- and big-endian files, read by plyfile.
+"""PLY clouds: the vertex element of ascii, binary little- and big-endian files.
 
 The header is parsed here first (magic, format, elements, property types, ``x y z`` present)
 and the element counts are checked against the data size, so no reader allocates by a lying
-count; plyfile then reads every element (faces and other elements may follow the vertices).
+count. Binary vertices behind fixed-size records are viewed in place with numpy, ascii ones
+parsed by pandas' C parser; any other layout is read by plyfile (faces and other elements may
+follow the vertices).
 
 Written binary little-endian: ``x y z`` as double (or float), ``intensity`` float, colours as
 uchar ``red green blue``.
 """
 
 from __future__ import annotations
-
-import mmap
 
 import numpy as np
 
@@ -94,7 +94,7 @@ def read_ply(path, data: bytes):
                 f"({n_want} rows needed for all elements)",
             )
     _check_sizes(path, fmt, elements, len(data) - nl - 1)
-    if fmt != "ascii" and not isinstance(data, mmap.mmap):  # a mapped file: plyfile maps it
+    if fmt != "ascii":  # viewed in place, from the file's memory map or its bytes
         fast = _binary_vertices(memoryview(data)[nl + 1 :], elements, names, "<" if "little" in fmt else ">")
         if fast is not None:
             return fast
@@ -105,9 +105,10 @@ def _binary_vertices(body, elements: list, names: list[str], byte_order: str) ->
     """The vertex columns of a binary body, viewed with one structured dtype (no copy).
 
     Written here because plyfile reads a binary element from a buffer record by record in Python
-    (a 5 M-vertex file took minutes; it maps only files, which the mapped path uses). The records
-    up to the vertices must have a fixed size (no list property) for their offset to be known;
-    otherwise None, and plyfile reads the file (and names what is wrong with it).
+    (a 5 M-vertex file took minutes; it maps only a file it opens itself, again), as the PCD reader
+    views its binary data. The records up to the vertices must have a fixed size (no list property)
+    for their offset to be known; otherwise None, and plyfile reads the file (and names what is
+    wrong with it).
     """
     offset = 0
     for name, count, props in elements:

@@ -134,8 +134,9 @@ def _finite_points(cols: dict) -> tuple[np.ndarray, np.ndarray, float]:
 
 
 #: Formats whose readers take a memory map of the file: they parse the header from it and view
-#: the binary data in place (PCD binary, NPY) or let plyfile map the vertex element (binary
-#: PLY), so the file is not copied into a bytes object first. The others read the bytes.
+#: the binary data in place (PCD binary, NPY, binary PLY; plyfile maps a PLY whose vertices
+#: follow list records), so the file is not copied into a bytes object first. The others read
+#: the bytes.
 MAPPED_FORMATS = frozenset({"pcd", "npy", "ply"})
 #: Switch for the benchmark (bench_io measures reading with and without the map).
 _USE_MMAP = True

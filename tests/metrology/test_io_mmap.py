@@ -71,9 +71,10 @@ def test_an_empty_file_is_not_mapped_and_is_refused(tmp_path):
         read_cloud(empty)
 
 
+@pytest.mark.parametrize("mapped", [True, False])
 @pytest.mark.parametrize("byte_order", ["<", ">"])
 @pytest.mark.parametrize("before", [None, "fixed", "list"])
-def test_binary_ply_bytes_are_read_by_numpy_and_equal_plyfiles_read(tmp_path, monkeypatch, byte_order, before):
+def test_binary_ply_is_viewed_by_numpy_and_equals_plyfiles_read(tmp_path, monkeypatch, byte_order, before, mapped):
     from plyfile import PlyData, PlyElement
 
     import metrology.io.ply as ply
@@ -98,8 +99,8 @@ def test_binary_ply_bytes_are_read_by_numpy_and_equal_plyfiles_read(tmp_path, mo
     calls = []
     real = ply._read_plyfile
     monkeypatch.setattr(ply, "_read_plyfile", lambda *a, **k: calls.append(1) or real(*a, **k))
-    monkeypatch.setattr(registry, "_USE_MMAP", False)
+    monkeypatch.setattr(registry, "_USE_MMAP", mapped)
     c = read_cloud(path)
-    assert len(calls) == (1 if before == "list" else 0)
+    assert len(calls) == (1 if before == "list" else 0)  # plyfile only behind list records
     np.testing.assert_array_equal(c.points_mm, np.column_stack([expected["x"], expected["y"], expected["z"]]))
     np.testing.assert_array_equal(c.intensity, expected["intensity"].astype(np.float64))
