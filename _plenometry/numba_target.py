@@ -3,7 +3,7 @@
 Every worker process paid numba twice before its first compiled kernel ran: ``import numba``
 (0.36 s on the 2.0 GHz machine) and the CPU target's first set-up, which loads its lowering
 registries (0.48 s, ``BaseContext.refresh``); a cached kernel then loads in 10-30 ms. The demo
-forks about seven workers, so it was ~5 CPU-s. Done once in the server, every fork inherits it.
+forks six workers, so it was ~5 CPU-s. Done once in the server, every fork inherits it.
 This compiles and runs nothing: no kernel, no threading layer (numba starts one only for a
 parallel kernel), so the children start as clean as before (:mod:`_plenometry.processes`).
 """

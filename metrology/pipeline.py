@@ -377,8 +377,10 @@ def _height_groups(truth: BoardTruth, ok: np.ndarray) -> dict[float, np.ndarray]
 
 @functools.lru_cache(maxsize=16)
 def _triples(k: int) -> np.ndarray:
-    """Every 3-subset of range(k), (C(k, 3), 3), in itertools.combinations order."""
-    return np.array(list(itertools.combinations(range(k), 3)), dtype=np.int64).reshape(-1, 3)
+    """Every 3-subset of range(k), (C(k, 3), 3), in itertools.combinations order (read-only: cached)."""
+    out = np.array(list(itertools.combinations(range(k), 3)), dtype=np.int64).reshape(-1, 3)
+    out.flags.writeable = False
+    return out
 
 
 def _best_triangle(xy: np.ndarray, faces: np.ndarray) -> tuple[tuple[int, int, int] | None, float]:

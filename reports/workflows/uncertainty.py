@@ -244,47 +244,45 @@ def _finite_points(path: str, scan: Any, sha256: Any, clouds: dict) -> np.ndarra
     return pts
 
 
-def _prepared(batch: Any, acq: pd.DataFrame, r: Any, truth: Any, clouds: dict) -> tuple:
-    """(finite points (N, 3), pose, LabelIndex) of one budgeted acquisition row."""
+def _prepared(batch: Any, acq: pd.DataFrame, r: Any, truth: Any, clouds: dict) -> tuple | CloudChangedError:
+    """(finite points (N, 3), pose, LabelIndex) of one budgeted acquisition row, or the error that
+    its cloud changed since its assessment (kept for the row's own turn, which notes it)."""
     from metrology import label_index
 
-    pts = _finite_points(r.path, getattr(r, "scan", None), getattr(r, "sha256", None), clouds)
+    try:
+        pts = _finite_points(r.path, getattr(r, "scan", None), getattr(r, "sha256", None), clouds)
+    except CloudChangedError as exc:
+        return exc
     pose = batch.board_from_camera(r.acquisition, r.method)
     diag = {k[5:]: getattr(r, k) for k in acq.columns if k.startswith("diag_")}
     return pts, pose, label_index(face_labels(pts, truth, pose, diag))  # grouped once for every subsample
 
 
-def _prepare_ahead(rows: list[int], prepared: dict, prepare: Callable[[int], tuple]) -> list[tuple[int, tuple]]:
-    """``(row, prepared inputs)`` of a run's first rows, prepared now and kept in ``prepared`` for
-    their own turn; a row whose cloud changed since its assessment is left out (its turn says why)."""
-    for j in rows:
-        if j not in prepared:
-            try:
-                prepared[j] = prepare(j)
-            except CloudChangedError:
-                pass
-    return [(j, prepared[j]) for j in rows if j in prepared]
+def _of_row(df: pd.DataFrame, r: Any, **first: Any) -> pd.DataFrame:
+    """A copy of ``df`` led by the row's ``acquisition`` and ``method`` (then ``first``'s columns)."""
+    out = df.copy()
+    for k, (name, value) in enumerate({"acquisition": r.acquisition, "method": r.method, **first}.items()):
+        out.insert(k, name, value)
+    return out
 
 
-def _prepared_or_note(notes: list, batch: Any, acq: pd.DataFrame, r: Any, truth: Any, clouds: dict) -> tuple | None:
-    """:func:`_prepared` of a row, or None and a note when its cloud changed since its assessment."""
-    try:
-        return _prepared(batch, acq, r, truth, clouds)
-    except CloudChangedError as exc:
-        notes.append(f"{r.acquisition} ({r.method}): {exc}")
-        return None
-
-
-def _pooled_correlation(prepared: list, n_faces: int, rng: int) -> Any:
+def _pooled_correlation(first: list[int], prepared: dict, prepare: Callable, n_faces: int, rng: int) -> Any:
     """The run's noise correlation from its first acquisitions' budget subsamples, or None (each then fits its own).
 
-    Each subsample is the one the acquisition's own budget draws (same seed ``rng + i``).
+    The rows ``first`` are prepared now (``prepare(row)``) and kept in ``prepared`` for their own
+    turn; a row whose cloud changed since its assessment is left out. Each subsample is the one
+    the acquisition's own budget draws (same seed ``rng + i``).
     """
     from metrology import UncertaintyError, noise_sample, pooled_correlation
 
+    for j in first:
+        prepared.setdefault(j, prepare(j))
+    pooled = [(j, prepared[j]) for j in first if isinstance(prepared[j], tuple)]
+    if not pooled:
+        return None
     try:
         c = pooled_correlation(
-            [noise_sample(pts, labels, pose, rng=rng + j) for j, (pts, pose, labels) in prepared], n_faces, rng=rng
+            [noise_sample(pts, labels, pose, rng=rng + j) for j, (pts, pose, labels) in pooled], n_faces, rng=rng
         )
     except UncertaintyError:
         return None
@@ -373,17 +371,18 @@ def run_uncertainty(
         )
     order = list(acq.itertuples(index=False))
     key_of = [tuple(getattr(r, c) for c in run_keys) for r in order]
-    run_correlation: dict = {}  # per run: the noise correlation pooled over its first budgeted acquisitions
-    # a run's first rows prepared ahead; finite points per file, shared by its rows (_finite_points)
-    prepared, clouds = {}, {}
+    # per run: the noise correlation pooled over its first budgeted acquisitions, those rows prepared
+    # ahead; finite points per file, shared by its rows (_finite_points)
+    run_correlation, prepared, clouds = {}, {}, {}
     for i, r in enumerate(order):
         run_key = key_of[i]
         if run_key not in run_correlation:
             first = [j for j, k in enumerate(key_of) if k == run_key][:POOLED_ACQUISITIONS]
-            pooled = _prepare_ahead(first, prepared, lambda j: _prepared(batch, acq, order[j], truth, clouds))
-            run_correlation[run_key] = _pooled_correlation(pooled, len(faces_ids), rng) if pooled else None
-        inputs = prepared.pop(i, None) or _prepared_or_note(notes, batch, acq, r, truth, clouds)
-        if inputs is None:
+            prepare = lambda j: _prepared(batch, acq, order[j], truth, clouds)  # noqa: E731
+            run_correlation[run_key] = _pooled_correlation(first, prepared, prepare, len(faces_ids), rng)
+        inputs = prepared.pop(i) if i in prepared else _prepared(batch, acq, r, truth, clouds)
+        if isinstance(inputs, CloudChangedError):
+            notes.append(f"{r.acquisition} ({r.method}): {inputs}")
             continue
         pts, pose, labels = inputs
         sel = (batch.faces["acquisition"] == r.acquisition) & (batch.faces["method"] == r.method)
@@ -416,16 +415,9 @@ def run_uncertainty(
             notes.append(f"{r.acquisition} ({r.method}): uncertainty budget not computed: {exc}")
             continue
         for df, out in ((b.faces, rows), (b.relative, rel_rows), (b.table, tables)):
-            d = df.copy()
-            d.insert(0, "acquisition", r.acquisition)
-            d.insert(1, "method", r.method)
-            out.append(d)
+            out.append(_of_row(df, r))
         if b.validation is not None:
-            v = b.validation.copy()
-            v.insert(0, "face", faces_ids)
-            v.insert(0, "method", r.method)
-            v.insert(0, "acquisition", r.acquisition)
-            vals.append(v)
+            vals.append(_of_row(b.validation, r, face=faces_ids))
         if progress is not None:
             progress(i + 1, len(acq))
     for key, c in run_correlation.items():
